@@ -1,0 +1,164 @@
+"""``hfbench run``: train every (condition, seed) of a scenario and write the leaderboard."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+from pathlib import Path
+
+from hfbench import leaderboard
+from hfbench.cmd_leaderboard import print_table
+from hfbench.conditions import conditions_for, validate
+from hfbench.config import RunConfig
+from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
+from hfbench.progress import make_reporter
+from hfbench.runfile import load_runs, write_json_atomic
+from hfbench.runner import SweepInterrupted, run_sweep
+from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.registry import get_scenario
+
+DEFAULT_OUT_ROOT = Path("results/runs")
+LEADERBOARD_FILE = "leaderboard.json"
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``run``."""
+    p = sub.add_parser("run", help="train SAC with and without feedback, write the leaderboard")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--scenario", help="scenario name (hfbench list)")
+    where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
+    p.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
+    p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
+    p.add_argument("--steps", type=positive_int, help="training budget per run [env steps]")
+    p.add_argument("--preset", choices=preset_names(), default=DEFAULT_PRESET)
+    p.add_argument("--feedback-steps", type=non_negative_int, help="feedback window [steps]")
+    p.add_argument("--period", type=positive_int, help="expert acts every K-th step")
+    p.add_argument("--bins", type=positive_int, help="bins of the discrete encoding")
+    p.add_argument("--obs", help="observation: truth, camera or latent")
+    p.add_argument("--eval-episodes", type=non_negative_int, help="evaluation episodes")
+    p.add_argument("--steer-oracle", choices=("lqr", "pure_pursuit"), default="lqr")
+    p.add_argument("--head-oracle", choices=("lqr", "pure_pursuit"), default="pure_pursuit")
+    p.add_argument("--workers", type=positive_int, help="worker processes (default: CPUs)")
+    p.add_argument("--backend", choices=("local",), default="local")
+    p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(handler=main)
+
+
+def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[str, ...]]:
+    """Scenario name, kind and observation modes, for a catalogue scenario or ``--net``.
+
+    Raises:
+        UserError: Unknown scenario, or a ``--net`` that is missing or unusable.
+    """
+    if args.net is None:
+        scenario = get_scenario(args.scenario)
+        return scenario.name, scenario.kind, scenario.observations
+    if not args.net.is_file():
+        raise UserError(f"no such network file: {args.net}")
+    from hfbench.driving_setup import check_user_network
+
+    observations = check_user_network(args.net, _route(args))
+    return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
+
+
+def _route(args: argparse.Namespace) -> tuple[str, ...]:
+    return tuple(e for e in (args.route or "").split(",") if e)
+
+
+def build_configs(args: argparse.Namespace) -> list[RunConfig]:
+    """Every run of the sweep the arguments describe, validated.
+
+    Raises:
+        UserError: Anything the user chose that cannot run.
+    """
+    name, kind, observations = scenario_name_and_kind(args)
+    preset = load_preset(args.preset, kind)
+    base = RunConfig(
+        scenario=name,
+        condition="sac",
+        seed=0,
+        steps=args.steps or preset.steps,
+        feedback_steps=(
+            preset.feedback_steps if args.feedback_steps is None else args.feedback_steps
+        ),
+        period=args.period or preset.period,
+        bins=args.bins or preset.bins,
+        obs=args.obs or observations[0],
+        eval_episodes=preset.eval_episodes if args.eval_episodes is None else args.eval_episodes,
+        steer_oracle=args.steer_oracle,
+        head_oracle=args.head_oracle,
+        net=str(args.net.resolve()) if args.net is not None else None,
+        route=_route(args),
+    )
+    if args.conditions:
+        conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    else:
+        conditions = list(conditions_for(base))
+    if args.obs is not None and args.obs not in observations:
+        raise UserError(
+            f"observation {args.obs!r} not offered (choose from: {', '.join(observations)})"
+        )
+    configs = []
+    for condition in conditions:
+        for seed in range(args.seeds or preset.seeds):
+            config = RunConfig(**{**base.__dict__, "condition": condition, "seed": seed})
+            validate(config)
+            configs.append(config)
+    return configs
+
+
+def ensure_writable(folder: Path) -> None:
+    """Create ``folder`` if needed and check a file can be written there.
+
+    Raises:
+        UserError: It cannot be created or written.
+    """
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
+            pass
+    except OSError as error:
+        raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the sweep, then write and print the leaderboard."""
+    configs = build_configs(args)
+    out = args.out or DEFAULT_OUT_ROOT / configs[0].scenario.replace(":", "-")
+    ensure_writable(out)
+    reporter = make_reporter(args.quiet)
+    try:
+        run_sweep(configs, out, workers=args.workers or os.cpu_count(), reporter=reporter)
+    except SweepInterrupted as error:
+        raise UserError(str(error)) from None
+    document = leaderboard.build(load_runs([out]))
+    write_json_atomic(out / LEADERBOARD_FILE, document)
+    if not args.quiet:
+        print_table(document)
+        print(f"leaderboard: {out / LEADERBOARD_FILE}")
+    return 0

@@ -1,0 +1,104 @@
+"""The complete configuration of one training run; written into its result file."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+CONFIG_VERSION = 1
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Stable-Baselines3 SAC hyper-parameters (SB3 defaults unless stated).
+
+    Attributes:
+        learning_rate: Adam step size, > 0.
+        buffer_size: Replay capacity [transitions], >= 1; capped at ``steps`` by the trainer.
+        learning_starts: Steps of uniform random actions before the first update, >= 0.
+        batch_size: Transitions per gradient step, >= 1.
+        gamma: Discount factor in (0, 1).
+        tau: Target-network Polyak coefficient in (0, 1].
+        net_arch: Hidden layer sizes of actor and critics.
+        torch_threads: CPU threads for torch in the run's process, >= 1 (1 keeps runs
+            reproducible and lets one worker per core run side by side).
+    """
+
+    learning_rate: float = 3e-4
+    buffer_size: int = 1_000_000
+    learning_starts: int = 100
+    batch_size: int = 256
+    gamma: float = 0.99
+    tau: float = 0.005
+    net_arch: tuple[int, ...] = (256, 256)
+    torch_threads: int = 1
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One (scenario, condition, seed) training run.
+
+    Attributes:
+        scenario: Scenario name (``hfbench list``), or ``"net:<file stem>"`` for a user network.
+        condition: Feedback condition, e.g. ``"sac"``, ``"oracle-discrete"``, ``"steer-discrete"``.
+        seed: Seeds env, oracle noise, SAC and torch, >= 0.
+        steps: Training budget [env steps], >= 1.
+        feedback_steps: The expert acts only on steps t < feedback_steps [env steps], >= 0
+            (paper: 5000).
+        period: Within the window the expert acts on steps with t % period == 0, >= 1
+            (paper: 2, i.e. alternate steps).
+        bins: Number of equal bins of the discrete encoding over the action range, >= 1
+            (paper: 50).
+        obs: Observation mode: ``"truth"``, ``"camera"`` or ``"latent"``.
+        eval_episodes: Episodes of the deterministic policy evaluated after training, >= 0.
+        steer_oracle: Oracle behind the steer channel (driving): ``"lqr"`` or ``"pure_pursuit"``.
+        head_oracle: Oracle behind the head channel (driving).
+        net: Path of a user ``.net.xml`` (driving on any network), or None.
+        route: Edge ids of the route on ``net``; empty = picked automatically.
+        sac: SAC hyper-parameters.
+    """
+
+    scenario: str
+    condition: str
+    seed: int
+    steps: int
+    feedback_steps: int = 5000
+    period: int = 2
+    bins: int = 50
+    obs: str = "truth"
+    eval_episodes: int = 5
+    steer_oracle: str = "lqr"
+    head_oracle: str = "pure_pursuit"
+    net: str | None = None
+    route: tuple[str, ...] = ()
+    sac: SACConfig = field(default_factory=SACConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (tuples become lists)."""
+        return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
+        """Inverse of ``to_dict``."""
+        sac = SACConfig(**{**data["sac"], "net_arch": tuple(data["sac"]["net_arch"])})
+        known = {f.name for f in fields(cls)}
+        values = {k: v for k, v in data.items() if k in known and k != "sac"}
+        values["route"] = tuple(values.get("route", ()))
+        return cls(**values, sac=sac)
+
+    def run_id(self) -> str:
+        """Content hash of the full config (16 hex digits): equal configs share an id."""
+        text = json.dumps({"v": CONFIG_VERSION, **self.to_dict()}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def protocol_id(self) -> str:
+        """Hash of everything but condition and seed: runs with equal protocol are compared."""
+        neutral = replace(self, condition="*", seed=0)
+        return neutral.run_id()
+
+    def file_name(self) -> str:
+        """Name of the run's result file, e.g. ``pendulum__sac__seed0__1a2b....json``."""
+        scenario = self.scenario.replace(":", "-")
+        return f"{scenario}__{self.condition}__seed{self.seed}__{self.run_id()}.json"

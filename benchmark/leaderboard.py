@@ -1,0 +1,163 @@
+"""The leaderboard: statistics over seeds per (scenario, condition, protocol), computed from run
+files only (never edited by hand), validated against ``leaderboard.schema.json``."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+
+from hfbench import statistics
+from hfbench.runfile import validate
+
+LEADERBOARD_SCHEMA_VERSION = 1
+BASELINE = "sac"
+BOOTSTRAP_SEED = 0
+
+
+def _mean_std(values: list[float | None]) -> dict[str, Any]:
+    present = [v for v in values if v is not None]
+    if not present:
+        return {"mean": None, "std": None, "n": 0}
+    mean, std = statistics.mean_std(present)
+    return {"mean": mean, "std": std, "n": len(present)}
+
+
+def _train_scores(runs: list[dict[str, Any]]) -> list[float]:
+    """Per-seed paper metric; a run with no finished episode scores its eval return or 0."""
+    return [
+        r["summary"]["train_mean_return"] if r["summary"]["train_mean_return"] is not None else 0.0
+        for r in runs
+    ]
+
+
+def _entry(runs: list[dict[str, Any]], baseline: list[dict[str, Any]] | None) -> dict[str, Any]:
+    first = runs[0]
+    config = first["config"]
+    scores = _train_scores(runs)
+    baseline_scores = _train_scores(baseline) if baseline else None
+    stats = statistics.summarize(scores, baseline_scores, BOOTSTRAP_SEED).to_dict()
+    first_success = [statistics.first_success_episode(r["episodes"]["successes"]) for r in runs]
+    rates = [r["steps_per_second"] for r in runs if r["steps_per_second"] is not None]
+    gaps = [r["summary"]["expert_policy_gap"] for r in runs]
+    return {
+        "scenario": first["scenario"],
+        "condition": first["condition"],
+        "protocol_id": first["protocol_id"],
+        "obs": config["obs"],
+        "steps": config["steps"],
+        "feedback_steps": config["feedback_steps"],
+        "period": config["period"],
+        "bins": config["bins"],
+        "seeds": [r["seed"] for r in runs],
+        "train_return": stats,
+        "post_window_return": _mean_std([r["summary"]["post_window_mean_return"] for r in runs]),
+        "eval_return": _mean_std([r["summary"]["eval_mean_return"] for r in runs]),
+        "improvement_pct": stats["improvement_pct"],
+        "expert_steps": float(np.mean([r["summary"]["expert_steps"] for r in runs])),
+        "expert_policy_gap": _mean_std(gaps)["mean"],
+        "first_success_episode": {
+            "per_seed": first_success,
+            "median": statistics.median_or_none(first_success),
+        },
+        "steps_per_second": float(np.mean(rates)) if rates else None,
+        "oracles": {"steer": config.get("steer_oracle"), "head": config.get("head_oracle")},
+    }
+
+
+def build(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The leaderboard document of a set of run files (any order; duplicates by run id merge).
+
+    Runs are grouped by (scenario, protocol, condition); each condition is compared with the
+    ``sac`` runs of the same scenario and protocol.
+    """
+    unique = {r["run_id"]: r for r in runs}
+    groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
+    for run in sorted(unique.values(), key=lambda r: (r["scenario"], r["condition"], r["seed"])):
+        groups[(run["scenario"], run["protocol_id"])][run["condition"]].append(run)
+    entries = []
+    for (_, _), by_condition in sorted(groups.items()):
+        baseline = by_condition.get(BASELINE)
+        order = sorted(by_condition, key=lambda c: (c != BASELINE, c))
+        for condition in order:
+            compare_to = baseline if condition != BASELINE else None
+            entries.append(_entry(by_condition[condition], compare_to))
+    versions = sorted({tuple(sorted(r["versions"].items())) for r in unique.values()})
+    machines = sorted({r["machine"]["cpu"] for r in unique.values()})
+    document = {
+        "schema_version": LEADERBOARD_SCHEMA_VERSION,
+        "provenance": {
+            "hfbench": sorted({r["versions"]["hfbench"] or "?" for r in unique.values()}),
+            "versions": [dict(v) for v in versions],
+            "machine": machines,
+            "git_commits": sorted({r.get("git_commit") or "none" for r in unique.values()}),
+            "runs": len(unique),
+        },
+        "entries": entries,
+    }
+    validate(document, "leaderboard")
+    return document
+
+
+def _fmt(value: float | None, digits: int = 1) -> str:
+    return "—" if value is None else f"{value:.{digits}f}"
+
+
+COLUMNS = (
+    "scenario",
+    "condition",
+    "seeds",
+    "train return (mean ± std)",
+    "IQM [95% CI]",
+    "after window",
+    "eval",
+    "improvement %",
+    "p (Welch)",
+    "expert steps",
+)
+
+
+def rows(document: dict[str, Any]) -> list[list[str]]:
+    """One row of text cells per entry, in the order of ``COLUMNS``."""
+    out = []
+    for e in document["entries"]:
+        t = e["train_return"]
+        improvement = "baseline" if e["condition"] == BASELINE else _fmt(e["improvement_pct"])
+        if e["condition"] != BASELINE and t["improvement_ci_low"] is not None:
+            improvement += f" [{_fmt(t['improvement_ci_low'])}, {_fmt(t['improvement_ci_high'])}]"
+        out.append(
+            [
+                e["scenario"],
+                e["condition"],
+                str(len(e["seeds"])),
+                f"{_fmt(t['mean'])} ± {_fmt(t['std'])}",
+                f"{_fmt(t['iqm'])} [{_fmt(t['iqm_ci_low'])}, {_fmt(t['iqm_ci_high'])}]",
+                _fmt(e["post_window_return"]["mean"]),
+                _fmt(e["eval_return"]["mean"]),
+                improvement,
+                _fmt(t["welch_p"], 3),
+                f"{e['expert_steps']:.0f}",
+            ]
+        )
+    return out
+
+
+def to_markdown(document: dict[str, Any]) -> str:
+    """The leaderboard as a Markdown table."""
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows(document)]
+    return "\n".join(lines) + "\n"
+
+
+def to_csv(document: dict[str, Any]) -> str:
+    """The leaderboard as CSV with the table's columns."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(COLUMNS)
+    writer.writerows(rows(document))
+    return buffer.getvalue()

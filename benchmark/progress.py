@@ -1,0 +1,153 @@
+"""How a sweep shows its progress: a live bar on a terminal, log lines otherwise, or nothing."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any, Protocol
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+LOG_EVERY = 30.0  # seconds between plain progress lines
+
+
+def describe_run(run: dict[str, Any]) -> str:
+    """One line for a finished run."""
+    s = run["summary"]
+    train = s["train_mean_return"]
+    evaluation = s["eval_mean_return"]
+    return (
+        f"{run['scenario']} {run['condition']} seed {run['seed']}: "
+        f"train return {'—' if train is None else f'{train:.1f}'}, "
+        f"eval {'—' if evaluation is None else f'{evaluation:.1f}'}, "
+        f"expert steps {s['expert_steps']} "
+        f"({run['wall_seconds']:.0f} s, {run['steps_per_second'] or 0:.0f} steps/s)"
+    )
+
+
+class Reporter(Protocol):
+    """Receives the events of a sweep."""
+
+    def start(self, total_runs: int, skipped: int, total_steps: int) -> None: ...
+    def advance(self, steps_done: int) -> None: ...
+    def run_done(self, run: dict[str, Any]) -> None: ...
+    def close(self) -> None: ...
+
+
+class QuietReporter:
+    """``--quiet``: nothing at all."""
+
+    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
+        """Ignore."""
+
+    def advance(self, steps_done: int) -> None:
+        """Ignore."""
+
+    def run_done(self, run: dict[str, Any]) -> None:
+        """Ignore."""
+
+    def close(self) -> None:
+        """Ignore."""
+
+
+class LogReporter:
+    """Plain lines on stderr: one per finished run, and a progress line every 30 s."""
+
+    def __init__(self) -> None:
+        self.done = 0
+        self.total = 0
+        self.total_steps = 0
+        self.started = time.monotonic()
+        self.last_line = self.started
+
+    def _print(self, text: str) -> None:
+        print(f"[hfbench] {text}", file=sys.stderr, flush=True)
+
+    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
+        """Announce the sweep."""
+        self.total, self.total_steps = total_runs, total_steps
+        self.started = self.last_line = time.monotonic()
+        self._print(f"{total_runs} runs to do, {skipped} already complete")
+
+    def advance(self, steps_done: int) -> None:
+        """Every ``LOG_EVERY`` seconds: steps done, rate and ETA."""
+        now = time.monotonic()
+        if now - self.last_line < LOG_EVERY or steps_done == 0:
+            return
+        self.last_line = now
+        rate = steps_done / (now - self.started)
+        eta = (self.total_steps - steps_done) / rate if rate > 0 else float("inf")
+        self._print(
+            f"{self.done}/{self.total} runs, {steps_done}/{self.total_steps} steps, "
+            f"{rate:.0f} steps/s, ETA {eta / 60:.1f} min"
+        )
+
+    def run_done(self, run: dict[str, Any]) -> None:
+        """One line per finished run."""
+        self.done += 1
+        self._print(f"[{self.done}/{self.total}] {describe_run(run)}")
+
+    def close(self) -> None:
+        """Nothing to tear down."""
+
+
+class LiveReporter:
+    """A rich progress bar of env steps over the whole sweep, with runs done and ETA."""
+
+    def __init__(self) -> None:
+        self.console = Console(stderr=True)
+        self.progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("steps · {task.fields[runs]} runs · {task.fields[rate]} steps/s"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=self.console,
+        )
+        self.task = None
+        self.done = 0
+        self.total = 0
+        self.started = time.monotonic()
+
+    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
+        """Show the bar."""
+        self.total = total_runs
+        self.started = time.monotonic()
+        if skipped:
+            self.console.print(f"{skipped} runs already complete, skipped")
+        self.progress.start()
+        self.task = self.progress.add_task(
+            "training", total=total_steps, runs=f"0/{total_runs}", rate="—"
+        )
+
+    def advance(self, steps_done: int) -> None:
+        """Move the bar to ``steps_done`` env steps."""
+        rate = steps_done / max(time.monotonic() - self.started, 1e-9)
+        self.progress.update(self.task, completed=steps_done, rate=f"{rate:.0f}")
+
+    def run_done(self, run: dict[str, Any]) -> None:
+        """Print the run's line above the bar."""
+        self.done += 1
+        self.progress.update(self.task, runs=f"{self.done}/{self.total}")
+        self.progress.console.print(describe_run(run))
+
+    def close(self) -> None:
+        """Remove the bar."""
+        self.progress.stop()
+
+
+def make_reporter(quiet: bool) -> Reporter:
+    """Nothing with ``quiet``; a live bar on a terminal; plain lines otherwise."""
+    if quiet:
+        return QuietReporter()
+    return LiveReporter() if sys.stderr.isatty() else LogReporter()

@@ -1,0 +1,149 @@
+"""One training run: build env and expert, train FeedbackSAC, evaluate, return the record."""
+
+from __future__ import annotations
+
+import random
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import Monitor
+
+from hfbench.conditions import make_env, make_expert
+from hfbench.config import RunConfig
+from hfbench.feedback import FeedbackSchedule
+from hfbench.provenance import git_commit, machine, package_versions
+from hfbench.trainer import EpisodeLog, EpisodeRecorder, FeedbackSAC
+
+RUN_SCHEMA_VERSION = 1
+EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
+
+
+def seed_everything(seed: int) -> None:
+    """Seed Python's, numpy's and torch's global generators (SB3 also reads them)."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def train(
+    config: RunConfig,
+    progress: Callable[[int], None] | None = None,
+    record_expert_actions: bool = False,
+) -> tuple[FeedbackSAC, EpisodeLog, float]:
+    """Train one run.
+
+    Args:
+        config: The run.
+        progress: Called with the env steps done so far, every few hundred steps.
+        record_expert_actions: Keep (step, action) of every expert step in
+            ``model.expert_log`` (for tests).
+
+    Returns:
+        The trained model, its episode log and the training wall time [s].
+    """
+    torch.set_num_threads(config.sac.torch_threads)
+    seed_everything(config.seed)
+    env = make_env(config)
+    env.reset(seed=config.seed)
+    env.action_space.seed(config.seed)
+    expert = make_expert(config, env)
+    schedule = FeedbackSchedule(window=config.feedback_steps, period=config.period)
+    sac = config.sac
+    model = FeedbackSAC(
+        "MlpPolicy",
+        env,
+        expert=expert,
+        schedule=schedule,
+        expert_rng=np.random.default_rng([config.seed, 7]),
+        record_expert_actions=record_expert_actions,
+        learning_rate=sac.learning_rate,
+        buffer_size=min(sac.buffer_size, config.steps),
+        learning_starts=sac.learning_starts,
+        batch_size=sac.batch_size,
+        gamma=sac.gamma,
+        tau=sac.tau,
+        policy_kwargs={"net_arch": list(sac.net_arch)},
+        seed=config.seed,
+        device="cpu",
+        verbose=0,
+    )
+    log = EpisodeLog()
+    start = time.perf_counter()
+    model.learn(total_timesteps=config.steps, callback=EpisodeRecorder(log, progress))
+    return model, log, time.perf_counter() - start
+
+
+def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
+    """Returns of ``config.eval_episodes`` episodes of the deterministic policy."""
+    if config.eval_episodes == 0:
+        return []
+    env = Monitor(make_env(config))
+    env.reset(seed=config.seed + EVAL_SEED_OFFSET)
+    returns, _ = evaluate_policy(
+        model,
+        env,
+        n_eval_episodes=config.eval_episodes,
+        deterministic=True,
+        return_episode_rewards=True,
+    )
+    env.close()
+    return [float(r) for r in returns]
+
+
+def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> dict[str, float | None]:
+    """The three returns a leaderboard keeps apart (see DESIGN.md, Metrics).
+
+    Returns:
+        ``train_mean_return`` over all finished training episodes (the paper's metric) and
+        ``post_window_mean_return`` over episodes that started after the feedback window
+        (None where there are none).
+    """
+    returns = np.asarray(log.returns, dtype=np.float64)
+    after = np.asarray(log.start_steps) >= feedback_steps
+    return {
+        "train_mean_return": float(returns.mean()) if returns.size else None,
+        "post_window_mean_return": float(returns[after].mean()) if after.any() else None,
+    }
+
+
+def execute(config: RunConfig, progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """Train and evaluate one run; the JSON record of the run file (see run.schema.json)."""
+    model, log, train_seconds = train(config, progress)
+    eval_returns = evaluate(model, config)
+    summary = summarize_episodes(log, config.feedback_steps)
+    expert_steps = model.expert_steps
+    return {
+        "schema_version": RUN_SCHEMA_VERSION,
+        "run_id": config.run_id(),
+        "protocol_id": config.protocol_id(),
+        "scenario": config.scenario,
+        "condition": config.condition,
+        "seed": config.seed,
+        "config": config.to_dict(),
+        "versions": package_versions(),
+        "machine": machine(),
+        "git_commit": git_commit(),
+        "episodes": {
+            "returns": log.returns,
+            "lengths": log.lengths,
+            "start_steps": log.start_steps,
+            "expert_steps": log.expert_steps,
+            "successes": log.successes,
+            "trajectories": log.trajectories,
+        },
+        "summary": {
+            **summary,
+            "episodes": len(log.returns),
+            "eval_mean_return": float(np.mean(eval_returns)) if eval_returns else None,
+            "expert_steps": expert_steps,
+            "policy_steps": model.policy_steps,
+            "expert_policy_gap": model.expert_policy_gap / expert_steps if expert_steps else None,
+        },
+        "eval_returns": eval_returns,
+        "wall_seconds": train_seconds,
+        "steps_per_second": config.steps / train_seconds if train_seconds > 0 else None,
+    }

@@ -1,0 +1,171 @@
+"""The sweep: every (condition, seed) run in its own worker process, resumable.
+
+One run per process: libsumo holds one simulation per process, and a fresh process per run
+keeps runs independent of each other. Finished runs are files (``DIR/runs/*.json``, written
+atomically); a sweep skips every run whose file is already complete, so an interrupted sweep
+is finished by running the same command again.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue
+import signal
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hfbench.config import RunConfig
+from hfbench.progress import QuietReporter, Reporter
+from hfbench.runfile import load_run, remove_partial_files, runs_dir, write_json_atomic
+
+POLL_SECONDS = 0.5
+
+
+class SweepInterrupted(Exception):
+    """The sweep stopped before all runs finished (Ctrl-C or a worker died)."""
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did.
+
+    Attributes:
+        completed: Run files written by this sweep.
+        skipped: Run files that were already complete.
+    """
+
+    completed: list[Path] = field(default_factory=list)
+    skipped: list[Path] = field(default_factory=list)
+
+
+def run_path(out: Path, config: RunConfig) -> Path:
+    """Where the run file of ``config`` lives in the sweep folder ``out``."""
+    return runs_dir(out) / config.file_name()
+
+
+def execute_to_file(
+    config: dict[str, Any], out: str, progress_queue: Any = None
+) -> tuple[str, dict[str, Any]]:
+    """Worker entry point: train one run and write its file atomically.
+
+    Args:
+        config: ``RunConfig.to_dict()`` of the run.
+        out: Sweep folder.
+        progress_queue: Where ``(run_id, steps_done)`` go, or None.
+
+    Returns:
+        Path of the written run file and its content.
+    """
+    from hfbench.run import execute
+
+    run_config = RunConfig.from_dict(config)
+    run_id = run_config.run_id()
+
+    def report(steps: int) -> None:
+        if progress_queue is not None:
+            progress_queue.put((run_id, steps))
+
+    document = execute(run_config, report)
+    path = run_path(Path(out), run_config)
+    write_json_atomic(path, document)
+    return str(path), document
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C goes to the whole process group; the parent alone decides what stops.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _terminate(executor: ProcessPoolExecutor) -> None:
+    processes = list(getattr(executor, "_processes", {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+
+
+def run_sweep(
+    configs: Iterable[RunConfig],
+    out: Path,
+    workers: int | None = None,
+    reporter: Reporter | None = None,
+) -> SweepResult:
+    """Run every config not yet complete in ``out``, ``workers`` processes at a time.
+
+    Args:
+        configs: The runs of the sweep.
+        out: Sweep folder; run files go to ``out/runs/``.
+        workers: Worker processes, >= 1 (default: the CPU count).
+        reporter: Progress display.
+
+    Returns:
+        The files written and skipped.
+
+    Raises:
+        SweepInterrupted: Ctrl-C or a dead worker; completed run files are kept.
+    """
+    reporter = reporter or QuietReporter()
+    result = SweepResult()
+    remove_partial_files(out)
+    todo = []
+    for config in configs:
+        path = run_path(out, config)
+        if load_run(path) is not None:
+            result.skipped.append(path)
+        else:
+            todo.append(config)
+    total_steps = sum(c.steps for c in todo)
+    reporter.start(len(todo), len(result.skipped), total_steps)
+    if not todo:
+        reporter.close()
+        return result
+    n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+    context = multiprocessing.get_context("spawn")
+    manager = context.Manager()
+    progress_queue = manager.Queue()
+    steps_by_run: dict[str, int] = {}
+    executor = ProcessPoolExecutor(
+        n_workers, mp_context=context, initializer=_ignore_sigint, max_tasks_per_child=1
+    )
+    try:
+        pending: set[Future] = {
+            executor.submit(execute_to_file, c.to_dict(), str(out), progress_queue) for c in todo
+        }
+        finished_steps = 0
+        while pending:
+            done, pending = wait(pending, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
+            for future in done:
+                path, document = future.result()
+                result.completed.append(Path(path))
+                steps_by_run.pop(document["run_id"], None)
+                finished_steps += document["config"]["steps"]
+                reporter.run_done(document)
+            while True:
+                try:
+                    run_id, steps = progress_queue.get_nowait()
+                except queue.Empty:
+                    break
+                steps_by_run[run_id] = steps
+            reporter.advance(finished_steps + sum(steps_by_run.values()))
+    except KeyboardInterrupt:
+        _terminate(executor)
+        raise SweepInterrupted(
+            f"interrupted: {len(result.completed) + len(result.skipped)} runs complete; "
+            "run the same command again to finish the rest"
+        ) from None
+    except BrokenProcessPool:
+        _terminate(executor)
+        raise SweepInterrupted(
+            f"a worker process died: {len(result.completed) + len(result.skipped)} runs "
+            "complete; run the same command again to finish the rest"
+        ) from None
+    finally:
+        reporter.close()
+        executor.shutdown(wait=True, cancel_futures=True)
+        manager.shutdown()
+    return result

@@ -1,0 +1,47 @@
+"""What the trainer needs of an expert: an action for the env's current true state."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import gymnasium as gym
+import numpy as np
+
+
+class Expert(Protocol):
+    """A simulated human or ideal controller giving feedback as actions.
+
+    An expert reads the privileged (true) state of the env, never its observation.
+    """
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start a new episode (clear delays and filters); ``rng`` drives any noise."""
+
+    def act(self, env: gym.Env) -> np.ndarray:
+        """The feedback action for the env's current state, in the env's action space."""
+
+
+class OracleExpert:
+    """An oracle whose action is passed through an encoding (identity or a quantizer).
+
+    Args:
+        oracle: Maps the env to an action (reads the true state).
+        encode: Maps that action to the feedback given, e.g. a ``Quantizer``; None = as is.
+    """
+
+    def __init__(
+        self,
+        oracle: Callable[[gym.Env], np.ndarray],
+        encode: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> None:
+        self.oracle = oracle
+        self.encode = encode
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Stateless: nothing to clear."""
+
+    def act(self, env: gym.Env) -> np.ndarray:
+        """Oracle action, encoded."""
+        action = self.oracle(env)
+        return self.encode(action) if self.encode is not None else action
