@@ -1,0 +1,31 @@
+"""Shared helpers of the test suite."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hfbench.cli import main
+
+TINY_PENDULUM = [
+    "run", "--scenario", "pendulum", "--seeds", "1", "--steps", "300",
+    "--feedback-steps", "200", "--eval-episodes", "1", "--workers", "2", "--quiet",
+]
+
+
+def episode_returns(folder: Path) -> dict[str, list[float]]:
+    """Per-episode training returns of every run file in a sweep folder, by file name."""
+    return {
+        p.name: json.loads(p.read_text())["episodes"]["returns"]
+        for p in sorted((folder / "runs").glob("*.json"))
+    }
+
+
+@pytest.fixture(scope="session")
+def tiny_sweep(tmp_path_factory) -> Path:
+    """A finished tiny pendulum sweep (3 conditions x 1 seed x 300 steps)."""
+    out = tmp_path_factory.mktemp("tiny-sweep")
+    assert main([*TINY_PENDULUM, "--out", str(out)]) == 0
+    return out
