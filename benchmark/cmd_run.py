@@ -63,7 +63,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steer-oracle", choices=("lqr", "pure_pursuit"), default="lqr")
     p.add_argument("--head-oracle", choices=("lqr", "pure_pursuit"), default="pure_pursuit")
     p.add_argument("--workers", type=positive_int, help="worker processes (default: CPUs)")
-    p.add_argument("--backend", choices=("local",), default="local")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--address", help="Ray cluster address for --backend ray (default: local Ray)")
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(handler=main)
@@ -153,7 +154,14 @@ def main(args: argparse.Namespace) -> int:
     ensure_writable(out)
     reporter = make_reporter(args.quiet)
     try:
-        run_sweep(configs, out, workers=args.workers or os.cpu_count(), reporter=reporter)
+        run_sweep(
+            configs,
+            out,
+            workers=args.workers or os.cpu_count(),
+            reporter=reporter,
+            backend=args.backend,
+            address=args.address,
+        )
     except SweepInterrupted as error:
         raise UserError(str(error)) from None
     document = leaderboard.build(load_runs([out]))

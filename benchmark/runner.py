@@ -94,14 +94,18 @@ def run_sweep(
     out: Path,
     workers: int | None = None,
     reporter: Reporter | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> SweepResult:
-    """Run every config not yet complete in ``out``, ``workers`` processes at a time.
+    """Run every config not yet complete in ``out``.
 
     Args:
         configs: The runs of the sweep.
         out: Sweep folder; run files go to ``out/runs/``.
-        workers: Worker processes, >= 1 (default: the CPU count).
+        workers: Local worker processes, >= 1 (default: the CPU count).
         reporter: Progress display.
+        backend: ``"local"`` (a process pool here) or ``"ray"`` (Ray tasks).
+        address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
 
     Returns:
         The files written and skipped.
@@ -119,16 +123,33 @@ def run_sweep(
             result.skipped.append(path)
         else:
             todo.append(config)
-    total_steps = sum(c.steps for c in todo)
-    reporter.start(len(todo), len(result.skipped), total_steps)
-    if not todo:
+    reporter.start(len(todo), len(result.skipped), sum(c.steps for c in todo))
+    try:
+        if todo and backend == "ray":
+            from hfbench.ray_backend import run_on_ray
+
+            for path in run_on_ray(todo, out, address, reporter):
+                result.completed.append(path)
+        elif todo:
+            _run_local(todo, out, workers, reporter, result)
+    finally:
         reporter.close()
-        return result
+    return result
+
+
+def _run_local(
+    todo: list[RunConfig],
+    out: Path,
+    workers: int | None,
+    reporter: Reporter,
+    result: SweepResult,
+) -> None:
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     context = multiprocessing.get_context("spawn")
     manager = context.Manager()
     progress_queue = manager.Queue()
     steps_by_run: dict[str, int] = {}
+    finished_runs: set[str] = set()
     executor = ProcessPoolExecutor(
         n_workers, mp_context=context, initializer=_ignore_sigint, max_tasks_per_child=1
     )
@@ -143,6 +164,7 @@ def run_sweep(
                 path, document = future.result()
                 result.completed.append(Path(path))
                 steps_by_run.pop(document["run_id"], None)
+                finished_runs.add(document["run_id"])
                 finished_steps += document["config"]["steps"]
                 reporter.run_done(document)
             while True:
@@ -150,7 +172,8 @@ def run_sweep(
                     run_id, steps = progress_queue.get_nowait()
                 except queue.Empty:
                     break
-                steps_by_run[run_id] = steps
+                if run_id not in finished_runs:
+                    steps_by_run[run_id] = steps
             reporter.advance(finished_steps + sum(steps_by_run.values()))
     except KeyboardInterrupt:
         _terminate(executor)
@@ -165,7 +188,5 @@ def run_sweep(
             "complete; run the same command again to finish the rest"
         ) from None
     finally:
-        reporter.close()
         executor.shutdown(wait=True, cancel_futures=True)
         manager.shutdown()
-    return result

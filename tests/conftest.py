@@ -10,8 +10,20 @@ import pytest
 from hfbench.cli import main
 
 TINY_PENDULUM = [
-    "run", "--scenario", "pendulum", "--seeds", "1", "--steps", "300",
-    "--feedback-steps", "200", "--eval-episodes", "1", "--workers", "2", "--quiet",
+    "run",
+    "--scenario",
+    "pendulum",
+    "--seeds",
+    "1",
+    "--steps",
+    "300",
+    "--feedback-steps",
+    "200",
+    "--eval-episodes",
+    "1",
+    "--workers",
+    "2",
+    "--quiet",
 ]
 
 

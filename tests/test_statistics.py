@@ -9,6 +9,8 @@ import warnings
 
 import numpy as np
 import pytest
+from scipy import stats
+
 from hfbench.statistics import (
     ConditionStats,
     first_success_episode,
@@ -23,7 +25,6 @@ from hfbench.statistics import (
     summarize,
     welch_p,
 )
-from scipy import stats
 
 SPREAD = np.array([10.0, 12.0, 9.0, 15.0, 11.0, 14.0, 8.0, 13.0])
 BASELINE = np.array([9.0, 10.0, 8.5, 11.0, 10.5])

@@ -15,8 +15,13 @@ SMALL = SACConfig(learning_starts=50, batch_size=32, net_arch=(32, 32))
 
 def small_run(condition: str, steps: int = 300, window: int = 200) -> RunConfig:
     return RunConfig(
-        scenario="pendulum", condition=condition, seed=3, steps=steps,
-        feedback_steps=window, eval_episodes=0, sac=SMALL,
+        scenario="pendulum",
+        condition=condition,
+        seed=3,
+        steps=steps,
+        feedback_steps=window,
+        eval_episodes=0,
+        sac=SMALL,
     )
 
 
@@ -61,16 +66,19 @@ def test_sac_condition_is_plain_sb3_sac():
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
     reference = SAC(
-        "MlpPolicy", env, buffer_size=config.steps, learning_starts=SMALL.learning_starts,
-        batch_size=SMALL.batch_size, policy_kwargs={"net_arch": list(SMALL.net_arch)},
-        seed=config.seed, device="cpu",
+        "MlpPolicy",
+        env,
+        buffer_size=config.steps,
+        learning_starts=SMALL.learning_starts,
+        batch_size=SMALL.batch_size,
+        policy_kwargs={"net_arch": list(SMALL.net_arch)},
+        seed=config.seed,
+        device="cpu",
     )
     reference.learn(total_timesteps=config.steps)
     n = reference.replay_buffer.size()
     assert np.array_equal(reference.replay_buffer.actions[:n], model.replay_buffer.actions[:n])
-    for ours, theirs in zip(
-        model.policy.parameters(), reference.policy.parameters(), strict=True
-    ):
+    for ours, theirs in zip(model.policy.parameters(), reference.policy.parameters(), strict=True):
         assert np.array_equal(ours.detach().numpy(), theirs.detach().numpy())
     assert len(log.returns) > 0
 
