@@ -1,0 +1,39 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<nodes>
+    <node id="n0" x="0.0000" y="0.0000" type="priority"/>
+    <node id="n1" x="48.4998" y="0.0000" type="priority"/>
+    <node id="n2" x="96.4996" y="0.0000" type="priority"/>
+    <node id="n3" x="144.9994" y="0.0000" type="priority"/>
+    <node id="n4" x="192.9992" y="0.0000" type="priority"/>
+    <node id="n5" x="241.4990" y="0.0000" type="priority"/>
+    <node id="n6" x="289.4988" y="0.0000" type="priority"/>
+    <node id="n7" x="337.4986" y="0.0195" type="priority"/>
+    <node id="n8" x="385.1971" y="7.2484" type="priority"/>
+    <node id="n9" x="426.0515" y="31.8297" type="priority"/>
+    <node id="n10" x="454.3159" y="70.8348" type="priority"/>
+    <node id="n11" x="465.0332" y="117.3082" type="priority"/>
+    <node id="n12" x="465.0810" y="165.4215" type="priority"/>
+    <node id="n13" x="458.0133" y="213.2465" type="priority"/>
+    <node id="n14" x="439.9569" y="257.5321" type="priority"/>
+    <node id="n15" x="411.5628" y="296.6313" type="priority"/>
+    <node id="n16" x="375.0380" y="327.5050" type="priority"/>
+    <node id="n17" x="331.7565" y="348.9919" type="priority"/>
+    <node id="n18" x="285.0824" y="359.4217" type="priority"/>
+    <node id="n19" x="236.6185" y="360.6084" type="priority"/>
+    <node id="n20" x="188.6185" y="360.6084" type="priority"/>
+    <node id="n21" x="140.1185" y="360.6084" type="priority"/>
+    <node id="n22" x="92.1185" y="360.6084" type="priority"/>
+    <node id="n23" x="43.6185" y="360.6084" type="priority"/>
+    <node id="n24" x="-4.3815" y="360.6084" type="priority"/>
+    <node id="n25" x="-52.3815" y="360.6075" type="priority"/>
+    <node id="n26" x="-100.0414" y="353.8445" type="priority"/>
+    <node id="n27" x="-139.5210" y="326.7713" type="priority"/>
+    <node id="n28" x="-161.7714" y="284.9353" type="priority"/>
+    <node id="n29" x="-165.2449" y="236.7449" type="priority"/>
+    <node id="n30" x="-165.2449" y="188.7449" type="priority"/>
+    <node id="n31" x="-164.6664" y="140.2570" type="priority"/>
+    <node id="n32" x="-153.9509" y="93.7586" type="priority"/>
+    <node id="n33" x="-128.8537" y="52.5964" type="priority"/>
+    <node id="n34" x="-92.4409" y="21.7893" type="priority"/>
+    <node id="n35" x="-47.6904" y="3.8566" type="priority"/>
+</nodes>

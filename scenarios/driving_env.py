@@ -1,0 +1,372 @@
+"""Lane keeping on a SUMO road: the Gymnasium environment of the driving scenarios.
+
+One step (dt = 0.1 s): the action ``[steer in -1..1, throttle in 0..1]`` gets the
+throttle offset added (paper: "+0.2 added to each generated action ... for the
+acceleration"; here it is added to *every* executed action, the expert's too, and
+reported in ``info`` and ``DrivingState`` so an expert can compensate), the kinematic
+bicycle moves the car, the road projects its pose, libsumo moves the background traffic
+(traffic scenarios only), and the reward is ``speed / (max_accel - min_accel)``
+(paper, eq. 11: ≈ 1.1 per step at 10 m/s) on the road, ``-100`` and ``terminated``
+off the road or in a collision. A completed lap (closed routes) or reaching the end
+(open routes) terminates the episode as a success, ``info["lap_completed"] = True``.
+
+Observation modes are pluggable: ``register_observation(mode, factory)`` adds one
+("camera" and "latent" are added by the rendering/encoder modules). ``"truth"`` is
+``[lateral offset [m], heading error [rad], speed [m/s], curvature [1/m] at each
+preview distance]``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+
+from hfbench.scenarios import bicycle
+from hfbench.scenarios.bicycle import BicycleParams
+from hfbench.scenarios.driving_spec import DrivingSpec, load_spec
+from hfbench.scenarios.road import Road, wrap_angle
+from hfbench.scenarios.traffic import TrafficSim, collides
+
+OFF_ROAD_PENALTY = -100.0  # reward of the step that leaves the road (paper, Sec. 3)
+END_MARGIN = 1.0  # [m] an open route is completed this close to its end
+OPEN_SPAWN_RESERVE = 100.0  # [m] open routes spawn at least this far before the end
+_MAX_LATERAL_OBS = 50.0  # [m] bound of the lateral offset in the observation
+_MAX_CURVATURE_OBS = 2.0  # [1/m] bound of the curvature preview
+
+
+@dataclass(frozen=True)
+class DrivingConfig:
+    """Configuration of a driving environment (written into every run's result).
+
+    Attributes:
+        obs: Observation mode: ``"truth"`` (road-relative state); ``"camera"`` and
+            ``"latent"`` once their modules register them.
+        throttle_offset: Added to every executed throttle, then clipped to [0, 1]
+            (paper: +0.2 on the policy's throttle) [-].
+        max_steps: Episode step limit [steps]; ``None`` takes the scenario's.
+        laps: Laps that complete an episode on closed routes [-], ≥ 1.
+        spawn_lateral: Largest random lateral offset at reset [m].
+        spawn_heading: Largest random heading offset at reset [rad].
+        spawn_speed: Speed at reset [m/s]; ``None`` takes the scenario's cruise speed.
+        preview_distances: Distances ahead of the car whose road curvature the truth
+            observation reports [m].
+        traffic: Simulate background traffic; ``None`` follows the scenario.
+        car: Constants of the ego car (kinematic bicycle).
+    """
+
+    obs: str = "truth"
+    throttle_offset: float = 0.2
+    max_steps: int | None = None
+    laps: int = 1
+    spawn_lateral: float = 0.5
+    spawn_heading: float = 0.1
+    spawn_speed: float | None = None
+    preview_distances: tuple[float, ...] = (5.0, 10.0, 20.0, 40.0)
+    traffic: bool | None = None
+    car: BicycleParams = field(default_factory=BicycleParams)
+
+
+@dataclass(frozen=True)
+class DrivingState:
+    """The privileged state of the car: everything an oracle may read.
+
+    Attributes:
+        x: Car centre x [m] (network frame, as SUMO).
+        y: Car centre y [m].
+        heading: Heading [rad], counter-clockwise from +x.
+        speed: Speed [m/s].
+        steer: Road-wheel angle applied in the last step [rad].
+        s: Arc length along the route [m], in [0, road.length).
+        lateral: Offset from the lane centre [m], positive left.
+        heading_error: Heading minus road heading [rad].
+        curvature: Road curvature at ``s`` [1/m].
+        vehicles: Background vehicles (n, 4): x [m], y [m], heading [rad], speed [m/s].
+        road: The route's geometry.
+        dt: Step [s].
+        wheelbase: [m].
+        max_steer: Road-wheel angle at steer command 1 [rad].
+        throttle_offset: Added to every executed throttle [-].
+        cruise_speed: The scenario's cruise speed [m/s].
+    """
+
+    x: float
+    y: float
+    heading: float
+    speed: float
+    steer: float
+    s: float
+    lateral: float
+    heading_error: float
+    curvature: float
+    vehicles: np.ndarray
+    road: Road
+    dt: float
+    wheelbase: float
+    max_steer: float
+    throttle_offset: float
+    cruise_speed: float
+
+
+class ObservationModel(Protocol):
+    """An observation mode: its space and how to read it from the env."""
+
+    space: gym.spaces.Space
+
+    def observe(self, env: DrivingEnv) -> Any:
+        """The observation of the env's current state."""
+
+
+_OBSERVATIONS: dict[str, Callable[[DrivingEnv], ObservationModel]] = {}
+
+
+def register_observation(mode: str, factory: Callable[[DrivingEnv], ObservationModel]) -> None:
+    """Make observation mode ``mode`` available to ``DrivingConfig.obs``.
+
+    Args:
+        mode: Name, e.g. ``"camera"``.
+        factory: Called once per env (after road, spec and config are set) to build
+            the model; it may keep per-env resources (a renderer) and is closed with
+            the env if it has a ``close()`` method.
+    """
+    _OBSERVATIONS[mode] = factory
+
+
+class TruthObservation:
+    """``[lateral [m], heading error [rad], speed [m/s], curvature ahead [1/m] ...]``."""
+
+    def __init__(self, env: DrivingEnv) -> None:
+        n = len(env.config.preview_distances)
+        k = _MAX_CURVATURE_OBS
+        low = np.array([-_MAX_LATERAL_OBS, -math.pi, 0.0] + [-k] * n, dtype=np.float32)
+        high = np.array(
+            [_MAX_LATERAL_OBS, math.pi, env.config.car.max_speed] + [k] * n, dtype=np.float32
+        )
+        self.space = gym.spaces.Box(low, high, dtype=np.float32)
+        self._preview = tuple(float(d) for d in env.config.preview_distances)
+
+    def observe(self, env: DrivingEnv) -> np.ndarray:
+        lat = min(max(env._lateral, -_MAX_LATERAL_OBS), _MAX_LATERAL_OBS)
+        k = _MAX_CURVATURE_OBS
+        s, road = env._s, env.road
+        preview = [min(max(road.curvature_fast(s + d), -k), k) for d in self._preview]
+        return np.array([lat, env._heading_error, env._speed, *preview], dtype=np.float32)
+
+
+register_observation("truth", TruthObservation)
+
+
+class DrivingEnv(gym.Env):
+    """Lane keeping on a route of a SUMO network.
+
+    Args:
+        spec: A ``DrivingSpec`` or a catalogue scenario name.
+        config: Environment configuration; defaults to ``DrivingConfig()``.
+        render_mode: Unused until the camera module adds rendering.
+    """
+
+    metadata = {"render_modes": []}  # noqa: RUF012 - Gymnasium's class attribute
+
+    def __init__(
+        self,
+        spec: DrivingSpec | str = "curvy_loop",
+        config: DrivingConfig | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self.scenario = load_spec(spec) if isinstance(spec, str) else spec
+        self.config = config if config is not None else DrivingConfig()
+        if self.config.obs not in _OBSERVATIONS:
+            known = ", ".join(sorted(_OBSERVATIONS))
+            raise ValueError(f"observation mode {self.config.obs!r} not available (have: {known})")
+        if self.config.laps < 1:
+            raise ValueError(f"laps must be >= 1, got {self.config.laps}")
+        self.render_mode = render_mode
+        self.road = _cached_road(self.scenario)
+        self.car = self.config.car
+        self.max_steps = self.config.max_steps or self.scenario.max_steps
+        self.cruise_speed = self.scenario.cruise_speed
+        traffic = self.scenario.traffic if self.config.traffic is None else self.config.traffic
+        self.traffic_enabled = bool(traffic and self.scenario.route_file() is not None)
+        self._sim: TrafficSim | None = None
+        self._reward_scale = 1.0 / self.car.accel_range
+        self.action_space = gym.spaces.Box(
+            np.array([-1.0, 0.0], dtype=np.float32),
+            np.array([1.0, 1.0], dtype=np.float32),
+            dtype=np.float32,
+        )
+        self._obs_model = _OBSERVATIONS[self.config.obs](self)
+        self.observation_space = self._obs_model.space
+        self._seg = -1
+        self._set_state(0.0, 0.0, 0.0, 0.0)
+        self._steer = 0.0
+        self._steps = 0
+        self._progress = 0.0
+        self._laps = 0
+        self._collision = False
+        self._executed = (0.0, 0.0)
+        self._vehicles = np.zeros((0, 4))
+
+    # ------------------------------------------------------------------ gymnasium API
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Spawn the car at a random point of the route.
+
+        Args:
+            seed: Seeds ``self.np_random`` (and through it SUMO's ``--seed``).
+            options: Optional fixed spawn: ``"s"`` [m], ``"lateral"`` [m],
+                ``"heading_offset"`` [rad], ``"speed"`` [m/s].
+        """
+        super().reset(seed=seed)
+        rng = self.np_random
+        options = options or {}
+        cfg, road = self.config, self.road
+        if road.closed:
+            s0 = rng.uniform(0.0, road.length)
+        else:
+            s0 = rng.uniform(0.0, max(road.length - OPEN_SPAWN_RESERVE, 0.0))
+        lat0 = rng.uniform(-cfg.spawn_lateral, cfg.spawn_lateral)
+        dh = rng.uniform(-cfg.spawn_heading, cfg.spawn_heading)
+        sumo_seed = int(rng.integers(0, 2**31 - 1))
+        s0 = float(options.get("s", s0))
+        lat0 = float(options.get("lateral", lat0))
+        dh = float(options.get("heading_offset", dh))
+        speed = options.get("speed", cfg.spawn_speed)
+        speed = float(self.cruise_speed if speed is None else speed)
+
+        s0 = float(road.wrap_s(s0))
+        px, py = road.point_at(s0)
+        h = road.heading_at(s0)
+        x, y = px - lat0 * math.sin(h), py + lat0 * math.cos(h)
+        self._seg = -1
+        self._set_state(float(x), float(y), float(wrap_angle(h + dh)), speed)
+        self._steer = 0.0
+        self._steps = 0
+        self._progress = 0.0
+        self._laps = 0
+        self._collision = False
+        self._executed = (0.0, 0.0)
+        if self.traffic_enabled:
+            if self._sim is None:
+                self._sim = TrafficSim(
+                    self.scenario.net_file(),
+                    self.scenario.route_file(),
+                    self.scenario.route,
+                    self.car.dt,
+                    self.car.length,
+                    self.car.width,
+                )
+            self._vehicles = self._sim.reset(sumo_seed, self._x, self._y, self._heading, speed)
+        return self._obs_model.observe(self), self._info(False)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Apply ``[steer, throttle]``; see the module docstring for reward and ends."""
+        steer_cmd = float(action[0])
+        steer_cmd = -1.0 if steer_cmd < -1.0 else (1.0 if steer_cmd > 1.0 else steer_cmd)
+        throttle = float(action[1]) + self.config.throttle_offset
+        throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
+        self._executed = (steer_cmd, throttle)
+        x, y, h, v, self._steer = bicycle.step(
+            self.car, self._x, self._y, self._heading, self._speed, steer_cmd, throttle
+        )
+        s_prev = self._s
+        self._set_state(x, y, h, v)
+        road = self.road
+        ds = self._s - s_prev
+        if road.closed:
+            half = 0.5 * road.length
+            ds = ds - road.length if ds > half else (ds + road.length if ds < -half else ds)
+        self._progress += ds
+        self._steps += 1
+
+        if self._sim is not None:
+            self._vehicles = self._sim.step(x, y, h, v)
+            self._collision = collides(x, y, h, self._vehicles, self.car.length, self.car.width)
+        on_road = self._on_road
+        if road.closed:
+            self._laps = max(self._laps, int(self._progress // road.length))
+            done = self._laps >= self.config.laps
+        else:
+            done = self._s >= road.length - END_MARGIN
+        if not on_road or self._collision:
+            reward, terminated, done = OFF_ROAD_PENALTY, True, False
+        else:
+            reward, terminated = v * self._reward_scale, done
+        truncated = not terminated and self._steps >= self.max_steps
+        return self._obs_model.observe(self), reward, terminated, truncated, self._info(done)
+
+    def close(self) -> None:
+        """Close the SUMO simulation (frees libsumo) and the observation model."""
+        if self._sim is not None:
+            self._sim.close()
+            self._sim = None
+        closer = getattr(self._obs_model, "close", None)
+        if closer is not None:
+            closer()
+
+    # ------------------------------------------------------------------ state
+
+    def _set_state(self, x: float, y: float, heading: float, speed: float) -> None:
+        self._x, self._y, self._heading, self._speed = x, y, heading, speed
+        s, lat, seg, t = self.road.locate(x, y, self._seg)
+        self._seg = seg
+        self._s, self._lateral = s, lat
+        self._heading_error = float(wrap_angle(heading - self.road.heading_fast(seg, t)))
+        self._on_road = -self.road.right_width <= lat <= self.road.left_width
+
+    def _info(self, lap_completed: bool) -> dict[str, Any]:
+        return {
+            "s": self._s,
+            "progress": self._progress,
+            "laps": self._laps,
+            "on_road": self._on_road,
+            "collision": self._collision,
+            "lap_completed": lap_completed,
+            "pose": (self._x, self._y),
+            "executed_action": self._executed,
+            "throttle_offset": self.config.throttle_offset,
+        }
+
+    def privileged_state(self) -> DrivingState:
+        """The truth about the car and road, for oracles (never seen by the policy)."""
+        return DrivingState(
+            x=self._x,
+            y=self._y,
+            heading=self._heading,
+            speed=self._speed,
+            steer=self._steer,
+            s=self._s,
+            lateral=self._lateral,
+            heading_error=self._heading_error,
+            curvature=self.road.curvature_fast(self._s),
+            vehicles=self._vehicles.copy(),
+            road=self.road,
+            dt=self.car.dt,
+            wheelbase=self.car.wheelbase,
+            max_steer=self.car.max_steer,
+            throttle_offset=self.config.throttle_offset,
+            cruise_speed=self.cruise_speed,
+        )
+
+    @property
+    def traffic(self) -> TrafficSim | None:
+        """The SUMO coupling, ``None`` without traffic (or before the first reset)."""
+        return self._sim
+
+
+_ROADS: dict[tuple, Road] = {}
+
+
+def _cached_road(spec: DrivingSpec) -> Road:
+    """One ``Road`` per (network, route, lane), shared by envs (it is read-only for them)."""
+    net = spec.net_file()
+    stat = net.stat()  # user networks may change on disk; built ones are content-addressed
+    key = (str(net), stat.st_mtime_ns, stat.st_size, spec.route, spec.lane_index)
+    if key not in _ROADS:
+        _ROADS[key] = spec.road()
+    return _ROADS[key]

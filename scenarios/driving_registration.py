@@ -1,0 +1,35 @@
+"""Gymnasium ids of the driving scenarios: ``hfbench/CurvyLoop-v0`` and friends.
+
+Each id's default kwargs hold the scenario name and a default ``DrivingConfig``; override
+with ``gymnasium.make(id, config=DrivingConfig(...))``. Bump the version (``-v1``) when
+dynamics, reward or observation of a scenario change.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from hfbench.scenarios.driving_env import DrivingConfig
+
+DRIVING_ENV_IDS = {
+    "curvy_loop": "hfbench/CurvyLoop-v0",
+    "s_bends": "hfbench/SBends-v0",
+    "hairpin": "hfbench/Hairpin-v0",
+    "highway_traffic": "hfbench/HighwayTraffic-v0",
+    "urban_grid": "hfbench/UrbanGrid-v0",
+}
+ENTRY_POINT = "hfbench.scenarios.driving_env:DrivingEnv"
+
+
+def register_driving_envs() -> list[str]:
+    """Register every driving scenario with Gymnasium (idempotent); returns the ids."""
+    for name, env_id in DRIVING_ENV_IDS.items():
+        if env_id in gym.registry:
+            continue
+        # Episode ends (step limit included) are the env's own: no TimeLimit wrapper.
+        gym.register(
+            id=env_id,
+            entry_point=ENTRY_POINT,
+            kwargs={"spec": name, "config": DrivingConfig()},
+        )
+    return list(DRIVING_ENV_IDS.values())

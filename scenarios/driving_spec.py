@@ -1,0 +1,190 @@
+"""Driving scenario specs: the catalogue's ``spec.toml`` files and any user ``.net.xml``."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from hfbench.scenarios.bicycle import DT
+from hfbench.scenarios.errors import InvalidNetwork, ScenarioNotFound
+from hfbench.scenarios.network import CATALOGUE_DIR, catalogue_scenarios, scenario_network
+from hfbench.scenarios.road import Road, read_net
+
+if TYPE_CHECKING:
+    from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
+
+USER_CRUISE_SPEED = 10.0  # [m/s] cruise speed of user networks (reward ≈ 1.1 per step)
+_SEARCH_BUDGET = 50_000  # route-search expansions for user networks
+_STEP_MARGIN = 1.25  # episode step limit of user networks = margin × steps of one pass
+
+
+@dataclass(frozen=True)
+class DrivingSpec:
+    """What defines a driving scenario.
+
+    Attributes:
+        name: Scenario name (catalogue folder, CLI value) or the user network's stem.
+        description: One line for listings.
+        route: Edge ids of one lap (closed route) or of the whole road (open route).
+        lane_index: Lane driven on each edge, 0 = rightmost.
+        lane_count: Lanes per edge of the route (the first edge's for user networks).
+        cruise_speed: Speed the expert and the spawn use [m/s].
+        max_steps: Episode step limit [steps of 0.1 s].
+        traffic: Background SUMO traffic is simulated.
+        vehicles: Number of background vehicles (0 without traffic).
+        env_id: Registered Gymnasium id, ``None`` for user networks.
+        source_dir: Catalogue folder of the XML sources, ``None`` for user networks.
+        user_net: The user's ``.net.xml``, ``None`` for catalogue scenarios.
+        observations: Observation modes offered, the default first.
+    """
+
+    name: str
+    description: str
+    route: tuple[str, ...]
+    lane_index: int = 0
+    lane_count: int = 1
+    cruise_speed: float = USER_CRUISE_SPEED
+    max_steps: int = 1000
+    traffic: bool = False
+    vehicles: int = 0
+    env_id: str | None = None
+    source_dir: Path | None = None
+    user_net: Path | None = None
+    observations: tuple[str, ...] = ("truth",)
+
+    def net_file(self) -> Path:
+        """Path of the ``.net.xml``: the user's, or the catalogue's (built on first use)."""
+        if self.user_net is not None:
+            return self.user_net
+        return scenario_network(self.name)
+
+    def route_file(self) -> Path | None:
+        """The ``.rou.xml`` of the background traffic, ``None`` without traffic."""
+        if not self.traffic or self.source_dir is None:
+            return None
+        return self.source_dir / f"{self.name}.rou.xml"
+
+    def road(self) -> Road:
+        """The route's ``Road`` (reads the network; cache it if you need it often)."""
+        return Road.from_net(self.net_file(), self.route, self.lane_index)
+
+
+def catalogue_names() -> list[str]:
+    """Names of the catalogue's driving scenarios, in listing order."""
+    return catalogue_scenarios()
+
+
+def load_spec(name: str) -> DrivingSpec:
+    """Read the ``spec.toml`` of catalogue scenario ``name`` (does not build the network).
+
+    Raises:
+        ScenarioNotFound: ``name`` is not in the catalogue.
+    """
+    path = CATALOGUE_DIR / name / "spec.toml"
+    if not path.is_file():
+        known = ", ".join(catalogue_names())
+        raise ScenarioNotFound(f"unknown driving scenario {name!r} (known: {known})")
+    data = tomllib.loads(path.read_text())
+    return DrivingSpec(
+        name=name,
+        description=data["description"],
+        route=tuple(data["route"]),
+        lane_index=int(data["lane_index"]),
+        lane_count=int(data["lane_count"]),
+        cruise_speed=float(data["cruise_speed"]),
+        max_steps=int(data["max_steps"]),
+        traffic=bool(data["traffic"]),
+        vehicles=int(data["vehicles"]),
+        env_id=data.get("env_id"),
+        source_dir=path.parent,
+        observations=tuple(data.get("observations", ("truth",))),
+    )
+
+
+def spec_from_net(path: str | Path, route: list[str] | None = None) -> DrivingSpec:
+    """A spec for any user ``.net.xml`` (OSM import, netgenerate grid or random network).
+
+    Without ``route``, the longest simple loop of drivable edges is taken (searched
+    within a budget on large networks), else the longest simple path.
+
+    Args:
+        path: The network file.
+        route: Edge ids in driving order, or ``None`` to choose one.
+
+    Raises:
+        InvalidNetwork: Malformed file, unknown or unconnected route edges, or no
+            drivable route at all.
+    """
+    path = Path(path)
+    net = read_net(path)
+    if route is None:
+        route = _longest_route(net)
+        if not route:
+            raise InvalidNetwork(f"{path}: no drivable route (no edge allows passenger cars)")
+    route = list(route)
+    road = Road.from_net(path, route, 0)  # validates edges and connections
+    steps = math.ceil(_STEP_MARGIN * road.length / (USER_CRUISE_SPEED * DT))
+    lanes = net.getEdge(route[0]).getLaneNumber()
+    kind = "loop" if road.closed else "road"
+    return DrivingSpec(
+        name=path.name.removesuffix(".net.xml").removesuffix(".xml"),
+        description=f"user network {path.name}: {kind} of {len(route)} edges, {road.length:.0f} m",
+        route=tuple(route),
+        lane_count=lanes,
+        max_steps=max(steps, 100),
+        user_net=path.resolve(),
+    )
+
+
+def make_driving_env(spec: DrivingSpec | str, config: DrivingConfig | None = None) -> DrivingEnv:
+    """A ``DrivingEnv`` for a spec (or catalogue name) and a config (default config if None)."""
+    from hfbench.scenarios.driving_env import DrivingEnv
+
+    return DrivingEnv(spec=spec, config=config)
+
+
+def _drivable(edge) -> bool:
+    return edge.getFunction() == "" and edge.allows("passenger") and edge.getLength() > 0.5
+
+
+def _longest_route(net) -> list[str]:
+    """Longest simple loop, else longest simple path, of drivable edges (by length).
+
+    Depth-first search without revisiting nodes, bounded by ``_SEARCH_BUDGET``
+    expansions in all; U-turns onto the reverse edge are skipped.
+    """
+    edges = [e for e in net.getEdges(withInternal=False) if _drivable(e)]
+    succ = {}
+    for e in edges:
+        out = []
+        for nxt in e.getOutgoing():
+            if not _drivable(nxt) or nxt.getToNode() is e.getFromNode():
+                continue
+            out.append(nxt)
+        succ[e] = sorted(out, key=lambda n: -n.getLength())
+    best_loop: tuple[float, list] = (0.0, [])
+    best_path: tuple[float, list] = (0.0, [])
+    budget = _SEARCH_BUDGET
+    for start in sorted(edges, key=lambda e: -e.getLength()):
+        if budget <= 0:
+            break
+        origin = start.getFromNode()
+        stack = [(start, [start], {origin, start.getToNode()}, start.getLength())]
+        while stack and budget > 0:
+            edge, path, seen, length = stack.pop()
+            budget -= 1
+            if length > best_path[0]:
+                best_path = (length, path)
+            for nxt in succ[edge]:
+                to = nxt.getToNode()
+                if to is origin and len(path) >= 2:
+                    if length + nxt.getLength() > best_loop[0]:
+                        best_loop = (length + nxt.getLength(), [*path, nxt])
+                elif to not in seen:
+                    stack.append((nxt, [*path, nxt], seen | {to}, length + nxt.getLength()))
+    if best_loop[1]:
+        return [e.getID() for e in best_loop[1]]
+    return [e.getID() for e in best_path[1]]
