@@ -66,6 +66,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", choices=("local", "ray"), default="local")
     p.add_argument("--address", help="Ray cluster address for --backend ray (default: local Ray)")
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
+    p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(handler=main)
 
@@ -147,11 +148,23 @@ def ensure_writable(folder: Path) -> None:
         raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
 
 
+def _require_tensorboard() -> None:
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        raise UserError(
+            "--tensorboard needs TensorBoard: pip install 'hfbench[tensorboard]'"
+        ) from None
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the sweep, then write and print the leaderboard."""
     configs = build_configs(args)
     out = args.out or DEFAULT_OUT_ROOT / configs[0].scenario.replace(":", "-")
     ensure_writable(out)
+    if args.tensorboard is not None:
+        _require_tensorboard()
+        ensure_writable(args.tensorboard)
     reporter = make_reporter(args.quiet)
     try:
         run_sweep(
@@ -161,6 +174,7 @@ def main(args: argparse.Namespace) -> int:
             reporter=reporter,
             backend=args.backend,
             address=args.address,
+            tensorboard_dir=args.tensorboard,
         )
     except SweepInterrupted as error:
         raise UserError(str(error)) from None

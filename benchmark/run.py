@@ -33,6 +33,7 @@ def train(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
     record_expert_actions: bool = False,
+    tensorboard_dir: str | None = None,
 ) -> tuple[FeedbackSAC, EpisodeLog, float]:
     """Train one run.
 
@@ -41,6 +42,7 @@ def train(
         progress: Called with the env steps done so far, every few hundred steps.
         record_expert_actions: Keep (step, action) of every expert step in
             ``model.expert_log`` (for tests).
+        tensorboard_dir: Write TensorBoard logs through SB3's logger there, or None.
 
     Returns:
         The trained model, its episode log and the training wall time [s].
@@ -70,10 +72,15 @@ def train(
         seed=config.seed,
         device="cpu",
         verbose=0,
+        tensorboard_log=tensorboard_dir,
     )
     log = EpisodeLog()
     start = time.perf_counter()
-    model.learn(total_timesteps=config.steps, callback=EpisodeRecorder(log, progress))
+    model.learn(
+        total_timesteps=config.steps,
+        callback=EpisodeRecorder(log, progress),
+        tb_log_name=config.file_name().removesuffix(".json"),
+    )
     return model, log, time.perf_counter() - start
 
 
@@ -110,9 +117,13 @@ def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> dict[str, float 
     }
 
 
-def execute(config: RunConfig, progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+def execute(
+    config: RunConfig,
+    progress: Callable[[int], None] | None = None,
+    tensorboard_dir: str | None = None,
+) -> dict[str, Any]:
     """Train and evaluate one run; the JSON record of the run file (see run.schema.json)."""
-    model, log, train_seconds = train(config, progress)
+    model, log, train_seconds = train(config, progress, tensorboard_dir=tensorboard_dir)
     eval_returns = evaluate(model, config)
     summary = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps

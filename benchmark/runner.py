@@ -49,7 +49,10 @@ def run_path(out: Path, config: RunConfig) -> Path:
 
 
 def execute_to_file(
-    config: dict[str, Any], out: str, progress_queue: Any = None
+    config: dict[str, Any],
+    out: str,
+    progress_queue: Any = None,
+    tensorboard_dir: str | None = None,
 ) -> tuple[str, dict[str, Any]]:
     """Worker entry point: train one run and write its file atomically.
 
@@ -57,6 +60,7 @@ def execute_to_file(
         config: ``RunConfig.to_dict()`` of the run.
         out: Sweep folder.
         progress_queue: Where ``(run_id, steps_done)`` go, or None.
+        tensorboard_dir: TensorBoard log folder, or None.
 
     Returns:
         Path of the written run file and its content.
@@ -70,7 +74,7 @@ def execute_to_file(
         if progress_queue is not None:
             progress_queue.put((run_id, steps))
 
-    document = execute(run_config, report)
+    document = execute(run_config, report, tensorboard_dir)
     path = run_path(Path(out), run_config)
     write_json_atomic(path, document)
     return str(path), document
@@ -96,6 +100,7 @@ def run_sweep(
     reporter: Reporter | None = None,
     backend: str = "local",
     address: str | None = None,
+    tensorboard_dir: Path | None = None,
 ) -> SweepResult:
     """Run every config not yet complete in ``out``.
 
@@ -106,6 +111,7 @@ def run_sweep(
         reporter: Progress display.
         backend: ``"local"`` (a process pool here) or ``"ray"`` (Ray tasks).
         address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
+        tensorboard_dir: TensorBoard logs of every run go there (local backend), or None.
 
     Returns:
         The files written and skipped.
@@ -131,7 +137,7 @@ def run_sweep(
             for path in run_on_ray(todo, out, address, reporter):
                 result.completed.append(path)
         elif todo:
-            _run_local(todo, out, workers, reporter, result)
+            _run_local(todo, out, workers, reporter, result, tensorboard_dir)
     finally:
         reporter.close()
     return result
@@ -143,6 +149,7 @@ def _run_local(
     workers: int | None,
     reporter: Reporter,
     result: SweepResult,
+    tensorboard_dir: Path | None,
 ) -> None:
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     context = multiprocessing.get_context("spawn")
@@ -155,7 +162,14 @@ def _run_local(
     )
     try:
         pending: set[Future] = {
-            executor.submit(execute_to_file, c.to_dict(), str(out), progress_queue) for c in todo
+            executor.submit(
+                execute_to_file,
+                c.to_dict(),
+                str(out),
+                progress_queue,
+                str(tensorboard_dir) if tensorboard_dir else None,
+            )
+            for c in todo
         }
         finished_steps = 0
         while pending:

@@ -18,7 +18,8 @@ DRIVING_ENV_IDS = {
     "highway_traffic": "hfbench/HighwayTraffic-v0",
     "urban_grid": "hfbench/UrbanGrid-v0",
 }
-ENTRY_POINT = "hfbench.scenarios.driving_env:DrivingEnv"
+# The entry point loads the camera and latent observation modes before building the env.
+ENTRY_POINT = "hfbench.envs:make_env"
 
 
 def register_driving_envs() -> list[str]:

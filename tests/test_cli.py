@@ -111,3 +111,11 @@ def test_leaderboard_formats(tiny_sweep, capsys, fmt):
     assert "oracle-discrete" in out
     if fmt == "json":
         validate(json.loads(out), "leaderboard")
+
+
+def test_tensorboard_logs_are_written(tmp_path):
+    argv = [*TINY_PENDULUM, "--conditions", "oracle-discrete", "--steps", "200"]
+    logs = tmp_path / "tb"
+    assert main([*argv, "--out", str(tmp_path / "out"), "--tensorboard", str(logs)]) == 0
+    event_files = list(logs.rglob("events.out.tfevents.*"))
+    assert len(event_files) == 1 and event_files[0].stat().st_size > 0
