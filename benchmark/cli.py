@@ -17,6 +17,9 @@ COMMANDS = {
     "list": "hfbench.cmd_list",
     "run": "hfbench.cmd_run",
     "leaderboard": "hfbench.cmd_leaderboard",
+    "perf": "hfbench.cmd_perf",
+    "plot": "hfbench.cmd_plot",
+    "report": "hfbench.cmd_report",
 }
 
 

@@ -1,0 +1,23 @@
+"""``hfbench plot DIR``: draw the figures of a sweep folder (PNG and SVG)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hfbench.plots import PLOTS_FOLDER, plot_folder
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``plot``."""
+    p = sub.add_parser("plot", help="draw learning curves, improvement bars and trajectories")
+    p.add_argument("dir", type=Path, metavar="DIR", help="sweep folder (with runs/*.json)")
+    p.add_argument("--out", type=Path, help=f"where the figures go (default: DIR/{PLOTS_FOLDER})")
+    p.set_defaults(handler=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Draw and list the files written."""
+    for path in plot_folder(args.dir, args.out):
+        print(path)
+    return 0

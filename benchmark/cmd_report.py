@@ -1,0 +1,21 @@
+"""``hfbench report DIR``: write ``DIR/report.md`` (tables, figures, regeneration command)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hfbench.report import write_report
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``report``."""
+    p = sub.add_parser("report", help="write DIR/report.md from a sweep folder")
+    p.add_argument("dir", type=Path, metavar="DIR", help="sweep folder (with runs/*.json)")
+    p.set_defaults(handler=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Write the report and print its path."""
+    print(write_report(args.dir))
+    return 0

@@ -1,0 +1,471 @@
+"""Figures of a sweep: learning curves (paper Figures 3–6, 12), improvement over ``sac`` with
+its bootstrap CI beside the paper's Table 2, and driving trajectories (Figures 7–11).
+
+Every figure is drawn on a ``Figure`` bound to the Agg canvas (no pyplot, no display, no
+global backend switch) and written as PNG and SVG; each function returns the paths it wrote.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
+from hfbench import leaderboard
+from hfbench.runfile import load_runs, runs_dir
+from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.registry import DRIVING_CONDITIONS, PENDULUM_CONDITIONS
+
+PLOTS_FOLDER = "plots"
+FORMATS = ("png", "svg")
+DPI = 150  # [dots per inch] of the PNGs
+TRAJECTORY_EPISODES = 50  # Figure 7 shows the first 50 episodes of one seed
+
+# Table 2 of the paper: improvement of the mean training return over SAC [%], by the condition
+# of this suite that reproduces the column (CARLA columns map to every driving scenario).
+PAPER_IMPROVEMENT_PCT = {
+    "pendulum": {"oracle-continuous": 43.6, "oracle-discrete": 74.9},
+    "driving": {
+        "steer-continuous": 37.9,
+        "steer-discrete": 91.1,
+        "head-continuous": 10.3,
+        "head-discrete": 62.9,
+    },
+}
+
+# One colour per condition, the same in every figure (sac blue as in the paper's figures).
+CONDITION_COLOURS = {
+    "sac": "tab:blue",
+    "oracle-continuous": "tab:red",
+    "oracle-discrete": "tab:green",
+    "steer-continuous": "tab:orange",
+    "steer-discrete": "tab:green",
+    "head-continuous": "tab:purple",
+    "head-discrete": "tab:brown",
+}
+
+
+def paper_improvement(scenario: str, condition: str) -> float | None:
+    """The paper's Table 2 value [%] for a condition, or None where the paper has none."""
+    kind = "pendulum" if scenario == "pendulum" else "driving"
+    return PAPER_IMPROVEMENT_PCT[kind].get(condition)
+
+
+def condition_order(condition: str) -> tuple[int, str]:
+    """Sort key: ``sac`` first, then the catalogue's order (the paper's), then by name."""
+    known = list(dict.fromkeys(PENDULUM_CONDITIONS + DRIVING_CONDITIONS))
+    return (known.index(condition) if condition in known else len(known), condition)
+
+
+def colour(condition: str) -> str:
+    """The condition's colour in every figure."""
+    return CONDITION_COLOURS.get(condition, "tab:gray")
+
+
+def aggregate_curves(
+    returns_per_seed: Sequence[Sequence[float]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and spread over seeds of the return per episode, aligned by episode index.
+
+    Seeds finish different numbers of episodes within one step budget; only the indices
+    every seed reached (the common prefix) are kept, so each point averages all seeds.
+
+    Args:
+        returns_per_seed: Per seed, the returns of its episodes in order, shapes
+            ``(n_episodes_s,)``; at least one seed.
+
+    Returns:
+        ``(episode, mean, std)``, each of shape ``(n_common,)`` with
+        ``n_common = min_s n_episodes_s``: the 1-based episode index, the mean over seeds and
+        the sample standard deviation over seeds (``ddof=1``; 0 for a single seed).
+    """
+    if len(returns_per_seed) == 0:
+        raise ValueError("need at least one seed")
+    n_common = min(len(r) for r in returns_per_seed)
+    matrix = np.array([np.asarray(r, dtype=float)[:n_common] for r in returns_per_seed])
+    matrix = matrix.reshape(len(returns_per_seed), n_common)  # (n_seeds, n_common)
+    mean = matrix.mean(axis=0)
+    std = matrix.std(axis=0, ddof=1) if matrix.shape[0] > 1 else np.zeros(n_common)
+    return np.arange(1, n_common + 1), mean, std
+
+
+def window_end_episode(start_steps: Sequence[int], feedback_steps: int) -> int | None:
+    """1-based index of the last episode that started inside the feedback window.
+
+    Args:
+        start_steps: Global env step at which each episode started, shape ``(n_episodes,)``.
+        feedback_steps: Length of the feedback window [env steps].
+
+    Returns:
+        The episode index, or None without a window (``feedback_steps == 0``) or episodes.
+    """
+    inside = int(np.sum(np.asarray(start_steps) < feedback_steps))
+    return inside if feedback_steps > 0 and inside > 0 else None
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    figure = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def _save(figure: Figure, out: Path, stem: str) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in FORMATS:
+        path = out / f"{stem}.{fmt}"
+        # No timestamp in the files, so a rerun on the same runs writes the same SVG.
+        metadata = {"Date": None} if fmt == "svg" else {}
+        figure.savefig(path, format=fmt, dpi=DPI, metadata=metadata)
+        paths.append(path)
+    return paths
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "-" for c in text)
+
+
+def _group(runs: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, list[dict[str, Any]]]]:
+    """Runs by (scenario, protocol) and condition, ``sac`` first, seeds in order."""
+    groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
+    unique = {r["run_id"]: r for r in runs}
+    for run in sorted(unique.values(), key=lambda r: condition_order(r["condition"])):
+        groups[(run["scenario"], run["protocol_id"])][run["condition"]].append(run)
+    for by_condition in groups.values():
+        for seeds in by_condition.values():
+            seeds.sort(key=lambda r: r["seed"])
+    return dict(sorted(groups.items()))
+
+
+def _stem(kind: str, scenario: str, protocol: str, several_protocols: bool, tail: str = "") -> str:
+    """File stem such as ``curves_pendulum`` or ``trajectories_hairpin_sac_seed0``; the
+    protocol id is added where a folder holds several protocols of one scenario."""
+    stem = f"{kind}_{_slug(scenario)}"
+    if several_protocols:
+        stem += f"_{protocol[:8]}"
+    return f"{stem}_{_slug(tail)}" if tail else stem
+
+
+def _budget(config: dict[str, Any]) -> str:
+    """One line of the protocol, e.g. "budget 8000 steps; feedback window 5000 steps, ..."."""
+    return (
+        f"budget {config['steps']} steps; feedback window {config['feedback_steps']} steps, "
+        f"expert acts on 1 step in {config['period']}"
+    )
+
+
+def _seeds_text(counts: set[int]) -> str:
+    """``{3}`` → "3 seeds", ``{1}`` → "1 seed", ``{2, 3}`` → "2/3 seeds"."""
+    text = "/".join(str(n) for n in sorted(counts))
+    return f"{text} seed" if counts == {1} else f"{text} seeds"
+
+
+def aggregate_by_steps(
+    end_steps_per_seed: Sequence[Sequence[int]],
+    returns_per_seed: Sequence[Sequence[float]],
+    grid: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and spread over seeds of the return of the latest finished episode, on a step grid.
+
+    Episode counts differ between conditions (a pendulum episode that balances lasts 1000 steps,
+    one that falls a handful), so this aligns conditions by env steps of the common budget.
+
+    Args:
+        end_steps_per_seed: Per seed, the env step at which each episode ended, shapes
+            ``(n_episodes_s,)``, increasing.
+        returns_per_seed: Per seed, the returns of those episodes, same shapes.
+        grid: Env steps to evaluate at, shape ``(n_grid,)``.
+
+    Returns:
+        ``(mean, std)``, shape ``(n_grid,)`` each, NaN where some seed had not yet finished an
+        episode (std with ``ddof=1``; 0 for a single seed).
+    """
+    values = np.full((len(returns_per_seed), grid.size), np.nan)  # (n_seeds, n_grid)
+    for i, (ends, returns) in enumerate(zip(end_steps_per_seed, returns_per_seed, strict=True)):
+        if len(ends) == 0:
+            continue
+        last = np.searchsorted(np.asarray(ends), grid, side="right") - 1  # latest finished
+        done = last >= 0
+        values[i, done] = np.asarray(returns, dtype=float)[last[done]]
+    complete = ~np.isnan(values).any(axis=0)
+    mean = np.full(grid.size, np.nan)
+    std = np.full(grid.size, np.nan)
+    mean[complete] = values[:, complete].mean(axis=0)
+    if values.shape[0] > 1:
+        std[complete] = values[:, complete].std(axis=0, ddof=1)
+    else:
+        std[complete] = 0.0
+    return mean, std
+
+
+def _end_steps(run: dict[str, Any]) -> list[int]:
+    episodes = run["episodes"]
+    return [s + n for s, n in zip(episodes["start_steps"], episodes["lengths"], strict=True)]
+
+
+def plot_learning_curves(
+    scenario: str, by_condition: dict[str, list[dict[str, Any]]], out: Path, stem: str
+) -> list[Path]:
+    """Mean ± 1 std over seeds of the training return, one line per condition: against the
+    episode index (left, as in the paper's figures) and against env steps (right).
+
+    Args:
+        scenario: Scenario name, for the title.
+        by_condition: Run documents of one protocol by condition (``sac`` first).
+        out: Folder to write to.
+        stem: File name without extension.
+
+    Returns:
+        The PNG and SVG paths.
+    """
+    figure = _new_figure(12.0, 5.2)
+    by_episode, by_step = figure.subplots(1, 2, sharey=True)
+    config = next(iter(by_condition.values()))[0]["config"]
+    grid = np.linspace(0, config["steps"], 400)
+    has_window = False
+    for condition, runs in by_condition.items():
+        c = colour(condition)
+        episode, mean, std = aggregate_curves([r["episodes"]["returns"] for r in runs])
+        label = f"{condition} ({_seeds_text({len(runs)})}, {episode.size} common episodes)"
+        by_episode.plot(episode, mean, color=c, linewidth=1.6, label=label)
+        by_episode.fill_between(episode, mean - std, mean + std, color=c, alpha=0.2, lw=0)
+        mean, std = aggregate_by_steps(
+            [_end_steps(r) for r in runs], [r["episodes"]["returns"] for r in runs], grid
+        )
+        by_step.plot(grid, mean, color=c, linewidth=1.6)
+        by_step.fill_between(grid, mean - std, mean + std, color=c, alpha=0.2, lw=0)
+        ends = [
+            window_end_episode(r["episodes"]["start_steps"], r["config"]["feedback_steps"])
+            for r in runs
+        ]
+        ends = [e for e in ends if e is not None]
+        if condition != "sac" and ends:
+            by_episode.axvline(float(np.mean(ends)), color=c, linestyle="--", lw=1.0, alpha=0.8)
+            has_window = True
+    if has_window:
+        by_step.axvline(config["feedback_steps"], color="black", linestyle="--", linewidth=1.0)
+        # One legend entry explains every dashed line.
+        by_episode.plot(
+            [], [], color="black", linestyle="--", lw=1.0, label="end of feedback window"
+        )
+    by_episode.set_xlabel("episode")
+    by_episode.set_ylabel("return per episode")
+    by_episode.set_title("against episode (paper's axis)", fontsize="medium")
+    by_episode.set_xlim(left=1)
+    by_step.set_xlabel("env steps [steps]")
+    by_step.set_title("against env steps (latest finished episode)", fontsize="medium")
+    by_step.set_xlim(0, config["steps"])
+    for ax in (by_episode, by_step):
+        ax.grid(alpha=0.3)
+    seeds = _seeds_text({len(runs) for runs in by_condition.values()})
+    figure.suptitle(
+        f"{scenario}: training return, mean ± 1 std over {seeds}\n{_budget(config)}",
+        fontsize="large",
+    )
+    figure.legend(loc="outside lower center", ncols=min(3, len(by_condition) + 1), fontsize="small")
+    return _save(figure, out, stem)
+
+
+def _improvement_entries(
+    document: dict[str, Any],
+) -> dict[tuple[str, str], list[dict[str, Any]]]:
+    """Leaderboard entries other than ``sac`` by (scenario, protocol)."""
+    out: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for entry in sorted(document["entries"], key=lambda e: condition_order(e["condition"])):
+        if entry["condition"] != leaderboard.BASELINE:
+            out[(entry["scenario"], entry["protocol_id"])].append(entry)
+    return dict(out)
+
+
+def plot_improvement(
+    scenario: str, entries: list[dict[str, Any]], out: Path, stem: str
+) -> list[Path]:
+    """Improvement of the mean training return over ``sac`` per condition (Table 2 as bars).
+
+    Args:
+        scenario: Scenario name, for the title and the paper's values.
+        entries: Leaderboard entries of one protocol, without ``sac``.
+        out: Folder to write to.
+        stem: File name without extension.
+
+    Returns:
+        The PNG and SVG paths.
+    """
+    figure = _new_figure(max(4.5, 1.4 * len(entries) + 2.0), 4.5)
+    ax = figure.add_subplot()
+    x = np.arange(len(entries))
+    paper_drawn = False
+    for i, entry in enumerate(entries):
+        stats = entry["train_return"]
+        value = entry["improvement_pct"]
+        if value is None:
+            ax.text(i, 0, "n/a", ha="center", va="bottom", fontsize="small")
+        else:
+            low, high = stats["improvement_ci_low"], stats["improvement_ci_high"]
+            error = None
+            if low is not None and high is not None:
+                error = [[max(value - low, 0.0)], [max(high - value, 0.0)]]
+            ax.bar(i, value, width=0.6, color=colour(entry["condition"]), alpha=0.85)
+            ax.errorbar(i, value, yerr=error, color="black", capsize=5, linewidth=1.2)
+            top = value if error is None else value + error[1][0]
+            ax.annotate(
+                f"{value:+.1f} %",
+                (i, max(top, 0.0)),
+                xytext=(0, 4),
+                textcoords="offset points",
+                ha="center",
+                va="bottom",
+                fontsize="small",
+            )
+        paper = paper_improvement(scenario, entry["condition"])
+        if paper is not None:
+            ax.plot(
+                i, paper, marker="D", markersize=9, markerfacecolor="none",
+                markeredgecolor="black", markeredgewidth=1.5, linestyle="none",
+            )  # fmt: skip
+            paper_drawn = True
+    ax.axhline(0.0, color="black", linewidth=0.8)
+    ax.set_xticks(x, [e["condition"] for e in entries])
+    ax.set_xlim(-0.6, len(entries) - 0.4)
+    ax.set_ylabel("improvement of mean training return over sac [%]")
+    ax.margins(y=0.12)  # room for the value labels above the bars
+    ax.set_xlabel("condition")
+    seeds = _seeds_text({len(e["seeds"]) for e in entries})
+    ax.set_title(f"{scenario}: improvement over sac ({seeds})")
+    figure.suptitle(_budget(entries[0]), fontsize="small", color="0.35")
+    ax.grid(axis="y", alpha=0.3)
+    handles = [
+        ax.errorbar(
+            [], [], yerr=[], color="black", capsize=5, label="this sweep, 95 % bootstrap CI"
+        )
+    ]
+    if paper_drawn:
+        source = "pendulum" if scenario == "pendulum" else "CARLA"
+        handles.append(
+            ax.plot(
+                [], [], marker="D", markerfacecolor="none", markeredgecolor="black",
+                linestyle="none", label=f"paper, Table 2 ({source})",
+            )[0]
+        )  # fmt: skip
+    figure.legend(handles=handles, loc="outside lower center", ncols=2, fontsize="small")
+    return _save(figure, out, stem)
+
+
+def plot_trajectories(
+    run: dict[str, Any],
+    out: Path,
+    stem: str,
+    episodes: Sequence[int] | None = None,
+    road_xy: np.ndarray | None = None,
+) -> list[Path]:
+    """The ego's path of chosen training episodes of one driving run in the x–y plane.
+
+    Args:
+        run: One run document with non-empty ``episodes.trajectories``.
+        out: Folder to write to.
+        stem: File name without extension.
+        episodes: 1-based episode indices to draw; default the first
+            ``TRAJECTORY_EPISODES`` (as in Figure 7).
+        road_xy: Road centre line [m], shape ``(n, 2)``, drawn underneath; or None.
+
+    Returns:
+        The PNG and SVG paths, or ``[]`` when the run recorded no trajectory (pendulum).
+    """
+    trajectories = run["episodes"]["trajectories"]
+    if not any(trajectories):
+        return []
+    if episodes is None:
+        episodes = range(1, min(TRAJECTORY_EPISODES, len(trajectories)) + 1)
+    chosen = [e for e in episodes if 1 <= e <= len(trajectories) and trajectories[e - 1]]
+    if not chosen:
+        return []
+    figure = _new_figure(7.0, 6.0)
+    ax = figure.add_subplot()
+    if road_xy is not None:
+        road = np.asarray(road_xy, dtype=float).reshape(-1, 2)
+        ax.plot(road[:, 0], road[:, 1], color="0.75", linewidth=6, zorder=0, label="road centre")
+    cmap = colormaps["viridis"]
+    norm = Normalize(vmin=min(chosen), vmax=max(max(chosen), min(chosen) + 1))
+    for e in chosen:
+        xy = np.asarray(trajectories[e - 1], dtype=float).reshape(-1, 2)  # (n_poses, 2) [m]
+        ax.plot(xy[:, 0], xy[:, 1], color=cmap(norm(e)), linewidth=1.0, alpha=0.8)
+        ax.plot(xy[-1, 0], xy[-1, 1], marker="x", color=cmap(norm(e)), markersize=4)
+    bar = figure.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="episode")
+    bar.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    end = window_end_episode(run["episodes"]["start_steps"], run["config"]["feedback_steps"])
+    if run["condition"] != "sac" and end is not None and norm.vmin <= end <= norm.vmax:
+        bar.ax.axhline(end, color="red", linewidth=2)
+        bar.ax.text(1.5, end, "window\nends", color="red", fontsize="x-small", va="center",
+                    transform=bar.ax.get_yaxis_transform())  # fmt: skip
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    span = f"episodes {min(chosen)}–{max(chosen)}"
+    if len(chosen) != max(chosen) - min(chosen) + 1:
+        span = f"{len(chosen)} of {span}"
+    ax.set_title(
+        f"{run['scenario']} · {run['condition']} · seed {run['seed']}: {span} (× = episode end)"
+    )
+    ax.grid(alpha=0.3)
+    if road_xy is not None:
+        ax.legend(fontsize="small", loc="best")
+    return _save(figure, out, stem)
+
+
+def load_sweep(folder: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The run files of a sweep folder and their leaderboard document.
+
+    Raises:
+        UserError: The folder does not exist or holds no valid run file.
+    """
+    if not folder.is_dir():
+        raise UserError(f"no such folder: {folder}")
+    runs = load_runs([folder])
+    if not runs:
+        raise UserError(f"no run files under {runs_dir(folder)}")
+    return runs, leaderboard.build(runs)
+
+
+def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
+    """Every figure of a sweep folder (``folder/runs/*.json``).
+
+    Args:
+        folder: The sweep folder.
+        out: Where the figures go; default ``folder/plots``.
+
+    Returns:
+        The written paths (PNG and SVG of each figure).
+
+    Raises:
+        UserError: No run files under ``folder/runs``.
+    """
+    runs, document = load_sweep(folder)
+    out = folder / PLOTS_FOLDER if out is None else out
+    groups = _group(runs)
+    scenarios = [scenario for scenario, _ in groups]
+    improvements = _improvement_entries(document)
+    written: list[Path] = []
+    for (scenario, protocol), by_condition in groups.items():
+        several = scenarios.count(scenario) > 1
+        stem = _stem("curves", scenario, protocol, several)
+        written += plot_learning_curves(scenario, by_condition, out, stem)
+        if (scenario, protocol) in improvements:
+            stem = _stem("improvement", scenario, protocol, several)
+            written += plot_improvement(scenario, improvements[(scenario, protocol)], out, stem)
+        for condition, seeds in by_condition.items():
+            run = seeds[0]
+            tail = f"{condition}_seed{run['seed']}"
+            stem = _stem("trajectories", scenario, protocol, several, tail)
+            written += plot_trajectories(run, out, stem)
+    return written

@@ -1,0 +1,197 @@
+"""Figures and report of a sweep folder: files that open, numbers and links that are there."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import re
+import shlex
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib import image
+
+from hfbench.cli import build_parser, main
+from hfbench.cmd_run import build_configs
+from hfbench.plots import (
+    aggregate_by_steps,
+    aggregate_curves,
+    plot_trajectories,
+    window_end_episode,
+)
+from hfbench.runfile import load_runs
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+PAPER_NUMBERS = ("37.9", "91.1", "10.3", "62.9", "43.6", "74.9")
+IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
+LINK = re.compile(r"\]\(([^)]+)\)")
+
+
+@pytest.fixture
+def sweep_copy(tiny_sweep, tmp_path) -> Path:
+    """The tiny sweep's run files in a folder of its own (plots and report go there)."""
+    folder = tmp_path / "sweep"
+    shutil.copytree(tiny_sweep / "runs", folder / "runs")
+    return folder
+
+
+def assert_valid_png(path: Path) -> None:
+    assert path.read_bytes()[:8] == PNG_SIGNATURE
+    height, width, channels = image.imread(path).shape
+    assert height >= 300 and width >= 300 and channels in (3, 4)
+
+
+def assert_valid_svg(path: Path) -> None:
+    text = path.read_text()
+    assert text.startswith("<?xml") and "<svg" in text and text.rstrip().endswith("</svg>")
+
+
+def test_aggregate_curves_keeps_the_common_prefix():
+    episode, mean, std = aggregate_curves([[1.0, 2.0, 3.0, 4.0], [3.0, 6.0, 9.0]])
+    np.testing.assert_array_equal(episode, [1, 2, 3])
+    np.testing.assert_allclose(mean, [2.0, 4.0, 6.0])
+    # Sample std (ddof=1) of the pairs (1, 3), (2, 6), (3, 9).
+    np.testing.assert_allclose(std, [np.sqrt(2.0), np.sqrt(8.0), np.sqrt(18.0)])
+
+
+def test_aggregate_curves_of_one_seed_has_zero_spread():
+    episode, mean, std = aggregate_curves([[5.0, 7.0]])
+    np.testing.assert_array_equal(episode, [1, 2])
+    np.testing.assert_allclose(mean, [5.0, 7.0])
+    np.testing.assert_array_equal(std, [0.0, 0.0])
+
+
+def test_aggregate_by_steps_uses_the_latest_finished_episode():
+    grid = np.array([0, 10, 20, 30])
+    mean, std = aggregate_by_steps([[10, 30], [20]], [[1.0, 3.0], [5.0]], grid)
+    # Seed 0: nan, 1, 1, 3; seed 1: nan, nan, 5, 5 -> only steps where both have finished one.
+    np.testing.assert_allclose(mean, [np.nan, np.nan, 3.0, 4.0])
+    np.testing.assert_allclose(std, [np.nan, np.nan, np.sqrt(8.0), np.sqrt(2.0)])
+
+
+def test_window_end_episode_counts_episodes_started_in_the_window():
+    assert window_end_episode([0, 100, 250, 400], feedback_steps=300) == 3
+    assert window_end_episode([0, 100], feedback_steps=0) is None
+
+
+def test_plot_writes_png_and_svg(sweep_copy, tmp_path, capsys):
+    out = tmp_path / "figures"
+    assert main(["plot", str(sweep_copy), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.split()
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "curves_pendulum.png",
+        "curves_pendulum.svg",
+        "improvement_pendulum.png",
+        "improvement_pendulum.svg",
+    ]  # no trajectories for the pendulum
+    assert sorted(Path(p).name for p in printed) == names
+    for name in names:
+        path = out / name
+        assert path.stat().st_size > 1000
+        (assert_valid_png if name.endswith(".png") else assert_valid_svg)(path)
+
+
+def test_plot_defaults_to_dir_plots(sweep_copy):
+    assert main(["plot", str(sweep_copy)]) == 0
+    assert (sweep_copy / "plots" / "curves_pendulum.png").is_file()
+
+
+def test_report_has_paper_numbers_conditions_command_and_live_links(sweep_copy):
+    assert main(["report", str(sweep_copy)]) == 0
+    text = (sweep_copy / "report.md").read_text()
+    for number in PAPER_NUMBERS:
+        assert number in text
+    for condition in ("sac", "oracle-continuous", "oracle-discrete"):
+        assert f"| {condition} |" in text
+    assert "pendulum (ideal controller)" in text
+    assert "includes the expert's actions" in text
+    command = (
+        "hfbench run --scenario pendulum --conditions sac,oracle-continuous,oracle-discrete "
+        "--seeds 1 --steps 300 --feedback-steps 200 --period 2 --bins 50 --obs truth "
+        f"--eval-episodes 1 --out {sweep_copy}"
+    )
+    assert command in text
+    images = IMAGE_LINK.findall(text)
+    assert len(images) == 2
+    for link in LINK.findall(text):
+        assert not Path(link).is_absolute()
+        assert (sweep_copy / link).is_file(), link
+    for name in ("stable-baselines3 ", "torch ", "CPU: "):
+        assert name in text
+
+
+def test_regeneration_command_reproduces_the_run_ids(sweep_copy):
+    assert main(["report", str(sweep_copy)]) == 0
+    text = (sweep_copy / "report.md").read_text()
+    line = next(x for x in text.splitlines() if x.startswith("hfbench run "))
+    args = build_parser().parse_args(shlex.split(line)[1:])
+    assert {c.run_id() for c in build_configs(args)} == {
+        r["run_id"] for r in load_runs([sweep_copy])
+    }
+
+
+@pytest.mark.parametrize("command", ["plot", "report"])
+def test_missing_or_empty_folder_is_one_line_and_exit_2(command, tmp_path, capsys):
+    assert main([command, "/nonexistent"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("hfbench: error: no such folder")
+    assert main([command, str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no run files" in err
+
+
+def _driving_run(template: dict, condition: str, seed: int) -> dict:
+    """A run document of a driving scenario made from a pendulum run (no SUMO needed)."""
+    run = copy.deepcopy(template)
+    n = 6 + seed
+    circle = [[round(50 * np.cos(t), 2), round(50 * np.sin(t), 2)] for t in np.linspace(0, 3, 20)]
+    run.update(scenario="curvy_loop", condition=condition, seed=seed)
+    run["run_id"] = hashlib.sha256(f"{condition}{seed}".encode()).hexdigest()[:16]
+    run["protocol_id"] = "d" * 16
+    run["config"].update(scenario="curvy_loop", condition=condition, seed=seed)
+    bonus = 0.0 if condition == "sac" else 50.0
+    run["episodes"] = {
+        "returns": [10.0 * i + bonus + seed for i in range(n)],
+        "lengths": [40] * n,
+        "start_steps": [40 * i for i in range(n)],
+        "expert_steps": [0] * n,
+        "successes": [False] * n,
+        "trajectories": [[[x + i, y] for x, y in circle] for i in range(n)],
+    }
+    run["summary"]["train_mean_return"] = float(np.mean(run["episodes"]["returns"]))
+    return run
+
+
+def test_driving_folder_gets_trajectories_and_steer_head_columns(sweep_copy, tmp_path):
+    template = json.loads(next((sweep_copy / "runs").glob("pendulum__sac__*.json")).read_text())
+    folder = tmp_path / "driving"
+    (folder / "runs").mkdir(parents=True)
+    for condition in ("sac", "steer-discrete", "head-continuous"):
+        for seed in (0, 1):
+            run = _driving_run(template, condition, seed)
+            path = folder / "runs" / f"curvy_loop__{condition}__seed{seed}.json"
+            path.write_text(json.dumps(run))
+    assert main(["report", str(folder)]) == 0
+    text = (folder / "report.md").read_text()
+    assert "curvy_loop: steer" in text and "curvy_loop: head" in text
+    assert "not run" in text  # steer-continuous and head-discrete are absent
+    links = IMAGE_LINK.findall(text)
+    trajectories = [link for link in links if "trajectories_" in link]
+    assert len(trajectories) == 3
+    for link in links:
+        assert_valid_png(folder / link)
+
+
+def test_trajectories_take_a_road_and_skip_the_pendulum(sweep_copy, tmp_path):
+    template = json.loads(next((sweep_copy / "runs").glob("pendulum__sac__*.json")).read_text())
+    assert plot_trajectories(template, tmp_path, "pendulum") == []
+    road = np.c_[np.linspace(0, 60, 30), np.zeros(30)]
+    paths = plot_trajectories(
+        _driving_run(template, "steer-discrete", 0), tmp_path, "road", [1, 3], road
+    )
+    assert [p.name for p in paths] == ["road.png", "road.svg"]
+    assert_valid_png(paths[0])
