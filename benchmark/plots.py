@@ -463,9 +463,29 @@ def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
         if (scenario, protocol) in improvements:
             stem = _stem("improvement", scenario, protocol, several)
             written += plot_improvement(scenario, improvements[(scenario, protocol)], out, stem)
+        road_xy = _road_centre_line(by_condition)
         for condition, seeds in by_condition.items():
             run = seeds[0]
             tail = f"{condition}_seed{run['seed']}"
             stem = _stem("trajectories", scenario, protocol, several, tail)
-            written += plot_trajectories(run, out, stem)
+            written += plot_trajectories(run, out, stem, road_xy=road_xy)
     return written
+
+
+def _road_centre_line(by_condition: dict[str, list[dict[str, Any]]]) -> np.ndarray | None:
+    """The route's centre line [m], shape (n, 2), of a driving sweep; None for the pendulum."""
+    run = next(iter(by_condition.values()))[0]
+    if not any(run["episodes"].get("trajectories") or []):
+        return None
+    from hfbench.scenarios.driving_spec import load_spec, spec_from_net
+    from hfbench.scenarios.errors import UserError
+
+    config = run["config"]
+    try:
+        if config.get("net"):
+            spec = spec_from_net(config["net"], list(config.get("route") or []) or None)
+        else:
+            spec = load_spec(config["scenario"])
+        return np.asarray(spec.road().points)[:, :2]
+    except (UserError, OSError):
+        return None
