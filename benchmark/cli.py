@@ -17,6 +17,7 @@ COMMANDS = {
     "list": "hfbench.cmd_list",
     "run": "hfbench.cmd_run",
     "leaderboard": "hfbench.cmd_leaderboard",
+    "drive": "hfbench.cmd_drive",
     "perf": "hfbench.cmd_perf",
     "plot": "hfbench.cmd_plot",
     "report": "hfbench.cmd_report",

@@ -1,0 +1,184 @@
+"""The simulated human of the driving conditions: oracle → channel → encoding.
+
+``DrivingExpert`` reads only ``env.privileged_state()`` (the truth, never the camera):
+
+* steer channel — the steering oracle (LQR or pure pursuit) gives a command, the wheel
+  (``SteerChannel``) delays it and adds motor noise;
+* head channel — the driver looks at the oracle's look-ahead point; the gaze yaw (from
+  the car's heading to that point) drives the head (``HeadChannel``: lag, tracker noise,
+  Kalman filter, gain). Pure pursuit has a look-ahead point of its own. LQR has none, so
+  its head expert looks at the centre-line point at pure pursuit's look-ahead distance
+  (``PurePursuitConfig()``'s rule) — the same point: with the head channel only the gaze
+  matters, and the two head experts drive alike. That keeps the head channel's gain,
+  tuned to that distance, right for both;
+
+then the steering command is encoded (``encodings.encode``: continuous or 50 bins). The
+throttle is the ``SpeedKeeper``'s in every condition and is not encoded: the paper's
+human fed back the steering only, so the conditions differ in the steering channel alone.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from hfbench.oracles.channels import (
+    HeadChannel,
+    HeadChannelConfig,
+    SteerChannel,
+    SteerChannelConfig,
+)
+from hfbench.oracles.encodings import CHANNELS, ENCODINGS, encode
+from hfbench.oracles.lateral_lqr import LateralLQR
+from hfbench.oracles.pure_pursuit import PurePursuit
+from hfbench.oracles.quantizer import DEFAULT_BINS, Quantizer
+from hfbench.oracles.speed_keeper import SpeedKeeper
+from hfbench.scenarios.driving_env import DrivingState
+
+ORACLES = ("lqr", "pure_pursuit")
+CONDITIONS = {
+    "steer-continuous": ("steer", "continuous"),
+    "steer-discrete": ("steer", "discrete"),
+    "head-continuous": ("head", "continuous"),
+    "head-discrete": ("head", "discrete"),
+}
+
+
+def gaze_yaw(state: DrivingState, point: tuple[float, float]) -> float:
+    """Yaw [rad] in [-π, π) from the car's heading to ``point`` (x, y) [m], positive left."""
+    angle = math.atan2(point[1] - state.y, point[0] - state.x) - state.heading
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class DrivingExpert:
+    """Expert (``hfbench.oracles.expert.Expert``) of the driving scenarios.
+
+    Args:
+        channel: ``"steer"`` or ``"head"``.
+        encoding: ``"continuous"`` or ``"discrete"``.
+        steer_oracle: The steering oracle (``.steer(state)``), used by the steer channel.
+        gaze: Gives the look-ahead point (``.lookahead_point(state)``), used by the head
+            channel.
+        quantizer: Bins of the encoding.
+        steer_config: Wheel constants.
+        head_config: Head constants.
+        speed: Throttle oracle; defaults to ``SpeedKeeper()``.
+
+    Raises:
+        ValueError: Unknown channel or encoding.
+    """
+
+    def __init__(
+        self,
+        channel: str,
+        encoding: str,
+        steer_oracle: LateralLQR | PurePursuit,
+        gaze: PurePursuit,
+        quantizer: Quantizer,
+        steer_config: SteerChannelConfig | None = None,
+        head_config: HeadChannelConfig | None = None,
+        speed: SpeedKeeper | None = None,
+    ) -> None:
+        if channel not in CHANNELS:
+            raise ValueError(f"unknown channel {channel!r} (choose from: {', '.join(CHANNELS)})")
+        if encoding not in ENCODINGS:
+            raise ValueError(f"unknown encoding {encoding!r} (choose from: {', '.join(ENCODINGS)})")
+        self.channel = channel
+        self.encoding = encoding
+        self.steer_oracle = steer_oracle
+        self.gaze = gaze
+        self.quantizer = quantizer
+        self.steer_config = steer_config if steer_config is not None else SteerChannelConfig()
+        self.head_config = head_config if head_config is not None else HeadChannelConfig()
+        self.speed = speed if speed is not None else SpeedKeeper()
+        self._signal: SteerChannel | HeadChannel | None = None
+        self._rng = np.random.default_rng(0)
+
+    def _signal_for(self, dt: float) -> SteerChannel | HeadChannel:
+        """The channel, built for the env's dt on first use (and again if dt changes)."""
+        signal = self._signal
+        if signal is None or signal.dt != dt:
+            if self.channel == "steer":
+                signal = SteerChannel(self.steer_config, dt)
+            else:
+                signal = HeadChannel(self.head_config, dt)
+            signal.reset(self._rng)
+            self._signal = signal
+        return signal
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start an episode: clear delay line and filter; ``rng`` drives all the noise."""
+        self._rng = rng
+        if self._signal is not None:
+            self._signal.reset(rng)
+
+    def steer(self, state: DrivingState) -> float:
+        """The encoded steering feedback [-1, 1] for the true state (advances the channel)."""
+        signal = self._signal_for(state.dt)
+        if self.channel == "steer":
+            raw = signal(self.steer_oracle.steer(state))
+        else:
+            raw = signal(gaze_yaw(state, self.gaze.lookahead_point(state)))
+        return encode(raw, self.encoding, self.channel, self.quantizer, self._rng)
+
+    def act(self, env: gym.Env) -> np.ndarray:
+        """``[steer, throttle]`` (float32) for the unwrapped driving env's current state."""
+        state = env.privileged_state()
+        return np.array([self.steer(state), self.speed.throttle(state)], dtype=np.float32)
+
+
+def make_steer_oracle(oracle: str) -> LateralLQR | PurePursuit:
+    """The steering oracle named ``oracle`` (``"lqr"`` or ``"pure_pursuit"``), default config.
+
+    Raises:
+        ValueError: Unknown name.
+    """
+    if oracle == "lqr":
+        return LateralLQR()
+    if oracle == "pure_pursuit":
+        return PurePursuit()
+    raise ValueError(f"unknown oracle {oracle!r} (choose from: {', '.join(ORACLES)})")
+
+
+def make_driving_expert(
+    channel: str, encoding: str, oracle: str, bins: int = DEFAULT_BINS
+) -> DrivingExpert:
+    """The simulated human for a channel, encoding and oracle, with default constants.
+
+    Args:
+        channel: ``"steer"`` or ``"head"``.
+        encoding: ``"continuous"`` or ``"discrete"``.
+        oracle: ``"lqr"`` or ``"pure_pursuit"``; for the head channel it only decides
+            where the driver looks, and both look at the same point (module docstring).
+        bins: Equal bins over [-1, 1] of the discrete encoding, ≥ 1.
+
+    Raises:
+        ValueError: Unknown channel, encoding or oracle, or bins < 1.
+    """
+    steer_oracle = make_steer_oracle(oracle)
+    gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
+    return DrivingExpert(channel, encoding, steer_oracle, gaze, Quantizer(-1.0, 1.0, bins))
+
+
+def expert_for_condition(
+    condition: str, steer_oracle: str, head_oracle: str, bins: int
+) -> DrivingExpert:
+    """The expert of a driving condition (``steer-continuous``, ..., ``head-discrete``).
+
+    Args:
+        condition: One of ``CONDITIONS``.
+        steer_oracle: Oracle behind the steer channel.
+        head_oracle: Oracle behind the head channel.
+        bins: Bins of the discrete encoding (the head's reading too).
+
+    Raises:
+        ValueError: Unknown condition or oracle.
+    """
+    if condition not in CONDITIONS:
+        known = ", ".join(CONDITIONS)
+        raise ValueError(f"unknown driving condition {condition!r} (choose from: {known})")
+    channel, encoding = CONDITIONS[condition]
+    oracle = steer_oracle if channel == "steer" else head_oracle
+    return make_driving_expert(channel, encoding, oracle, bins)
