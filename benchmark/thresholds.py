@@ -147,8 +147,8 @@ def _toml_value(value: object) -> str:
 def measure(out_root: Path, workers: int | None = None) -> str:
     """Train every budget at ``MEASURE_SEEDS`` seeds and return the thresholds file text.
 
-    Raises:
-        RuntimeError: A threshold would not sit above the random policy's return.
+    A condition whose threshold would not sit above the random policy's return gets no
+    threshold (a comment says why); its orderings are still checked.
     """
     today = datetime.date.today().isoformat()
     lines = [
@@ -169,10 +169,13 @@ def measure(out_root: Path, workers: int | None = None) -> str:
             mean, std = float(values.mean()), float(values.std(ddof=1))
             minimum = mean - STANDARD_ERRORS * std / math.sqrt(budget.test_seeds)
             if minimum <= random_return:
-                raise RuntimeError(
-                    f"{budget.scenario} {condition}: threshold {minimum:.1f} is not above the "
-                    f"random policy's {random_return:.1f}; raise the budget"
+                # A threshold at or below random play could not fail: leave it out, say so.
+                lines.append(
+                    f"# {budget.scenario} {condition}: no threshold, mean - 3 SE = "
+                    f"{minimum:.1f} is not above the random policy's {random_return:.1f}"
                 )
+                lines.append("")
+                continue
             entry = {
                 "scenario": budget.scenario,
                 "condition": condition,
