@@ -76,36 +76,34 @@ class Budget:
         ]
 
 
+PENDULUM_CONDITIONS = ("sac", "oracle-continuous", "oracle-discrete")
+DRIVING_CONDITIONS = (
+    "sac",
+    "steer-continuous",
+    "steer-discrete",
+    "head-continuous",
+    "head-discrete",
+)
 BUDGETS = (
     Budget(
-        "pendulum",
-        "truth",
-        3000,
-        2000,
-        ("sac", "oracle-discrete", "oracle-continuous"),
-        2,
-        True,
-        (("oracle-discrete", "sac"), ("oracle-continuous", "sac")),
+        scenario="pendulum",
+        obs="truth",
+        steps=3000,
+        feedback_steps=2000,
+        conditions=PENDULUM_CONDITIONS,
+        test_seeds=2,
+        ci_conditions=PENDULUM_CONDITIONS,
+        orderings=(("oracle-discrete", "sac"), ("oracle-continuous", "sac")),
     ),
     Budget(
-        "curvy_loop",
-        "truth",
-        3000,
-        2000,
-        ("sac", "steer-discrete"),
-        2,
-        True,
-        (("steer-discrete", "sac"),),
-    ),
-    Budget(
-        "curvy_loop",
-        "truth",
-        4000,
-        2000,
-        ("sac", "steer-continuous", "steer-discrete", "head-continuous", "head-discrete"),
-        3,
-        False,
-        (("steer-discrete", "sac"), ("head-discrete", "sac")),
+        scenario="curvy_loop",
+        obs="truth",
+        steps=3000,
+        feedback_steps=2000,
+        conditions=DRIVING_CONDITIONS,
+        test_seeds=2,
+        ci_conditions=("sac", "steer-discrete"),
+        orderings=(("steer-discrete", "sac"), ("head-discrete", "sac")),
     ),
 )
 
