@@ -21,6 +21,8 @@ COMMANDS = {
     "perf": "hfbench.cmd_perf",
     "plot": "hfbench.cmd_plot",
     "report": "hfbench.cmd_report",
+    "encoder": "hfbench.cmd_encoder",
+    "render": "hfbench.cmd_render",
 }
 
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from hfbench.scenarios import bicycle
 from hfbench.scenarios.bicycle import BicycleParams
+from hfbench.scenarios.camera_config import CameraConfig
 from hfbench.scenarios.driving_spec import DrivingSpec, load_spec
 from hfbench.scenarios.road import Road, wrap_angle
 from hfbench.scenarios.traffic import TrafficSim, collides
@@ -57,6 +58,12 @@ class DrivingConfig:
             observation reports [m].
         traffic: Simulate background traffic; ``None`` follows the scenario.
         car: Constants of the ego car (kinematic bicycle).
+        camera: The front camera of the ``"camera"`` and ``"latent"`` modes.
+        encoder: Autoencoder weights of the ``"latent"`` mode: a name in
+            ``hfbench/encoders/weights/`` (``"default"`` ships) or a ``.pt`` path.
+        latent_size: Latent values the encoder must produce [-]; checked against the
+            weights' metadata.
+        latent_include_speed: Append the speed [m/s] to the ``"latent"`` observation.
     """
 
     obs: str = "truth"
@@ -69,6 +76,10 @@ class DrivingConfig:
     preview_distances: tuple[float, ...] = (5.0, 10.0, 20.0, 40.0)
     traffic: bool | None = None
     car: BicycleParams = field(default_factory=BicycleParams)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    encoder: str = "default"
+    latent_size: int = 32
+    latent_include_speed: bool = False
 
 
 @dataclass(frozen=True)

@@ -137,5 +137,5 @@ def test_make_with_config_override() -> None:
 
 
 def test_unknown_observation_mode() -> None:
-    with pytest.raises(ValueError, match="camera"):
-        DrivingEnv("curvy_loop", DrivingConfig(obs="camera"))
+    with pytest.raises(ValueError, match=r"no_such_mode.*truth"):
+        DrivingEnv("curvy_loop", DrivingConfig(obs="no_such_mode"))

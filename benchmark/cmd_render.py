@@ -1,0 +1,114 @@
+"""``hfbench render``: the front camera's frames of a scenario, as PNGs and a video.
+
+The car is driven by pure pursuit at the cruise speed from a seeded spawn. Each frame is
+written as ``DIR/frame_0000.png`` (64 × 64 by default, exactly what the policy sees);
+``--video`` writes an mp4 (OpenCV, ``mp4v``) of each frame beside the encoder's
+reconstruction, upscaled ``--scale`` times with nearest-neighbour pixels.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from hfbench.cmd_run import positive_int
+from hfbench.scenarios.errors import UserError
+
+VIDEO_FPS = 10.0  # [frames/s] one frame per env step of 0.1 s: real time
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``render``."""
+    p = sub.add_parser("render", help="write camera frames (PNG) and a video of a scenario")
+    p.add_argument("--scenario", required=True, help="driving scenario name")
+    p.add_argument("--frames", type=positive_int, default=100, help="frames to render")
+    p.add_argument("--out", type=Path, help="folder for the PNG frames (default: none)")
+    p.add_argument("--video", type=Path, help="mp4 file: frames beside reconstructions")
+    p.add_argument("--encoder", default="default", help="weights for the reconstructions")
+    p.add_argument("--scale", type=positive_int, default=4, help="video upscaling factor")
+    p.add_argument("--seed", type=int, default=0, help="seed of the spawn")
+    p.set_defaults(handler=main)
+
+
+def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
+    """Camera frames (frames, H, W, 3) uint8 of pure pursuit driving ``scenario``."""
+    import hfbench.scenarios.camera  # noqa: F401 - registers the camera mode
+    from hfbench.oracles.pure_pursuit import PurePursuit
+    from hfbench.oracles.speed_keeper import SpeedKeeper
+    from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
+    from hfbench.scenarios.driving_spec import load_spec
+
+    env = DrivingEnv(load_spec(scenario), DrivingConfig(obs="camera"))
+    steer, speed = PurePursuit(), SpeedKeeper()
+    out = []
+    try:
+        obs, _ = env.reset(seed=seed)
+        while len(out) < frames:
+            out.append(obs)
+            state = env.privileged_state()
+            action = np.array([steer.steer(state), speed.throttle(state)], dtype=np.float32)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                obs, _ = env.reset()
+    finally:
+        env.close()
+    return np.stack(out)
+
+
+def write_video(path: Path, frames: np.ndarray, recon: np.ndarray, scale: int) -> None:
+    """mp4 of ``frames`` beside ``recon`` (both (N, H, W, 3) uint8 RGB), upscaled.
+
+    Raises:
+        UserError: OpenCV cannot open the file for writing.
+    """
+    import cv2
+
+    n, h, w, _ = frames.shape
+    size = (2 * w * scale, h * scale)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), VIDEO_FPS, size)
+    if not writer.isOpened():
+        raise UserError(f"cannot write video {path} (OpenCV mp4v writer did not open)")
+    try:
+        for k in range(n):
+            pair = np.hstack([frames[k], recon[k]])
+            big = cv2.resize(pair, size, interpolation=cv2.INTER_NEAREST)
+            writer.write(cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
+    finally:
+        writer.release()
+
+
+def main(args: argparse.Namespace) -> int:
+    """Render, write PNGs and the video."""
+    import cv2
+
+    from hfbench.scenarios.driving_spec import load_spec
+
+    load_spec(args.scenario)  # ScenarioNotFound before any work
+    if args.out is None and args.video is None:
+        raise UserError("nothing to write: give --out DIR and/or --video FILE")
+    encoder = None
+    if args.video is not None:  # check the weights before rendering
+        from hfbench.encoders.autoencoder import load_encoder, read_metadata
+
+        meta = read_metadata(args.encoder)
+        height, width, _ = meta["input_size"]
+        encoder = load_encoder(args.encoder, (height, width), meta["latent_size"])
+    frames = drive_frames(args.scenario, args.frames, args.seed)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        for k, frame in enumerate(frames):
+            if not cv2.imwrite(str(args.out / f"frame_{k:04d}.png"), frame[:, :, ::-1]):
+                raise UserError(f"cannot write PNG frames to {args.out}")
+        print(f"wrote {len(frames)} frames to {args.out}/")
+    if encoder is not None:
+        if encoder.image_size != frames.shape[1:3]:
+            raise UserError(
+                f"encoder {args.encoder!r} takes {encoder.image_size} images, frames are "
+                f"{frames.shape[1:3]}"
+            )
+        write_video(args.video, frames, encoder.reconstruct(frames), args.scale)
+        print(f"wrote {args.video} ({len(frames)} frames, frame | reconstruction)")
+    return 0

@@ -1,0 +1,302 @@
+"""The convolutional autoencoder of the ``latent`` mode, and its weights files.
+
+Architecture (64 × 64 × 3 input; other sizes divisible by 16 work the same way)::
+
+    encoder: 4 × [conv 4×4 stride 2, ELU]  3→16→32→64→64 channels, 64→4 px
+             flatten (64·4·4) → linear → tanh → latent (32)
+    decoder: linear, ELU → (64, 4, 4) → 4 × [transposed conv 4×4 stride 2, ELU] → sigmoid
+
+The latent is squashed by ``tanh`` so the observation space is the bounded box
+[-1, 1]^latent that SAC's networks like. Pixels go in and come out in [0, 1].
+
+A weights file ``<name>.pt`` holds ``{"state_dict", "metadata"}``; its sidecar
+``<name>.json`` repeats the metadata (input size, latent size, training-data hash, hfbench
+version, camera, metrics) so it can be read without torch. ``load_encoder`` checks the
+metadata against what the env is configured for and raises a ``UserError`` with one
+line on any mismatch.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import logging
+from dataclasses import asdict
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from hfbench.scenarios.camera import CameraConfig
+from hfbench.scenarios.errors import UserError
+
+logger = logging.getLogger("hfbench")
+
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+DEFAULT_WEIGHTS = "default"
+CHANNELS = (16, 32, 64, 64)  # conv channels of the encoder, mirrored by the decoder
+FORMAT_VERSION = 1  # bump when the file layout or the architecture changes
+
+
+class EncoderWeightsError(UserError):
+    """Autoencoder weights are missing or do not fit the configured observation."""
+
+
+def hfbench_version() -> str:
+    """The installed hfbench version (``"unknown"`` when run from an uninstalled tree)."""
+    try:
+        return importlib_metadata.version("hfbench")
+    except importlib_metadata.PackageNotFoundError:
+        return "unknown"
+
+
+class ConvAutoencoder(nn.Module):
+    """Conv autoencoder: image (N, 3, H, W) in [0, 1] ↔ latent (N, latent_size) in [-1, 1].
+
+    Args:
+        height: Image height [px], divisible by 16.
+        width: Image width [px], divisible by 16.
+        latent_size: Latent values [-].
+    """
+
+    def __init__(self, height: int = 64, width: int = 64, latent_size: int = 32) -> None:
+        super().__init__()
+        if height % 16 or width % 16:
+            raise ValueError(f"image size must be divisible by 16, got {height}x{width}")
+        self.height, self.width, self.latent_size = height, width, latent_size
+        layers: list[nn.Module] = []
+        c_in = 3
+        for c in CHANNELS:
+            layers += [nn.Conv2d(c_in, c, 4, stride=2, padding=1), nn.ELU()]
+            c_in = c
+        self._grid = (CHANNELS[-1], height // 16, width // 16)
+        flat = CHANNELS[-1] * (height // 16) * (width // 16)
+        self.encoder = nn.Sequential(*layers, nn.Flatten(), nn.Linear(flat, latent_size), nn.Tanh())
+        ups: list[nn.Module] = []
+        chans = (*CHANNELS[::-1], 3)
+        for a, b in itertools.pairwise(chans):
+            ups += [nn.ConvTranspose2d(a, b, 4, stride=2, padding=1), nn.ELU()]
+        ups[-1] = nn.Sigmoid()
+        self.decoder_fc = nn.Linear(latent_size, flat)
+        self.decoder = nn.Sequential(*ups)
+        # He initialisation: PyTorch's default (kaiming_uniform, a=√5) shrinks the signal
+        # about 3× per layer, so the latent starts near-constant, the decoder learns the
+        # mean image and the encoder's gradients vanish (measured: training stalled there).
+        for m in self.modules():
+            if isinstance(m, nn.Conv2d | nn.ConvTranspose2d | nn.Linear):
+                nn.init.kaiming_normal_(m.weight, nonlinearity="relu")
+                nn.init.zeros_(m.bias)
+
+    def encode(self, x: torch.Tensor) -> torch.Tensor:
+        """Latent (N, latent_size) of images (N, 3, H, W) in [0, 1]."""
+        return self.encoder(x)
+
+    def decode(self, z: torch.Tensor) -> torch.Tensor:
+        """Images (N, 3, H, W) in [0, 1] of latents (N, latent_size)."""
+        return self.decoder(nn.functional.elu(self.decoder_fc(z)).view(-1, *self._grid))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Reconstruction of images (N, 3, H, W) in [0, 1]."""
+        return self.decode(self.encode(x))
+
+
+def to_tensor(frames: np.ndarray) -> torch.Tensor:
+    """uint8 frames (N, H, W, 3) → float tensor (N, 3, H, W) in [0, 1]."""
+    return torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float().div_(255.0)
+
+
+def to_frames(images: torch.Tensor) -> np.ndarray:
+    """Float tensor (N, 3, H, W) in [0, 1] → uint8 frames (N, H, W, 3)."""
+    out = images.detach().clamp(0.0, 1.0).mul(255.0).round().byte()
+    return out.permute(0, 2, 3, 1).contiguous().numpy()
+
+
+class Encoder:
+    """A trained autoencoder with its metadata, for inference (eval mode, no grad).
+
+    Args:
+        model: The network.
+        metadata: What ``save_weights`` wrote.
+    """
+
+    def __init__(self, model: ConvAutoencoder, metadata: dict[str, Any]) -> None:
+        self.model = model.eval()
+        self.metadata = metadata
+        self.latent_size = model.latent_size
+        self.image_size = (model.height, model.width)
+
+    def encode(self, frames: np.ndarray) -> np.ndarray:
+        """Latents of frames.
+
+        Args:
+            frames: uint8 (N, H, W, 3) or one frame (H, W, 3).
+
+        Returns:
+            float32 (N, latent_size), or (latent_size,) for one frame.
+        """
+        single = frames.ndim == 3
+        batch = frames[None] if single else frames
+        with torch.inference_mode():
+            z = self.model.encode(to_tensor(batch)).numpy().astype(np.float32, copy=False)
+        return z[0] if single else z
+
+    def reconstruct(self, frames: np.ndarray) -> np.ndarray:
+        """uint8 reconstructions (N, H, W, 3) of uint8 frames (N, H, W, 3)."""
+        with torch.inference_mode():
+            return to_frames(self.model(to_tensor(frames)))
+
+
+def weights_path(name: str) -> Path:
+    """``.pt`` file of a weights name (in ``WEIGHTS_DIR``) or of a path ending in ``.pt``."""
+    if name.endswith(".pt") or "/" in name:
+        return Path(name).with_suffix(".pt")
+    return WEIGHTS_DIR / f"{name}.pt"
+
+
+def save_weights(
+    model: ConvAutoencoder,
+    path: Path,
+    data_hash: str,
+    camera: CameraConfig,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Write ``path`` (.pt) and its ``.json`` sidecar; returns the metadata.
+
+    Args:
+        model: Trained network.
+        path: Target ``.pt`` file (folders are created); written atomically.
+        data_hash: SHA-256 (hex) of the training frames and labels.
+        camera: The camera the frames came from.
+        extra: More metadata (scenarios, frames, epochs, metrics...).
+    """
+    meta: dict[str, Any] = {
+        "format": FORMAT_VERSION,
+        "input_size": [model.height, model.width, 3],
+        "latent_size": model.latent_size,
+        "channels": list(CHANNELS),
+        "data_sha256": data_hash,
+        "hfbench_version": hfbench_version(),
+        "torch_version": str(torch.__version__),
+        "camera": asdict(camera),
+        **(extra or {}),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".pt.tmp")
+    state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+    torch.save({"state_dict": state, "metadata": meta}, tmp)
+    tmp.replace(path)
+    side = path.with_suffix(".json")
+    tmp = side.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(meta, indent=1) + "\n")
+    tmp.replace(side)
+    return meta
+
+
+def read_metadata(name: str) -> dict[str, Any]:
+    """The sidecar metadata of weights ``name`` (no torch load).
+
+    Raises:
+        EncoderWeightsError: The ``.pt`` or its ``.json`` is missing or unreadable.
+    """
+    path = weights_path(name)
+    side = path.with_suffix(".json")
+    if not path.is_file() or not side.is_file():
+        missing = path if not path.is_file() else side
+        raise EncoderWeightsError(
+            f"encoder weights {name!r} not found ({missing} missing); "
+            "train them with 'hfbench encoder train'"
+        )
+    try:
+        return json.loads(side.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise EncoderWeightsError(f"encoder metadata {side} unreadable: {exc}") from None
+
+
+def check_metadata(
+    meta: dict[str, Any], name: str, image_size: tuple[int, int], latent_size: int
+) -> None:
+    """Raise ``EncoderWeightsError`` unless the weights fit the configured observation.
+
+    Args:
+        meta: Weights metadata.
+        name: Weights name, for the message.
+        image_size: Configured camera (height, width) [px].
+        latent_size: Configured latent size.
+    """
+    if meta.get("format") != FORMAT_VERSION:
+        raise EncoderWeightsError(
+            f"encoder weights {name!r} have format {meta.get('format')!r}, this hfbench "
+            f"reads format {FORMAT_VERSION}; retrain with 'hfbench encoder train'"
+        )
+    h, w = image_size
+    got = tuple(meta.get("input_size", ()))
+    if got != (h, w, 3):
+        raise EncoderWeightsError(
+            f"encoder weights {name!r} take {got[0]}x{got[1]} images but the camera is "
+            f"configured for {h}x{w}; retrain or set DrivingConfig.camera to match"
+            if len(got) == 3
+            else f"encoder weights {name!r} lack a valid input_size in their metadata"
+        )
+    if meta.get("latent_size") != latent_size:
+        raise EncoderWeightsError(
+            f"encoder weights {name!r} have latent size {meta.get('latent_size')} but "
+            f"DrivingConfig.latent_size is {latent_size}; retrain or set it to match"
+        )
+
+
+_CACHE: dict[tuple, Encoder] = {}
+
+
+def load_encoder(
+    name: str = DEFAULT_WEIGHTS,
+    image_size: tuple[int, int] = (64, 64),
+    latent_size: int = 32,
+    camera: CameraConfig | None = None,
+) -> Encoder:
+    """Load (and cache per process) checked autoencoder weights.
+
+    Args:
+        name: Weights name in ``WEIGHTS_DIR`` or a ``.pt`` path.
+        image_size: Configured camera (height, width) [px].
+        latent_size: Configured latent size.
+        camera: Configured camera; a geometry different from the training camera's
+            only logs a warning (the encoder then sees images unlike its training data).
+
+    Raises:
+        EncoderWeightsError: Missing weights, or metadata that do not fit.
+    """
+    path = weights_path(name)
+    meta = read_metadata(name)
+    check_metadata(meta, name, image_size, latent_size)
+    if camera is not None:
+        trained = {k: v for k, v in meta.get("camera", {}).items() if k != "renderer"}
+        wanted = {k: v for k, v in asdict(camera).items() if k != "renderer"}
+        if trained != wanted:
+            logger.warning(
+                "encoder %r was trained with camera %s, configured camera is %s",
+                name,
+                trained,
+                wanted,
+            )
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    if key not in _CACHE:
+        try:
+            blob = torch.load(path, map_location="cpu", weights_only=True)
+            model = ConvAutoencoder(image_size[0], image_size[1], latent_size)
+            model.load_state_dict(blob["state_dict"])
+        except Exception as exc:  # torch raises many types on truncated or foreign files
+            raise EncoderWeightsError(
+                f"encoder weights {path} unreadable ({type(exc).__name__}: {exc})"
+            ) from None
+        if blob.get("metadata", {}).get("data_sha256") != meta.get("data_sha256"):
+            raise EncoderWeightsError(
+                f"encoder weights {path} and their sidecar {path.with_suffix('.json')} disagree"
+            )
+        for param in model.parameters():
+            param.requires_grad_(False)
+        _CACHE[key] = Encoder(model, meta)
+    return _CACHE[key]
