@@ -24,6 +24,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=main)
 
 
+def wide_console() -> Console:
+    """A console for tables: the terminal's width, or 200 columns when piped to a file."""
+    console = Console()
+    return console if console.is_terminal else Console(width=200)
+
+
 def print_table(document: dict) -> None:
     """The leaderboard as a rich table on stdout."""
     table = Table(title="hfbench leaderboard (returns per episode)")
@@ -31,10 +37,7 @@ def print_table(document: dict) -> None:
         table.add_column(column)
     for row in leaderboard.rows(document):
         table.add_row(*row)
-    console = Console()
-    if not console.is_terminal:
-        console = Console(width=200)
-    console.print(table)
+    wide_console().print(table)
 
 
 def main(args: argparse.Namespace) -> int:

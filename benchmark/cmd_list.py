@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from rich.console import Console
 from rich.table import Table
 
+from hfbench.cmd_leaderboard import wide_console
 from hfbench.presets import describe, preset_names
 from hfbench.scenarios.registry import list_scenarios
 
@@ -54,7 +54,7 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(data, indent=1))
         return 0
-    console = Console()
+    console = wide_console()
     table = Table(title="scenarios")
     for column in ("name", "kind", "env id", "observations", "description"):
         table.add_column(column)

@@ -55,15 +55,20 @@ def train(
     expert = make_expert(config, env)
     schedule = FeedbackSchedule(window=config.feedback_steps, period=config.period)
     sac = config.sac
+    buffer_size = min(sac.buffer_size, config.steps)
+    if config.obs == "camera":
+        from hfbench.scenarios.camera import CAMERA_BUFFER_CAP
+
+        buffer_size = min(buffer_size, CAMERA_BUFFER_CAP)
     model = FeedbackSAC(
-        "MlpPolicy",
+        "CnnPolicy" if config.obs == "camera" else "MlpPolicy",
         env,
         expert=expert,
         schedule=schedule,
         expert_rng=np.random.default_rng([config.seed, 7]),
         record_expert_actions=record_expert_actions,
         learning_rate=sac.learning_rate,
-        buffer_size=min(sac.buffer_size, config.steps),
+        buffer_size=buffer_size,
         learning_starts=sac.learning_starts,
         batch_size=sac.batch_size,
         gamma=sac.gamma,

@@ -16,6 +16,8 @@ from hfbench.scenarios.road import Road, read_net
 if TYPE_CHECKING:
     from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
+# The camera image encoded by the autoencoder is the paper's state, so latent is the default.
+DRIVING_OBSERVATIONS = ("latent", "camera", "truth")
 USER_CRUISE_SPEED = 10.0  # [m/s] cruise speed of user networks (reward ≈ 1.1 per step)
 _SEARCH_BUDGET = 50_000  # route-search expansions for user networks
 _STEP_MARGIN = 1.25  # episode step limit of user networks = margin × steps of one pass
@@ -53,7 +55,7 @@ class DrivingSpec:
     env_id: str | None = None
     source_dir: Path | None = None
     user_net: Path | None = None
-    observations: tuple[str, ...] = ("truth",)
+    observations: tuple[str, ...] = DRIVING_OBSERVATIONS
 
     def net_file(self) -> Path:
         """Path of the ``.net.xml``: the user's, or the catalogue's (built on first use)."""
@@ -100,7 +102,7 @@ def load_spec(name: str) -> DrivingSpec:
         vehicles=int(data["vehicles"]),
         env_id=data.get("env_id"),
         source_dir=path.parent,
-        observations=tuple(data.get("observations", ("truth",))),
+        observations=tuple(data.get("observations", DRIVING_OBSERVATIONS)),
     )
 
 
