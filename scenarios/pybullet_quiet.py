@@ -17,7 +17,8 @@ def _import_quietly() -> ModuleType:
             os.dup2(devnull.fileno(), 1)
             import pybullet
 
-            ctypes.CDLL("libc.so.6").fflush(None)  # the banner sits in C's stdout buffer until flushed
+            # The banner sits in C stdout buffer until flushed.
+            ctypes.CDLL("libc.so.6").fflush(None)
     finally:
         os.dup2(saved, 1)
         os.close(saved)
