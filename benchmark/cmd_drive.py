@@ -18,6 +18,8 @@ import argparse
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -78,7 +80,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--laps", type=positive_int, default=1, help="laps (open roads: passes)")
     p.add_argument("--seed", type=int, default=0, help="seed of spawns and expert noise")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    # --video FILE (rendering issue) goes here; main() hands its recorder to drive(on_step=).
+    p.add_argument("--video", type=Path, help="mp4 of the expert's drive: camera | reconstruction")
     p.set_defaults(handler=main)
 
 
@@ -188,11 +190,45 @@ def run_drive(
     )
 
 
+class FrameRecorder:
+    """Renders the front camera at every step of a drive (an ``on_step`` hook)."""
+
+    def __init__(self) -> None:
+        self.frames: list[np.ndarray] = []
+        self._renderer = None
+
+    def __call__(self, env: Any) -> None:
+        """Render the camera at the env's current pose."""
+        from hfbench.scenarios.camera import CameraConfig, RoadRenderer
+
+        if self._renderer is None:
+            self._renderer = RoadRenderer(env.road, CameraConfig())
+        state = env.privileged_state()
+        self.frames.append(self._renderer.render(state.x, state.y, state.heading, state.vehicles))
+
+    def write(self, path: Path) -> None:
+        """The recorded frames beside the shipped encoder's reconstructions, as an mp4."""
+        from hfbench.cmd_render import write_video
+        from hfbench.encoders.autoencoder import load_encoder
+
+        frames = np.stack(self.frames)
+        write_video(path, frames, load_encoder("default").reconstruct(frames), scale=4)
+        if self._renderer is not None:
+            self._renderer.close()
+
+
 def main(args: argparse.Namespace) -> int:
     """Drive and print the result."""
+    recorder = FrameRecorder() if args.video is not None else None
+    if args.video is not None:
+        from hfbench.cmd_run import ensure_writable
+
+        ensure_writable(args.video.parent if str(args.video.parent) else Path("."))
     result = run_drive(
-        args.scenario, args.oracle, args.channel, args.encoding, args.laps, args.seed
+        args.scenario, args.oracle, args.channel, args.encoding, args.laps, args.seed, recorder
     )
+    if recorder is not None:
+        recorder.write(args.video)
     if args.json:
         print(json.dumps(asdict(result)))
         return 0

@@ -95,9 +95,9 @@ def render_rate(seconds: float) -> float:
 
 def encoder_rate(batch: int, seconds: float) -> float:
     """Images/s of the shipped encoder at a batch size."""
-    from hfbench.encoders.autoencoder import load_default_encoder
+    from hfbench.encoders.autoencoder import load_encoder
 
-    encoder = load_default_encoder()
+    encoder = load_encoder()
     frames = np.random.default_rng(0).integers(0, 256, (batch, 64, 64, 3), dtype=np.uint8)
 
     def one() -> int:

@@ -38,10 +38,10 @@ from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import numpy as np
+import pybullet as p
 
 from hfbench.scenarios.camera_config import CameraConfig
 from hfbench.scenarios.driving_env import register_observation
-from hfbench.scenarios.pybullet_quiet import pybullet as p
 from hfbench.scenarios.road import Road
 
 if TYPE_CHECKING:
