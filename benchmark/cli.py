@@ -19,6 +19,7 @@ COMMANDS = {
     "leaderboard": "hfbench.cmd_leaderboard",
     "drive": "hfbench.cmd_drive",
     "perf": "hfbench.cmd_perf",
+    "scenarios": "hfbench.cmd_scenarios",
     "plot": "hfbench.cmd_plot",
     "report": "hfbench.cmd_report",
     "encoder": "hfbench.cmd_encoder",
