@@ -68,10 +68,14 @@ class FeedbackSAC(SAC):
         self, learning_starts: int, action_noise: Any = None, n_envs: int = 1
     ) -> tuple[np.ndarray, np.ndarray]:
         action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
-        if self.expert is None or not self.schedule.expert_acts(self.num_timesteps):
+        if self.expert is None or self.num_timesteps >= self.schedule.window:
             self.policy_steps += n_envs
             return action, buffer_action
         env = self.env.envs[0].unwrapped  # type: ignore[union-attr]
+        if not self.schedule.expert_acts(self.num_timesteps):
+            self.expert.observe(env)  # the human watches the policy's steps too
+            self.policy_steps += n_envs
+            return action, buffer_action
         low, high = self.action_space.low, self.action_space.high  # type: ignore[union-attr]
         expert_action = np.clip(np.asarray(self.expert.act(env), dtype=np.float64), low, high)
         executed = expert_action.astype(self.action_space.dtype)[None, :]  # type: ignore[union-attr]

@@ -116,12 +116,19 @@ class DrivingExpert:
 
     def steer(self, state: DrivingState) -> float:
         """The encoded steering feedback [-1, 1] for the true state (advances the channel)."""
+        return encode(self._advance(state), self.encoding, self.channel, self.quantizer, self._rng)
+
+    def _advance(self, state: DrivingState) -> float:
+        """One env step of the channel: the human's raw (unencoded) output now."""
         signal = self._signal_for(state.dt)
         if self.channel == "steer":
-            raw = signal(self.steer_oracle.steer(state))
-        else:
-            raw = signal(gaze_yaw(state, self.gaze.lookahead_point(state)))
-        return encode(raw, self.encoding, self.channel, self.quantizer, self._rng)
+            return signal(self.steer_oracle.steer(state))
+        return signal(gaze_yaw(state, self.gaze.lookahead_point(state)))
+
+    def observe(self, env: gym.Env) -> None:
+        """A step on which the policy acts: the human keeps watching, so the reaction delay
+        and the head lag run in env time, not only on the expert's own steps."""
+        self._advance(env.privileged_state())
 
     def act(self, env: gym.Env) -> np.ndarray:
         """``[steer, throttle]`` (float32) for the unwrapped driving env's current state."""

@@ -18,6 +18,9 @@ class Expert(Protocol):
     def reset(self, rng: np.random.Generator) -> None:
         """Start a new episode (clear delays and filters); ``rng`` drives any noise."""
 
+    def observe(self, env: gym.Env) -> None:
+        """A step of the feedback window on which the policy acts: the expert watches."""
+
     def act(self, env: gym.Env) -> np.ndarray:
         """The feedback action for the env's current state, in the env's action space."""
 
@@ -40,6 +43,9 @@ class OracleExpert:
 
     def reset(self, rng: np.random.Generator) -> None:
         """Stateless: nothing to clear."""
+
+    def observe(self, env: gym.Env) -> None:
+        """Stateless: nothing to track."""
 
     def act(self, env: gym.Env) -> np.ndarray:
         """Oracle action, encoded."""

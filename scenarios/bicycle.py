@@ -32,6 +32,8 @@ class BicycleParams:
         min_accel: Largest braking, negative [m/s²].
         max_speed: Speed at throttle 1 [m/s].
         speed_gain: Gain of the speed tracking [1/s].
+        max_steer_rate: Fastest change of the road-wheel angle [rad/s] (a steering actuator,
+            as in a real car or CARLA's vehicles); ``inf`` makes steering instantaneous.
         length: Body length [m] (collision box, SUMO vehicle).
         width: Body width [m].
         dt: Integration step [s].
@@ -43,6 +45,7 @@ class BicycleParams:
     min_accel: float = -6.0
     max_speed: float = 50.0
     speed_gain: float = 1.0
+    max_steer_rate: float = math.inf
     length: float = 4.5
     width: float = 1.8
     dt: float = DT
@@ -61,6 +64,7 @@ def step(
     speed: float,
     steer_cmd: float,
     throttle: float,
+    steer: float | None = None,
 ) -> tuple[float, float, float, float, float]:
     """Advance the car by one step ``p.dt`` (explicit Euler, plain floats for speed).
 
@@ -72,6 +76,8 @@ def step(
         speed: Speed [m/s], ≥ 0.
         steer_cmd: Steering command in [-1, 1], positive to the left (clipped).
         throttle: Executed throttle in [0, 1] (clipped).
+        steer: Road-wheel angle before the step [rad]; it moves towards the commanded
+            angle at most ``max_steer_rate * dt``. None = reach the command at once.
 
     Returns:
         ``(x, y, heading, speed, steer)`` after the step; ``steer`` is the road-wheel
@@ -79,7 +85,12 @@ def step(
     """
     steer_cmd = -1.0 if steer_cmd < -1.0 else (1.0 if steer_cmd > 1.0 else steer_cmd)
     throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
-    steer = steer_cmd * p.max_steer
+    target = steer_cmd * p.max_steer
+    if steer is None:
+        steer = target
+    else:
+        limit = p.max_steer_rate * p.dt
+        steer += -limit if target - steer < -limit else min(target - steer, limit)
     beta = math.atan(0.5 * math.tan(steer))
     x += speed * math.cos(heading + beta) * p.dt
     y += speed * math.sin(heading + beta) * p.dt

@@ -283,7 +283,7 @@ class DrivingEnv(gym.Env):
         throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
         self._executed = (steer_cmd, throttle)
         x, y, h, v, self._steer = bicycle.step(
-            self.car, self._x, self._y, self._heading, self._speed, steer_cmd, throttle
+            self.car, self._x, self._y, self._heading, self._speed, steer_cmd, throttle, self._steer
         )
         s_prev = self._s
         self._set_state(x, y, h, v)
