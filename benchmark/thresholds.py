@@ -8,7 +8,7 @@ when the average of its k seeds falls more than three standard errors below the 
 mean. Beside each threshold the file keeps the uniform-random policy's return; a threshold
 at or below it could not catch a broken learner, and the measurement refuses it.
 
-Re-measure with ``python -m hfbench.thresholds`` (about 15 minutes on 2 cores).
+Re-measure with ``python -m hfbench.thresholds`` (about 30 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -98,9 +98,9 @@ BUDGETS = (
     Budget(
         scenario="curvy_loop",
         obs="truth",
-        steps=3000,
-        feedback_steps=2000,
-        conditions=DRIVING_CONDITIONS,
+        steps=6000,
+        feedback_steps=5000,
+        conditions=("sac", "steer-discrete", "head-discrete"),
         test_seeds=2,
         ci_conditions=("sac", "steer-discrete"),
         orderings=(("steer-discrete", "sac"), ("head-discrete", "sac")),
