@@ -77,13 +77,6 @@ class Budget:
 
 
 PENDULUM_CONDITIONS = ("sac", "oracle-continuous", "oracle-discrete")
-DRIVING_CONDITIONS = (
-    "sac",
-    "steer-continuous",
-    "steer-discrete",
-    "head-continuous",
-    "head-discrete",
-)
 BUDGETS = (
     Budget(
         scenario="pendulum",
