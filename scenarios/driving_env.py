@@ -211,14 +211,8 @@ class DrivingEnv(gym.Env):
         )
         self._obs_model = _OBSERVATIONS[self.config.obs](self)
         self.observation_space = self._obs_model.space
-        self._seg = -1
+        self._clear_episode()
         self._set_state(0.0, 0.0, 0.0, 0.0)
-        self._steer = 0.0
-        self._steps = 0
-        self._progress = 0.0
-        self._laps = 0
-        self._collision = False
-        self._executed = (0.0, 0.0)
         self._vehicles = np.zeros((0, 4))
 
     # ------------------------------------------------------------------ gymnasium API
@@ -254,14 +248,8 @@ class DrivingEnv(gym.Env):
         px, py = road.point_at(s0)
         h = road.heading_at(s0)
         x, y = px - lat0 * math.sin(h), py + lat0 * math.cos(h)
-        self._seg = -1
+        self._clear_episode()
         self._set_state(float(x), float(y), float(wrap_angle(h + dh)), speed)
-        self._steer = 0.0
-        self._steps = 0
-        self._progress = 0.0
-        self._laps = 0
-        self._collision = False
-        self._executed = (0.0, 0.0)
         if self.traffic_enabled:
             if self._sim is None:
                 self._sim = TrafficSim(
@@ -321,6 +309,16 @@ class DrivingEnv(gym.Env):
             closer()
 
     # ------------------------------------------------------------------ state
+
+    def _clear_episode(self) -> None:
+        """Zero the per-episode counters and the projection hint."""
+        self._seg = -1
+        self._steer = 0.0
+        self._steps = 0
+        self._progress = 0.0
+        self._laps = 0
+        self._collision = False
+        self._executed = (0.0, 0.0)
 
     def _set_state(self, x: float, y: float, heading: float, speed: float) -> None:
         self._x, self._y, self._heading, self._speed = x, y, heading, speed
