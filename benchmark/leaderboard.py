@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections import defaultdict
 from typing import Any
 
@@ -104,8 +105,14 @@ def build(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return document
 
 
-def _fmt(value: float | None, digits: int = 1) -> str:
-    return "—" if value is None else f"{value:.{digits}f}"
+def format_number(value: float | None, digits: int = 1) -> str:
+    """A table cell: the value to ``digits`` decimals, or "—" when missing or not finite."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "—"
+    return f"{value:.{digits}f}"
+
+
+_fmt = format_number
 
 
 COLUMNS = (

@@ -4,7 +4,6 @@ runs, and where the numbers came from. Everything is computed from the run files
 
 from __future__ import annotations
 
-import math
 import os
 import shlex
 from collections import defaultdict
@@ -24,10 +23,7 @@ DRIVING_CHANNELS = ("steer", "head")
 DEFAULT_ORACLES = {"steer_oracle": "lqr", "head_oracle": "pure_pursuit"}
 
 
-def _fmt(value: float | None, digits: int = 1) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "—"
-    return f"{value:.{digits}f}"
+_fmt = leaderboard.format_number
 
 
 def _p(value: float | None) -> str:
