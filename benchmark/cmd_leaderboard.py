@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.table import Table
 
 from hfbench import leaderboard
-from hfbench.runfile import load_runs
+from hfbench.records import load_records
 from hfbench.scenarios.errors import UserError
 
 FORMATS = ("table", "json", "markdown", "csv")
@@ -45,7 +45,7 @@ def main(args: argparse.Namespace) -> int:
     for folder in args.dirs:
         if not folder.is_dir():
             raise UserError(f"no such folder: {folder}")
-    runs = load_runs(args.dirs)
+    runs = load_records(args.dirs)
     if not runs:
         raise UserError(f"no run files under {', '.join(str(d) for d in args.dirs)}")
     document = leaderboard.build(runs)

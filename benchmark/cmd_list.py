@@ -8,18 +8,9 @@ import json
 from rich.table import Table
 
 from hfbench.cmd_leaderboard import wide_console
+from hfbench.conditions import CONDITIONS, conditions_of
 from hfbench.presets import describe, preset_names
 from hfbench.scenarios.registry import list_scenarios
-
-CONDITION_HELP = {
-    "sac": "plain SAC, no expert (the baseline)",
-    "oracle-continuous": "pendulum LQR, action as is",
-    "oracle-discrete": "pendulum LQR, snapped to --bins equal bins",
-    "steer-continuous": "steering-wheel channel, value as is",
-    "steer-discrete": "steering-wheel channel, snapped to --bins bins",
-    "head-continuous": "head-direction channel, bins + one-bin uniform noise",
-    "head-discrete": "head-direction channel, bins",
-}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -38,12 +29,12 @@ def catalogue() -> dict:
                 "kind": s.kind,
                 "env_id": s.env_id,
                 "description": s.description,
-                "conditions": list(s.conditions),
+                "conditions": [c.name for c in conditions_of(s.kind)],
                 "observations": list(s.observations),
             }
             for s in list_scenarios()
         ],
-        "conditions": CONDITION_HELP,
+        "conditions": {c.name: c.help for c in CONDITIONS},
         "presets": {name: describe(name) for name in preset_names()},
     }
 

@@ -9,11 +9,13 @@ from pathlib import Path
 
 from hfbench import leaderboard
 from hfbench.cmd_leaderboard import print_table
-from hfbench.conditions import conditions_for, validate
+from hfbench.conditions import BASELINE
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.progress import make_reporter
-from hfbench.runfile import load_runs, write_json_atomic
+from hfbench.records import load_records
+from hfbench.run_setup import conditions_for, validate
+from hfbench.runfile import write_json_atomic
 from hfbench.runner import SweepInterrupted, run_sweep
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import get_scenario
@@ -82,7 +84,7 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
         return scenario.name, scenario.kind, scenario.observations
     if not args.net.is_file():
         raise UserError(f"no such network file: {args.net}")
-    from hfbench.driving_setup import check_user_network
+    from hfbench.run_setup import check_user_network
 
     observations = check_user_network(args.net, _route(args))
     return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
@@ -102,7 +104,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     preset = load_preset(args.preset, kind)
     base = RunConfig(
         scenario=name,
-        condition="sac",
+        condition=BASELINE.name,
         seed=0,
         steps=args.steps or preset.steps,
         feedback_steps=(
@@ -120,7 +122,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     if args.conditions:
         conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
     else:
-        conditions = list(conditions_for(base))
+        conditions = [c.name for c in conditions_for(base)]
     if args.obs is not None and args.obs not in observations:
         raise UserError(
             f"observation {args.obs!r} not offered (choose from: {', '.join(observations)})"
@@ -178,7 +180,7 @@ def main(args: argparse.Namespace) -> int:
         )
     except SweepInterrupted as error:
         raise UserError(str(error)) from None
-    document = leaderboard.build(load_runs([out]))
+    document = leaderboard.build(load_records([out]))
     write_json_atomic(out / LEADERBOARD_FILE, document)
     if not args.quiet:
         print_table(document)

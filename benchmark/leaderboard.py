@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from hfbench import statistics
+from hfbench import conditions, statistics
+from hfbench.records import RunRecord
 from hfbench.runfile import validate
 
 LEADERBOARD_SCHEMA_VERSION = 1
-BASELINE = "sac"
+BASELINE = conditions.BASELINE.name
 BOOTSTRAP_SEED = 0
 
 
@@ -27,60 +28,60 @@ def _mean_std(values: list[float | None]) -> dict[str, Any]:
     return {"mean": mean, "std": std, "n": len(present)}
 
 
-def _train_scores(runs: list[dict[str, Any]]) -> list[float]:
-    """Per-seed paper metric; a run with no finished episode scores its eval return or 0."""
+def _train_scores(runs: list[RunRecord]) -> list[float]:
+    """Per-seed paper metric; a run with no finished episode scores 0."""
     return [
-        r["summary"]["train_mean_return"] if r["summary"]["train_mean_return"] is not None else 0.0
+        r.summary.train_mean_return if r.summary.train_mean_return is not None else 0.0
         for r in runs
     ]
 
 
-def _entry(runs: list[dict[str, Any]], baseline: list[dict[str, Any]] | None) -> dict[str, Any]:
+def _entry(runs: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str, Any]:
     first = runs[0]
-    config = first["config"]
+    config = first.config
     scores = _train_scores(runs)
     baseline_scores = _train_scores(baseline) if baseline else None
     stats = statistics.summarize(scores, baseline_scores, BOOTSTRAP_SEED).to_dict()
-    first_success = [statistics.first_success_episode(r["episodes"]["successes"]) for r in runs]
-    rates = [r["steps_per_second"] for r in runs if r["steps_per_second"] is not None]
-    gaps = [r["summary"]["expert_policy_gap"] for r in runs]
+    first_success = [statistics.first_success_episode(r.episodes.successes) for r in runs]
+    rates = [r.steps_per_second for r in runs if r.steps_per_second is not None]
+    gaps = [r.summary.expert_policy_gap for r in runs]
     return {
-        "scenario": first["scenario"],
-        "condition": first["condition"],
-        "protocol_id": first["protocol_id"],
-        "obs": config["obs"],
-        "steps": config["steps"],
-        "feedback_steps": config["feedback_steps"],
-        "period": config["period"],
-        "bins": config["bins"],
-        "seeds": [r["seed"] for r in runs],
+        "scenario": first.scenario,
+        "condition": first.condition,
+        "protocol_id": first.protocol_id,
+        "obs": config.obs,
+        "steps": config.steps,
+        "feedback_steps": config.feedback_steps,
+        "period": config.period,
+        "bins": config.bins,
+        "seeds": [r.seed for r in runs],
         "train_return": stats,
-        "post_window_return": _mean_std([r["summary"]["post_window_mean_return"] for r in runs]),
-        "eval_return": _mean_std([r["summary"]["eval_mean_return"] for r in runs]),
+        "post_window_return": _mean_std([r.summary.post_window_mean_return for r in runs]),
+        "eval_return": _mean_std([r.summary.eval_mean_return for r in runs]),
         "improvement_pct": stats["improvement_pct"],
-        "expert_steps": float(np.mean([r["summary"]["expert_steps"] for r in runs])),
+        "expert_steps": float(np.mean([r.summary.expert_steps for r in runs])),
         "expert_policy_gap": _mean_std(gaps)["mean"],
         "first_success_episode": {
             "per_seed": first_success,
             "median": statistics.median_or_none(first_success),
         },
         "steps_per_second": float(np.mean(rates)) if rates else None,
-        "oracles": {"steer": config.get("steer_oracle"), "head": config.get("head_oracle")},
+        "oracles": {"steer": config.steer_oracle, "head": config.head_oracle},
     }
 
 
-def build(runs: list[dict[str, Any]]) -> dict[str, Any]:
+def build(runs: list[RunRecord]) -> dict[str, Any]:
     """The leaderboard document of a set of run files (any order; duplicates by run id merge).
 
     Runs are grouped by (scenario, protocol, condition); each condition is compared with the
     ``sac`` runs of the same scenario and protocol.
     """
-    unique = {r["run_id"]: r for r in runs}
-    groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
+    unique = {r.run_id: r for r in runs}
+    groups: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(
         lambda: defaultdict(list)
     )
-    for run in sorted(unique.values(), key=lambda r: (r["scenario"], r["condition"], r["seed"])):
-        groups[(run["scenario"], run["protocol_id"])][run["condition"]].append(run)
+    for run in sorted(unique.values(), key=lambda r: (r.scenario, r.condition, r.seed)):
+        groups[(run.scenario, run.protocol_id)][run.condition].append(run)
     entries = []
     for (_, _), by_condition in sorted(groups.items()):
         baseline = by_condition.get(BASELINE)
@@ -88,15 +89,15 @@ def build(runs: list[dict[str, Any]]) -> dict[str, Any]:
         for condition in order:
             compare_to = baseline if condition != BASELINE else None
             entries.append(_entry(by_condition[condition], compare_to))
-    versions = sorted({tuple(sorted(r["versions"].items())) for r in unique.values()})
-    machines = sorted({r["machine"]["cpu"] for r in unique.values()})
+    versions = sorted({tuple(sorted(r.versions.items())) for r in unique.values()})
+    machines = sorted({r.machine["cpu"] for r in unique.values()})
     document = {
         "schema_version": LEADERBOARD_SCHEMA_VERSION,
         "provenance": {
-            "hfbench": sorted({r["versions"]["hfbench"] or "?" for r in unique.values()}),
+            "hfbench": sorted({r.versions["hfbench"] or "?" for r in unique.values()}),
             "versions": [dict(v) for v in versions],
             "machine": machines,
-            "git_commits": sorted({r.get("git_commit") or "none" for r in unique.values()}),
+            "git_commits": sorted({r.git_commit or "none" for r in unique.values()}),
             "runs": len(unique),
         },
         "entries": entries,

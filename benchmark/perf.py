@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from hfbench.conditions import ORACLE_DISCRETE, STEER_DISCRETE
+
 WARMUP_SECONDS = 0.5
 
 
@@ -47,11 +49,11 @@ def rate(step: Callable[[], int], seconds: float) -> float:
 def driving_env_rate(scenario: str, obs: str, seconds: float) -> float:
     """Env steps/s of a driving scenario under its LQR steering expert (resets included)."""
     from hfbench.envs import make_env
-    from hfbench.oracles.driving_expert import expert_for_condition
+    from hfbench.oracles.driving_expert import make_driving_expert
     from hfbench.scenarios.driving_env import DrivingConfig
 
     env = make_env(spec=scenario, config=DrivingConfig(obs=obs))
-    expert = expert_for_condition("steer-continuous", "lqr", "pure_pursuit", 50)
+    expert = make_driving_expert("steer", "continuous", "lqr")
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     expert.reset(rng)
@@ -191,15 +193,15 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         ("encoder_images_per_s_batch256", lambda: encoder_rate(256, t)),
         (
             "train_pendulum_feedback_steps_per_s",
-            lambda: training_rate("pendulum", "oracle-discrete", "truth", config.train_steps),
+            lambda: training_rate("pendulum", ORACLE_DISCRETE.name, "truth", config.train_steps),
         ),
         (
             "train_curvy_loop_truth_feedback_steps_per_s",
-            lambda: training_rate("curvy_loop", "steer-discrete", "truth", config.train_steps),
+            lambda: training_rate("curvy_loop", STEER_DISCRETE.name, "truth", config.train_steps),
         ),
         (
             "train_curvy_loop_latent_feedback_steps_per_s",
-            lambda: training_rate("curvy_loop", "steer-discrete", "latent", config.train_steps),
+            lambda: training_rate("curvy_loop", STEER_DISCRETE.name, "latent", config.train_steps),
         ),
         ("reference_sb3_sac_pendulum_steps_per_s", lambda: sb3_reference_rate(config.train_steps)),
         ("reference_highway_env_lane_keeping_steps_per_s", lambda: highway_env_rate(t)),

@@ -21,54 +21,15 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from hfbench import leaderboard
-from hfbench.runfile import load_runs, runs_dir
+from hfbench.conditions import BASELINE, colour, condition_order, paper_improvement
+from hfbench.records import RunRecord, load_records
+from hfbench.runfile import runs_dir
 from hfbench.scenarios.errors import UserError
-from hfbench.scenarios.registry import DRIVING_CONDITIONS, PENDULUM_CONDITIONS
 
 PLOTS_FOLDER = "plots"
 FORMATS = ("png", "svg")
 DPI = 150  # [dots per inch] of the PNGs
 TRAJECTORY_EPISODES = 50  # Figure 7 shows the first 50 episodes of one seed
-
-# Table 2 of the paper: improvement of the mean training return over SAC [%], by the condition
-# of this suite that reproduces the column (CARLA columns map to every driving scenario).
-PAPER_IMPROVEMENT_PCT = {
-    "pendulum": {"oracle-continuous": 43.6, "oracle-discrete": 74.9},
-    "driving": {
-        "steer-continuous": 37.9,
-        "steer-discrete": 91.1,
-        "head-continuous": 10.3,
-        "head-discrete": 62.9,
-    },
-}
-
-# One colour per condition, the same in every figure (sac blue as in the paper's figures).
-CONDITION_COLOURS = {
-    "sac": "tab:blue",
-    "oracle-continuous": "tab:red",
-    "oracle-discrete": "tab:green",
-    "steer-continuous": "tab:orange",
-    "steer-discrete": "tab:green",
-    "head-continuous": "tab:purple",
-    "head-discrete": "tab:brown",
-}
-
-
-def paper_improvement(scenario: str, condition: str) -> float | None:
-    """The paper's Table 2 value [%] for a condition, or None where the paper has none."""
-    kind = "pendulum" if scenario == "pendulum" else "driving"
-    return PAPER_IMPROVEMENT_PCT[kind].get(condition)
-
-
-def condition_order(condition: str) -> tuple[int, str]:
-    """Sort key: ``sac`` first, then the catalogue's order (the paper's), then by name."""
-    known = list(dict.fromkeys(PENDULUM_CONDITIONS + DRIVING_CONDITIONS))
-    return (known.index(condition) if condition in known else len(known), condition)
-
-
-def colour(condition: str) -> str:
-    """The condition's colour in every figure."""
-    return CONDITION_COLOURS.get(condition, "tab:gray")
 
 
 def aggregate_curves(
@@ -134,17 +95,17 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "-" for c in text)
 
 
-def _group(runs: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, list[dict[str, Any]]]]:
+def _group(runs: list[RunRecord]) -> dict[tuple[str, str], dict[str, list[RunRecord]]]:
     """Runs by (scenario, protocol) and condition, ``sac`` first, seeds in order."""
-    groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
+    groups: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(
         lambda: defaultdict(list)
     )
-    unique = {r["run_id"]: r for r in runs}
-    for run in sorted(unique.values(), key=lambda r: condition_order(r["condition"])):
-        groups[(run["scenario"], run["protocol_id"])][run["condition"]].append(run)
+    unique = {r.run_id: r for r in runs}
+    for run in sorted(unique.values(), key=lambda r: condition_order(r.condition)):
+        groups[(run.scenario, run.protocol_id)][run.condition].append(run)
     for by_condition in groups.values():
         for seeds in by_condition.values():
-            seeds.sort(key=lambda r: r["seed"])
+            seeds.sort(key=lambda r: r.seed)
     return dict(sorted(groups.items()))
 
 
@@ -157,11 +118,11 @@ def _stem(kind: str, scenario: str, protocol: str, several_protocols: bool, tail
     return f"{stem}_{_slug(tail)}" if tail else stem
 
 
-def _budget(config: dict[str, Any]) -> str:
+def _budget(steps: int, feedback_steps: int, period: int) -> str:
     """One line of the protocol, e.g. "budget 8000 steps; feedback window 5000 steps, ..."."""
     return (
-        f"budget {config['steps']} steps; feedback window {config['feedback_steps']} steps, "
-        f"expert acts on 1 step in {config['period']}"
+        f"budget {steps} steps; feedback window {feedback_steps} steps, "
+        f"expert acts on 1 step in {period}"
     )
 
 
@@ -209,20 +170,15 @@ def aggregate_by_steps(
     return mean, std
 
 
-def _end_steps(run: dict[str, Any]) -> list[int]:
-    episodes = run["episodes"]
-    return [s + n for s, n in zip(episodes["start_steps"], episodes["lengths"], strict=True)]
-
-
 def plot_learning_curves(
-    scenario: str, by_condition: dict[str, list[dict[str, Any]]], out: Path, stem: str
+    scenario: str, by_condition: dict[str, list[RunRecord]], out: Path, stem: str
 ) -> list[Path]:
     """Mean ± 1 std over seeds of the training return, one line per condition: against the
     episode index (left, as in the paper's figures) and against env steps (right).
 
     Args:
         scenario: Scenario name, for the title.
-        by_condition: Run documents of one protocol by condition (``sac`` first).
+        by_condition: Run records of one protocol by condition (``sac`` first).
         out: Folder to write to.
         stem: File name without extension.
 
@@ -231,30 +187,27 @@ def plot_learning_curves(
     """
     figure = _new_figure(12.0, 5.2)
     by_episode, by_step = figure.subplots(1, 2, sharey=True)
-    config = next(iter(by_condition.values()))[0]["config"]
-    grid = np.linspace(0, config["steps"], 400)
+    config = next(iter(by_condition.values()))[0].config
+    grid = np.linspace(0, config.steps, 400)
     has_window = False
     for condition, runs in by_condition.items():
         c = colour(condition)
-        episode, mean, std = aggregate_curves([r["episodes"]["returns"] for r in runs])
+        episode, mean, std = aggregate_curves([r.episodes.returns for r in runs])
         label = f"{condition} ({_seeds_text({len(runs)})}, {episode.size} common episodes)"
         by_episode.plot(episode, mean, color=c, linewidth=1.6, label=label)
         by_episode.fill_between(episode, mean - std, mean + std, color=c, alpha=0.2, lw=0)
         mean, std = aggregate_by_steps(
-            [_end_steps(r) for r in runs], [r["episodes"]["returns"] for r in runs], grid
+            [r.episodes.end_steps() for r in runs], [r.episodes.returns for r in runs], grid
         )
         by_step.plot(grid, mean, color=c, linewidth=1.6)
         by_step.fill_between(grid, mean - std, mean + std, color=c, alpha=0.2, lw=0)
-        ends = [
-            window_end_episode(r["episodes"]["start_steps"], r["config"]["feedback_steps"])
-            for r in runs
-        ]
+        ends = [window_end_episode(r.episodes.start_steps, r.config.feedback_steps) for r in runs]
         ends = [e for e in ends if e is not None]
-        if condition != "sac" and ends:
+        if condition != BASELINE.name and ends:
             by_episode.axvline(float(np.mean(ends)), color=c, linestyle="--", lw=1.0, alpha=0.8)
             has_window = True
     if has_window:
-        by_step.axvline(config["feedback_steps"], color="black", linestyle="--", linewidth=1.0)
+        by_step.axvline(config.feedback_steps, color="black", linestyle="--", linewidth=1.0)
         # One legend entry explains every dashed line.
         by_episode.plot(
             [], [], color="black", linestyle="--", lw=1.0, label="end of feedback window"
@@ -265,12 +218,13 @@ def plot_learning_curves(
     by_episode.set_xlim(left=1)
     by_step.set_xlabel("env steps [steps]")
     by_step.set_title("against env steps (latest finished episode)", fontsize="medium")
-    by_step.set_xlim(0, config["steps"])
+    by_step.set_xlim(0, config.steps)
     for ax in (by_episode, by_step):
         ax.grid(alpha=0.3)
     seeds = _seeds_text({len(runs) for runs in by_condition.values()})
+    budget = _budget(config.steps, config.feedback_steps, config.period)
     figure.suptitle(
-        f"{scenario}: training return, mean ± 1 std over {seeds}\n{_budget(config)}",
+        f"{scenario}: training return, mean ± 1 std over {seeds}\n{budget}",
         fontsize="large",
     )
     figure.legend(loc="outside lower center", ncols=min(3, len(by_condition) + 1), fontsize="small")
@@ -283,7 +237,7 @@ def _improvement_entries(
     """Leaderboard entries other than ``sac`` by (scenario, protocol)."""
     out: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for entry in sorted(document["entries"], key=lambda e: condition_order(e["condition"])):
-        if entry["condition"] != leaderboard.BASELINE:
+        if entry["condition"] != BASELINE.name:
             out[(entry["scenario"], entry["protocol_id"])].append(entry)
     return dict(out)
 
@@ -328,7 +282,7 @@ def plot_improvement(
                 va="bottom",
                 fontsize="small",
             )
-        paper = paper_improvement(scenario, entry["condition"])
+        paper = paper_improvement(entry["condition"])
         if paper is not None:
             ax.plot(
                 i, paper, marker="D", markersize=9, markerfacecolor="none",
@@ -343,7 +297,12 @@ def plot_improvement(
     ax.set_xlabel("condition")
     seeds = _seeds_text({len(e["seeds"]) for e in entries})
     ax.set_title(f"{scenario}: improvement over sac ({seeds})")
-    figure.suptitle(_budget(entries[0]), fontsize="small", color="0.35")
+    first = entries[0]
+    figure.suptitle(
+        _budget(first["steps"], first["feedback_steps"], first["period"]),
+        fontsize="small",
+        color="0.35",
+    )
     ax.grid(axis="y", alpha=0.3)
     handles = [
         ax.errorbar(
@@ -363,7 +322,7 @@ def plot_improvement(
 
 
 def plot_trajectories(
-    run: dict[str, Any],
+    run: RunRecord,
     out: Path,
     stem: str,
     episodes: Sequence[int] | None = None,
@@ -372,7 +331,7 @@ def plot_trajectories(
     """The ego's path of chosen training episodes of one driving run in the x–y plane.
 
     Args:
-        run: One run document with non-empty ``episodes.trajectories``.
+        run: One run record with non-empty ``episodes.trajectories``.
         out: Folder to write to.
         stem: File name without extension.
         episodes: 1-based episode indices to draw; default the first
@@ -382,7 +341,7 @@ def plot_trajectories(
     Returns:
         The PNG and SVG paths, or ``[]`` when the run recorded no trajectory (pendulum).
     """
-    trajectories = run["episodes"]["trajectories"]
+    trajectories = run.episodes.trajectories
     if not any(trajectories):
         return []
     if episodes is None:
@@ -403,8 +362,8 @@ def plot_trajectories(
         ax.plot(xy[-1, 0], xy[-1, 1], marker="x", color=cmap(norm(e)), markersize=4)
     bar = figure.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="episode")
     bar.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-    end = window_end_episode(run["episodes"]["start_steps"], run["config"]["feedback_steps"])
-    if run["condition"] != "sac" and end is not None and norm.vmin <= end <= norm.vmax:
+    end = window_end_episode(run.episodes.start_steps, run.config.feedback_steps)
+    if run.condition != BASELINE.name and end is not None and norm.vmin <= end <= norm.vmax:
         bar.ax.axhline(end, color="red", linewidth=2)
         bar.ax.text(1.5, end, "window\nends", color="red", fontsize="x-small", va="center",
                     transform=bar.ax.get_yaxis_transform())  # fmt: skip
@@ -414,16 +373,14 @@ def plot_trajectories(
     span = f"episodes {min(chosen)}–{max(chosen)}"
     if len(chosen) != max(chosen) - min(chosen) + 1:
         span = f"{len(chosen)} of {span}"
-    ax.set_title(
-        f"{run['scenario']} · {run['condition']} · seed {run['seed']}: {span} (× = episode end)"
-    )
+    ax.set_title(f"{run.scenario} · {run.condition} · seed {run.seed}: {span} (× = episode end)")
     ax.grid(alpha=0.3)
     if road_xy is not None:
         ax.legend(fontsize="small", loc="best")
     return _save(figure, out, stem)
 
 
-def load_sweep(folder: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def load_sweep(folder: Path) -> tuple[list[RunRecord], dict[str, Any]]:
     """The run files of a sweep folder and their leaderboard document.
 
     Raises:
@@ -431,7 +388,7 @@ def load_sweep(folder: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """
     if not folder.is_dir():
         raise UserError(f"no such folder: {folder}")
-    runs = load_runs([folder])
+    runs = load_records([folder])
     if not runs:
         raise UserError(f"no run files under {runs_dir(folder)}")
     return runs, leaderboard.build(runs)
@@ -466,26 +423,26 @@ def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
         road_xy = _road_centre_line(by_condition)
         for condition, seeds in by_condition.items():
             run = seeds[0]
-            tail = f"{condition}_seed{run['seed']}"
+            tail = f"{condition}_seed{run.seed}"
             stem = _stem("trajectories", scenario, protocol, several, tail)
             written += plot_trajectories(run, out, stem, road_xy=road_xy)
     return written
 
 
-def _road_centre_line(by_condition: dict[str, list[dict[str, Any]]]) -> np.ndarray | None:
+def _road_centre_line(by_condition: dict[str, list[RunRecord]]) -> np.ndarray | None:
     """The route's centre line [m], shape (n, 2), of a driving sweep; None for the pendulum."""
     run = next(iter(by_condition.values()))[0]
-    if not any(run["episodes"].get("trajectories") or []):
+    if not any(run.episodes.trajectories):
         return None
     from hfbench.scenarios.driving_spec import load_spec, spec_from_net
     from hfbench.scenarios.errors import UserError
 
-    config = run["config"]
+    config = run.config
     try:
-        if config.get("net"):
-            spec = spec_from_net(config["net"], list(config.get("route") or []) or None)
+        if config.net:
+            spec = spec_from_net(config.net, list(config.route) or None)
         else:
-            spec = load_spec(config["scenario"])
+            spec = load_spec(config.scenario)
         return np.asarray(spec.road().points)[:, :2]
     except (UserError, OSError):
         return None

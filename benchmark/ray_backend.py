@@ -18,7 +18,7 @@ from hfbench.scenarios.errors import UserError
 def _remote_execute(config: dict) -> dict:
     from hfbench.run import execute
 
-    return execute(RunConfig.from_dict(config))
+    return execute(RunConfig.from_dict(config)).to_dict()
 
 
 def run_on_ray(

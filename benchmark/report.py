@@ -11,14 +11,15 @@ from pathlib import Path
 from typing import Any
 
 from hfbench import leaderboard, plots
+from hfbench.conditions import Track, channels_of, condition_order, find
 from hfbench.plots import PLOTS_FOLDER, load_sweep
+from hfbench.records import RunRecord
 from hfbench.runfile import runs_dir
 
 REPORT_FILE = "report.md"
 BASELINE = leaderboard.BASELINE
 FEEDBACK_TYPES = ("continuous", "discrete")
 PENDULUM_COLUMN = "pendulum (ideal controller)"
-DRIVING_CHANNELS = ("steer", "head")
 # Defaults of ``hfbench run`` that need no flag in the regeneration command.
 DEFAULT_ORACLES = {"steer_oracle": "lqr", "head_oracle": "pure_pursuit"}
 
@@ -48,7 +49,7 @@ def _mean_std(summary: dict[str, Any]) -> str:
 
 
 def _entry_order(entry: dict[str, Any]) -> tuple[Any, ...]:
-    return (entry["scenario"], entry["protocol_id"], plots.condition_order(entry["condition"]))
+    return (entry["scenario"], entry["protocol_id"], condition_order(entry["condition"]))
 
 
 def _by_protocol(document: dict[str, Any]) -> dict[tuple[str, str], dict[str, dict[str, Any]]]:
@@ -66,39 +67,47 @@ def _labels(groups: dict[tuple[str, str], Any]) -> dict[tuple[str, str], str]:
     return {(s, p): s if scenarios.count(s) == 1 else f"{s} ({p[:8]})" for s, p in groups}
 
 
+def _name(track: Track, channel: str, encoding: str) -> str | None:
+    """The name of the track's condition with that channel and encoding, or None."""
+    condition = find(track, channel, encoding)
+    return condition.name if condition is not None else None
+
+
 def table_2(document: dict[str, Any]) -> str:
     """Our Table 2: rows continuous/discrete, a column per scenario and channel present, each
     beside the paper's value; cells are the improvement [%] with its 95 % bootstrap CI."""
     groups = _by_protocol(document)
     labels = _labels(groups)
-    # (header, condition prefix, header of the paper's column, (scenario, protocol))
-    columns: list[tuple[str, str, str, tuple[str, str]]] = []
+    # (header, track, channel, header of the paper's column, (scenario, protocol))
+    columns: list[tuple[str, Track, str, str, tuple[str, str]]] = []
     for key, by_condition in groups.items():
-        if key[0] == "pendulum":
-            channels = [(PENDULUM_COLUMN, "oracle", "paper (pendulum)")]
+        track: Track = "pendulum" if key[0] == "pendulum" else "driving"
+        if track == "pendulum":
+            channels = [(PENDULUM_COLUMN, c, "paper (pendulum)") for c in channels_of(track)]
         else:
-            channels = [(f"{labels[key]}: {c}", c, "paper (CARLA)") for c in DRIVING_CHANNELS]
-        for header, prefix, paper_header in channels:
-            if any(f"{prefix}-{kind}" in by_condition for kind in FEEDBACK_TYPES):
-                columns.append((header, prefix, paper_header, key))
+            channels = [(f"{labels[key]}: {c}", c, "paper (CARLA)") for c in channels_of(track)]
+        for header, channel, paper_header in channels:
+            names = {_name(track, channel, kind) for kind in FEEDBACK_TYPES}
+            if names & set(by_condition):
+                columns.append((header, track, channel, paper_header, key))
     if not columns:
         return "_No feedback condition in this folder._\n"
     header = ["feedback"]
-    for name, _, paper_header, _ in columns:
+    for name, _, _, paper_header, _ in columns:
         header += [name, paper_header]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for kind in FEEDBACK_TYPES:
         row = [kind]
-        for _, prefix, _, key in columns:
-            condition = f"{prefix}-{kind}"
-            entry = groups[key].get(condition)
+        for _, track, channel, _, key in columns:
+            condition = find(track, channel, kind)
+            entry = groups[key].get(_name(track, channel, kind))
             if entry is None:
                 row.append("not run")
             else:
                 t = entry["train_return"]
                 low, high = t["improvement_ci_low"], t["improvement_ci_high"]
                 row.append(_pct(entry["improvement_pct"], low, high))
-            paper = plots.paper_improvement(key[0], condition)
+            paper = condition.paper_improvement_pct if condition is not None else None
             row.append("—" if paper is None else f"{paper:.1f} %")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
@@ -110,14 +119,15 @@ def paper_table_2() -> str:
         "| feedback | CARLA: steer | CARLA: head | pendulum |",
         "|---|---|---|---|",
     ]
-    paper = plots.PAPER_IMPROVEMENT_PCT
+    columns: list[tuple[Track, str]] = [("driving", c) for c in channels_of("driving")]
+    columns += [("pendulum", c) for c in channels_of("pendulum")]
     for kind in FEEDBACK_TYPES:
-        cells = (
-            paper["driving"][f"steer-{kind}"],
-            paper["driving"][f"head-{kind}"],
-            paper["pendulum"][f"oracle-{kind}"],
-        )
-        lines.append(f"| {kind} | " + " | ".join(f"{v:.1f} %" for v in cells) + " |")
+        cells = []
+        for track, channel in columns:
+            condition = find(track, channel, kind)
+            paper = condition.paper_improvement_pct if condition is not None else None
+            cells.append("—" if paper is None else f"{paper:.1f} %")
+        lines.append(f"| {kind} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -169,55 +179,55 @@ def returns_table(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def regenerate_command(runs: list[dict[str, Any]], folder: Path) -> str:
+def regenerate_command(runs: list[RunRecord], folder: Path) -> str:
     """The ``hfbench run`` command that reproduces a set of runs of one protocol.
 
     Args:
-        runs: Run documents of one (scenario, protocol).
+        runs: Run records of one (scenario, protocol).
         folder: The sweep folder (``--out``).
 
     Returns:
         One shell command line; equal configs give equal run ids, so rerunning it on the
         folder itself does no work.
     """
-    config = runs[0]["config"]
-    conditions = sorted({r["condition"] for r in runs}, key=plots.condition_order)
-    n_seeds = max(r["seed"] for r in runs) + 1
+    config = runs[0].config
+    conditions = sorted({r.condition for r in runs}, key=condition_order)
+    n_seeds = max(r.seed for r in runs) + 1
     words = ["hfbench", "run"]
-    if config.get("net"):
-        words += ["--net", config["net"]]
-        if config.get("route"):
-            words += ["--route", ",".join(config["route"])]
+    if config.net:
+        words += ["--net", config.net]
+        if config.route:
+            words += ["--route", ",".join(config.route)]
     else:
-        words += ["--scenario", config["scenario"]]
+        words += ["--scenario", config.scenario]
     words += [
         "--conditions", ",".join(conditions),
         "--seeds", str(n_seeds),
-        "--steps", str(config["steps"]),
-        "--feedback-steps", str(config["feedback_steps"]),
-        "--period", str(config["period"]),
-        "--bins", str(config["bins"]),
-        "--obs", config["obs"],
-        "--eval-episodes", str(config["eval_episodes"]),
+        "--steps", str(config.steps),
+        "--feedback-steps", str(config.feedback_steps),
+        "--period", str(config.period),
+        "--bins", str(config.bins),
+        "--obs", config.obs,
+        "--eval-episodes", str(config.eval_episodes),
     ]  # fmt: skip
     for name, default in DEFAULT_ORACLES.items():
-        if config.get(name, default) != default:
-            words += ["--" + name.replace("_", "-"), config[name]]
+        if getattr(config, name) != default:
+            words += ["--" + name.replace("_", "-"), getattr(config, name)]
     words += ["--out", str(folder)]
     return shlex.join(words)
 
 
-def _commands(runs: list[dict[str, Any]], folder: Path) -> list[tuple[str, str]]:
+def _commands(runs: list[RunRecord], folder: Path) -> list[tuple[str, str]]:
     """(note, command) per (scenario, protocol) of the folder."""
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
-    for run in {r["run_id"]: r for r in runs}.values():
-        groups[(run["scenario"], run["protocol_id"])].append(run)
+    groups: dict[tuple[str, str], list[RunRecord]] = defaultdict(list)
+    for run in {r.run_id: r for r in runs}.values():
+        groups[(run.scenario, run.protocol_id)].append(run)
     out = []
     for _, group in sorted(groups.items()):
-        n_seeds = max(r["seed"] for r in group) + 1
+        n_seeds = max(r.seed for r in group) + 1
         per_condition: dict[str, set[int]] = defaultdict(set)
         for run in group:
-            per_condition[run["condition"]].add(run["seed"])
+            per_condition[run.condition].add(run.seed)
         partial = sorted(c for c, s in per_condition.items() if s != set(range(n_seeds)))
         note = ""
         if partial:
@@ -262,7 +272,7 @@ def _figures(folder: Path, pngs: list[Path]) -> list[str]:
     return lines
 
 
-def _provenance(runs: list[dict[str, Any]], document: dict[str, Any]) -> list[str]:
+def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
     lines = []
     version_sets = document["provenance"]["versions"]
     for versions in version_sets:
@@ -272,10 +282,7 @@ def _provenance(runs: list[dict[str, Any]], document: dict[str, Any]) -> list[st
     if len(version_sets) > 1:
         lines.append("- **the runs were made with different package versions**")
     machines = sorted(
-        {
-            (r["machine"]["cpu"], r["machine"].get("cores"), r["machine"].get("python"))
-            for r in runs
-        },
+        {(r.machine["cpu"], r.machine.get("cores"), r.machine.get("python")) for r in runs},
         key=str,
     )
     for cpu, cores, python in machines:
@@ -324,7 +331,7 @@ def write_report(folder: Path) -> Path:
     runs, document = load_sweep(folder)
     runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
     pngs = _plots(folder, runs_mtime)
-    scenarios = sorted({r["scenario"] for r in runs})
+    scenarios = sorted({r.scenario for r in runs})
     lines = [
         f"# hfbench report: {folder.name or folder.resolve().name}",
         "",

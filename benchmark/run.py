@@ -5,20 +5,19 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 import torch
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
-from hfbench.conditions import make_env, make_expert
 from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.provenance import git_commit, machine, package_versions
-from hfbench.trainer import EpisodeLog, EpisodeRecorder, FeedbackSAC
+from hfbench.records import EpisodeLog, RunRecord, RunSummary
+from hfbench.run_setup import make_env, make_expert
+from hfbench.trainer import EpisodeRecorder, FeedbackSAC
 
-RUN_SCHEMA_VERSION = 1
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
 
 
@@ -106,60 +105,52 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
     return [float(r) for r in returns]
 
 
-def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> dict[str, float | None]:
-    """The three returns a leaderboard keeps apart (see DESIGN.md, Metrics).
+def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> tuple[float | None, float | None]:
+    """The training returns a leaderboard keeps apart (see DESIGN.md, Metrics).
 
     Returns:
-        ``train_mean_return`` over all finished training episodes (the paper's metric) and
-        ``post_window_mean_return`` over episodes that started after the feedback window
-        (None where there are none).
+        The mean return over all finished training episodes (the paper's metric) and over
+        episodes that started after the feedback window (None where there are none).
     """
     returns = np.asarray(log.returns, dtype=np.float64)
     after = np.asarray(log.start_steps) >= feedback_steps
-    return {
-        "train_mean_return": float(returns.mean()) if returns.size else None,
-        "post_window_mean_return": float(returns[after].mean()) if after.any() else None,
-    }
+    return (
+        float(returns.mean()) if returns.size else None,
+        float(returns[after].mean()) if after.any() else None,
+    )
 
 
 def execute(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
-) -> dict[str, Any]:
-    """Train and evaluate one run; the JSON record of the run file (see run.schema.json)."""
+) -> RunRecord:
+    """Train and evaluate one run; the record of its run file."""
     model, log, train_seconds = train(config, progress, tensorboard_dir=tensorboard_dir)
     eval_returns = evaluate(model, config)
-    summary = summarize_episodes(log, config.feedback_steps)
+    train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps
-    return {
-        "schema_version": RUN_SCHEMA_VERSION,
-        "run_id": config.run_id(),
-        "protocol_id": config.protocol_id(),
-        "scenario": config.scenario,
-        "condition": config.condition,
-        "seed": config.seed,
-        "config": config.to_dict(),
-        "versions": package_versions(),
-        "machine": machine(),
-        "git_commit": git_commit(),
-        "episodes": {
-            "returns": log.returns,
-            "lengths": log.lengths,
-            "start_steps": log.start_steps,
-            "expert_steps": log.expert_steps,
-            "successes": log.successes,
-            "trajectories": log.trajectories,
-        },
-        "summary": {
-            **summary,
-            "episodes": len(log.returns),
-            "eval_mean_return": float(np.mean(eval_returns)) if eval_returns else None,
-            "expert_steps": expert_steps,
-            "policy_steps": model.policy_steps,
-            "expert_policy_gap": model.expert_policy_gap / expert_steps if expert_steps else None,
-        },
-        "eval_returns": eval_returns,
-        "wall_seconds": train_seconds,
-        "steps_per_second": config.steps / train_seconds if train_seconds > 0 else None,
-    }
+    return RunRecord(
+        run_id=config.run_id(),
+        protocol_id=config.protocol_id(),
+        scenario=config.scenario,
+        condition=config.condition,
+        seed=config.seed,
+        config=config,
+        versions=package_versions(),
+        machine=machine(),
+        git_commit=git_commit(),
+        episodes=log,
+        summary=RunSummary(
+            train_mean_return=train_mean,
+            post_window_mean_return=post_window_mean,
+            episodes=len(log.returns),
+            eval_mean_return=float(np.mean(eval_returns)) if eval_returns else None,
+            expert_steps=expert_steps,
+            policy_steps=model.policy_steps,
+            expert_policy_gap=model.expert_policy_gap / expert_steps if expert_steps else None,
+        ),
+        eval_returns=eval_returns,
+        wall_seconds=train_seconds,
+        steps_per_second=config.steps / train_seconds if train_seconds > 0 else None,
+    )

@@ -74,7 +74,7 @@ def execute_to_file(
         if progress_queue is not None:
             progress_queue.put((run_id, steps))
 
-    document = execute(run_config, report, tensorboard_dir)
+    document = execute(run_config, report, tensorboard_dir).to_dict()
     path = run_path(Path(out), run_config)
     write_json_atomic(path, document)
     return str(path), document

@@ -22,10 +22,18 @@ from pathlib import Path
 
 import numpy as np
 
-from hfbench.conditions import make_env
+from hfbench.conditions import (
+    BASELINE,
+    HEAD_DISCRETE,
+    ORACLE_CONTINUOUS,
+    ORACLE_DISCRETE,
+    STEER_DISCRETE,
+    conditions_of,
+)
 from hfbench.config import RunConfig
 from hfbench.progress import LogReporter
-from hfbench.runfile import load_runs
+from hfbench.records import load_records
+from hfbench.run_setup import make_env
 from hfbench.runner import run_sweep
 
 THRESHOLDS_FILE = Path(__file__).resolve().parent.parent / "results" / "thresholds.toml"
@@ -76,7 +84,7 @@ class Budget:
         ]
 
 
-PENDULUM_CONDITIONS = ("sac", "oracle-continuous", "oracle-discrete")
+PENDULUM_CONDITIONS = tuple(c.name for c in conditions_of("pendulum"))
 BUDGETS = (
     Budget(
         scenario="pendulum",
@@ -86,17 +94,17 @@ BUDGETS = (
         conditions=PENDULUM_CONDITIONS,
         test_seeds=2,
         ci_conditions=PENDULUM_CONDITIONS,
-        orderings=(("oracle-discrete", "sac"), ("oracle-continuous", "sac")),
+        orderings=((ORACLE_DISCRETE.name, BASELINE.name), (ORACLE_CONTINUOUS.name, BASELINE.name)),
     ),
     Budget(
         scenario="curvy_loop",
         obs="truth",
         steps=6000,
         feedback_steps=5000,
-        conditions=("sac", "steer-discrete", "head-discrete"),
+        conditions=(BASELINE.name, STEER_DISCRETE.name, HEAD_DISCRETE.name),
         test_seeds=2,
-        ci_conditions=("sac", "steer-discrete"),
-        orderings=(("steer-discrete", "sac"), ("head-discrete", "sac")),
+        ci_conditions=(BASELINE.name, STEER_DISCRETE.name),
+        orderings=((STEER_DISCRETE.name, BASELINE.name), (HEAD_DISCRETE.name, BASELINE.name)),
     ),
 )
 
@@ -120,8 +128,8 @@ def random_policy_return(config: RunConfig, episodes: int = RANDOM_EPISODES) -> 
 def per_seed_returns(folder: Path) -> dict[str, list[float]]:
     """Per-seed mean training return of each condition in a sweep folder."""
     returns: dict[str, list[float]] = {}
-    for run in load_runs([folder]):
-        returns.setdefault(run["condition"], []).append(run["summary"]["train_mean_return"])
+    for run in load_records([folder]):
+        returns.setdefault(run.condition, []).append(run.summary.train_mean_return)
     return returns
 
 

@@ -5,7 +5,6 @@ buffer as it was executed (paper, section 4)."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -14,6 +13,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from hfbench.feedback import FeedbackSchedule
 from hfbench.oracles.expert import Expert
+from hfbench.records import EpisodeLog
 
 TRAJECTORY_STRIDE = 5  # keep every 5th ego pose of an episode [steps]
 
@@ -84,27 +84,6 @@ class FeedbackSAC(SAC):
         if self.record_expert_actions:
             self.expert_log.append((self.num_timesteps, executed[0].copy()))
         return executed, self.policy.scale_action(executed)
-
-
-@dataclass
-class EpisodeLog:
-    """Per-episode records of one run, in the order the episodes ended.
-
-    Attributes:
-        returns: Undiscounted episode returns.
-        lengths: Episode lengths [steps].
-        start_steps: Global env step at which each episode started.
-        expert_steps: Expert steps within each episode.
-        successes: Whether the episode ended with its goal reached (a lap for driving).
-        trajectories: Subsampled ego (x, y) [m] per episode (driving only; empty otherwise).
-    """
-
-    returns: list[float] = field(default_factory=list)
-    lengths: list[int] = field(default_factory=list)
-    start_steps: list[int] = field(default_factory=list)
-    expert_steps: list[int] = field(default_factory=list)
-    successes: list[bool] = field(default_factory=list)
-    trajectories: list[list[list[float]]] = field(default_factory=list)
 
 
 class EpisodeRecorder(BaseCallback):

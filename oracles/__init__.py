@@ -1,7 +1,7 @@
 """Experts that stand in for the human: oracles reading the true state, the human-like
 channels they speak through, and the encodings of their feedback."""
 
-from hfbench.oracles.driving_expert import DrivingExpert, expert_for_condition, make_driving_expert
+from hfbench.oracles.driving_expert import DrivingExpert, make_driving_expert
 from hfbench.oracles.lateral_lqr import LateralLQR
 from hfbench.oracles.pendulum_lqr import PendulumLQR
 from hfbench.oracles.pure_pursuit import PurePursuit
@@ -18,6 +18,5 @@ __all__ = [
     "PurePursuit",
     "Quantizer",
     "SpeedKeeper",
-    "expert_for_condition",
     "make_driving_expert",
 ]

@@ -38,12 +38,6 @@ from hfbench.oracles.speed_keeper import SpeedKeeper
 from hfbench.scenarios.driving_env import DrivingState
 
 ORACLES = ("lqr", "pure_pursuit")
-CONDITIONS = {
-    "steer-continuous": ("steer", "continuous"),
-    "steer-discrete": ("steer", "discrete"),
-    "head-continuous": ("head", "continuous"),
-    "head-discrete": ("head", "discrete"),
-}
 
 
 def gaze_yaw(state: DrivingState, point: tuple[float, float]) -> float:
@@ -167,25 +161,3 @@ def make_driving_expert(
     steer_oracle = make_steer_oracle(oracle)
     gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
     return DrivingExpert(channel, encoding, steer_oracle, gaze, Quantizer(-1.0, 1.0, bins))
-
-
-def expert_for_condition(
-    condition: str, steer_oracle: str, head_oracle: str, bins: int
-) -> DrivingExpert:
-    """The expert of a driving condition (``steer-continuous``, ..., ``head-discrete``).
-
-    Args:
-        condition: One of ``CONDITIONS``.
-        steer_oracle: Oracle behind the steer channel.
-        head_oracle: Oracle behind the head channel.
-        bins: Bins of the discrete encoding (the head's reading too).
-
-    Raises:
-        ValueError: Unknown condition or oracle.
-    """
-    if condition not in CONDITIONS:
-        known = ", ".join(CONDITIONS)
-        raise ValueError(f"unknown driving condition {condition!r} (choose from: {known})")
-    channel, encoding = CONDITIONS[condition]
-    oracle = steer_oracle if channel == "steer" else head_oracle
-    return make_driving_expert(channel, encoding, oracle, bins)

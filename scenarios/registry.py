@@ -10,15 +10,6 @@ from hfbench.scenarios.pendulum import PENDULUM_ENV_ID
 
 ScenarioKind = Literal["pendulum", "driving"]
 
-PENDULUM_CONDITIONS = ("sac", "oracle-continuous", "oracle-discrete")
-DRIVING_CONDITIONS = (
-    "sac",
-    "steer-continuous",
-    "steer-discrete",
-    "head-continuous",
-    "head-discrete",
-)
-
 
 @dataclass(frozen=True)
 class Scenario:
@@ -26,10 +17,10 @@ class Scenario:
 
     Attributes:
         name: CLI name and JSON key, e.g. ``"curvy_loop"``.
-        kind: ``"pendulum"`` (MuJoCo) or ``"driving"`` (SUMO road network).
+        kind: The track: ``"pendulum"`` (MuJoCo) or ``"driving"`` (SUMO road network); the
+            conditions that apply are the track's (``hfbench.conditions.conditions_of``).
         env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v0"``.
         description: One line for ``hfbench list``.
-        conditions: Feedback conditions that apply, the baseline ``"sac"`` first.
         observations: Observation modes the scenario offers, the default first.
     """
 
@@ -37,7 +28,6 @@ class Scenario:
     kind: ScenarioKind
     env_id: str
     description: str
-    conditions: tuple[str, ...]
     observations: tuple[str, ...]
 
 
@@ -46,7 +36,6 @@ PENDULUM = Scenario(
     kind="pendulum",
     env_id=PENDULUM_ENV_ID,
     description="MuJoCo inverted pendulum (InvertedPendulum-v5), LQR as the ideal expert",
-    conditions=PENDULUM_CONDITIONS,
     observations=("truth",),
 )
 
@@ -66,7 +55,6 @@ def _driving_scenarios() -> list[Scenario]:
                 kind="driving",
                 env_id=spec.env_id,
                 description=spec.description,
-                conditions=DRIVING_CONDITIONS,
                 observations=spec.observations,
             )
         )

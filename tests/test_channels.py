@@ -9,20 +9,19 @@ import numpy as np
 import pytest
 
 from hfbench.cmd_drive import drive
+from hfbench.config import RunConfig
 from hfbench.oracles.channels import (
     HeadChannel,
     HeadChannelConfig,
     SteerChannel,
     SteerChannelConfig,
 )
-from hfbench.oracles.driving_expert import (
-    DrivingExpert,
-    expert_for_condition,
-    make_driving_expert,
-)
+from hfbench.oracles.driving_expert import DrivingExpert, make_driving_expert
 from hfbench.oracles.encodings import encode
 from hfbench.oracles.quantizer import Quantizer
+from hfbench.run_setup import make_expert
 from hfbench.scenarios.driving_spec import load_spec
+from hfbench.scenarios.errors import UserError
 
 
 def rise_time_63(channel: HeadChannel, step: float, n: int) -> float:
@@ -122,11 +121,28 @@ def test_unknown_names_are_value_errors() -> None:
         make_driving_expert("steer", "analog", "lqr")
     with pytest.raises(ValueError, match="oracle"):
         make_driving_expert("steer", "discrete", "mpc")
-    with pytest.raises(ValueError, match="condition"):
-        expert_for_condition("sac", "lqr", "pure_pursuit", 50)
+    with pytest.raises(UserError, match="condition"):
+        expert_for_condition("steer-joystick", "lqr", "pure_pursuit", 50)
+
+
+def expert_for_condition(
+    condition: str, steer_oracle: str, head_oracle: str, bins: int
+) -> DrivingExpert | None:
+    """The expert ``run_setup`` builds for a driving run of that condition."""
+    config = RunConfig(
+        scenario="curvy_loop",
+        condition=condition,
+        seed=0,
+        steps=1,
+        bins=bins,
+        steer_oracle=steer_oracle,
+        head_oracle=head_oracle,
+    )
+    return make_expert(config, env=None)  # driving experts read the env only when acting
 
 
 def test_conditions_map_to_channel_encoding_and_oracle() -> None:
+    assert expert_for_condition("sac", "lqr", "pure_pursuit", 50) is None
     expert = expert_for_condition("steer-discrete", "pure_pursuit", "lqr", 20)
     assert (expert.channel, expert.encoding, expert.quantizer.bins) == ("steer", "discrete", 20)
     assert type(expert.steer_oracle).__name__ == "PurePursuit"

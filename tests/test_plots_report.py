@@ -22,7 +22,7 @@ from hfbench.plots import (
     plot_trajectories,
     window_end_episode,
 )
-from hfbench.runfile import load_runs
+from hfbench.records import RunRecord, load_records
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PAPER_NUMBERS = ("37.9", "91.1", "10.3", "62.9", "43.6", "74.9")
@@ -130,7 +130,7 @@ def test_regeneration_command_reproduces_the_run_ids(sweep_copy):
     line = next(x for x in text.splitlines() if x.startswith("hfbench run "))
     args = build_parser().parse_args(shlex.split(line)[1:])
     assert {c.run_id() for c in build_configs(args)} == {
-        r["run_id"] for r in load_runs([sweep_copy])
+        r.run_id for r in load_records([sweep_copy])
     }
 
 
@@ -188,10 +188,9 @@ def test_driving_folder_gets_trajectories_and_steer_head_columns(sweep_copy, tmp
 
 def test_trajectories_take_a_road_and_skip_the_pendulum(sweep_copy, tmp_path):
     template = json.loads(next((sweep_copy / "runs").glob("pendulum__sac__*.json")).read_text())
-    assert plot_trajectories(template, tmp_path, "pendulum") == []
+    assert plot_trajectories(RunRecord.from_dict(template), tmp_path, "pendulum") == []
     road = np.c_[np.linspace(0, 60, 30), np.zeros(30)]
-    paths = plot_trajectories(
-        _driving_run(template, "steer-discrete", 0), tmp_path, "road", [1, 3], road
-    )
+    driving = RunRecord.from_dict(_driving_run(template, "steer-discrete", 0))
+    paths = plot_trajectories(driving, tmp_path, "road", [1, 3], road)
     assert [p.name for p in paths] == ["road.png", "road.svg"]
     assert_valid_png(paths[0])

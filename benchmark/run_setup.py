@@ -1,0 +1,130 @@
+"""From a run's config to the env it trains on and the expert that gives feedback.
+
+The one path from a ``RunConfig`` to (env, expert), for both tracks: the trainer, the
+thresholds and the CLI's checks all come through here. The condition (``hfbench.conditions``)
+names the expert's kind; ``EXPERT_BUILDERS`` maps each kind to the function that builds it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import gymnasium as gym
+
+from hfbench.conditions import Condition, Track, conditions_of, get_condition
+from hfbench.config import RunConfig
+from hfbench.oracles.expert import Expert, OracleExpert
+from hfbench.oracles.pendulum_lqr import PendulumLQR
+from hfbench.oracles.quantizer import Quantizer
+from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.pendulum import make_pendulum_env
+from hfbench.scenarios.registry import get_scenario
+
+if TYPE_CHECKING:
+    from hfbench.scenarios.driving_spec import DrivingSpec
+
+
+def track_of(config: RunConfig) -> Track:
+    """The track of the config's scenario (a user network is driving)."""
+    if config.net is not None:
+        return "driving"
+    return get_scenario(config.scenario).kind
+
+
+def conditions_for(config: RunConfig) -> tuple[Condition, ...]:
+    """The conditions that apply to the config's scenario, the baseline first."""
+    return conditions_of(track_of(config))
+
+
+def validate(config: RunConfig) -> None:
+    """Check what the user chose before any work starts.
+
+    Raises:
+        UserError: Unknown scenario, condition or observation mode, or a bad number.
+    """
+    known = conditions_for(config)
+    if config.condition not in {c.name for c in known}:
+        raise UserError(
+            f"condition {config.condition!r} does not apply to {config.scenario!r} "
+            f"(choose from: {', '.join(c.name for c in known)})"
+        )
+    if config.net is None:
+        observations = get_scenario(config.scenario).observations
+        if config.obs not in observations:
+            raise UserError(
+                f"observation {config.obs!r} not offered by {config.scenario!r} "
+                f"(choose from: {', '.join(observations)})"
+            )
+    for name in ("steps", "period", "bins"):
+        if getattr(config, name) < 1:
+            raise UserError(f"--{name.replace('_', '-')} must be a positive integer")
+    if config.feedback_steps < 0:
+        raise UserError("--feedback-steps must be >= 0")
+
+
+def spec_for(config: RunConfig) -> DrivingSpec:
+    """The driving scenario spec of a run: a catalogue scenario or the user's ``--net``."""
+    from hfbench.scenarios.driving_spec import load_spec, spec_from_net
+
+    if config.net is not None:
+        return spec_from_net(Path(config.net), list(config.route) or None)
+    return load_spec(config.scenario)
+
+
+def make_env(config: RunConfig) -> gym.Env:
+    """The training env of a run (a new one per call)."""
+    if track_of(config) == "pendulum":
+        return make_pendulum_env()
+    from hfbench.envs import load_observation_plugins
+    from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
+
+    load_observation_plugins()
+    return DrivingEnv(spec=spec_for(config), config=DrivingConfig(obs=config.obs))
+
+
+def _pendulum_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:
+    quantizer = None
+    if condition.encoding == "discrete":
+        space = env.action_space
+        quantizer = Quantizer(float(space.low[0]), float(space.high[0]), config.bins)
+    return OracleExpert(PendulumLQR(env), quantizer)
+
+
+def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:
+    from hfbench.oracles.driving_expert import make_driving_expert
+
+    assert condition.channel is not None and condition.encoding is not None
+    oracle = config.steer_oracle if condition.channel == "steer" else config.head_oracle
+    return make_driving_expert(condition.channel, condition.encoding, oracle, config.bins)
+
+
+# The builder of each kind of expert a condition may name (``Condition.expert``).
+EXPERT_BUILDERS: dict[str, Callable[[Condition, RunConfig, gym.Env], Expert]] = {
+    "pendulum_lqr": _pendulum_expert,
+    "driving_human": _driving_expert,
+}
+
+
+def make_expert(config: RunConfig, env: gym.Env) -> Expert | None:
+    """The expert of the run's condition, or None for the baseline.
+
+    Raises:
+        UserError: Unknown condition.
+    """
+    condition = get_condition(config.condition)
+    if condition.expert is None:
+        return None
+    return EXPERT_BUILDERS[condition.expert](condition, config, env)
+
+
+def check_user_network(path: Path, route: tuple[str, ...]) -> tuple[str, ...]:
+    """Validate a user network and route before any work; returns its observation modes.
+
+    Raises:
+        InvalidNetwork: Malformed network or no drivable route (a ``UserError``).
+    """
+    from hfbench.scenarios.driving_spec import spec_from_net
+
+    return spec_from_net(path, list(route) or None).observations
