@@ -212,7 +212,7 @@ class FrameRecorder:
         from hfbench.encoders.autoencoder import load_encoder
 
         frames = np.stack(self.frames)
-        write_video(path, frames, load_encoder("default").reconstruct(frames), scale=4)
+        write_video(path, frames, load_encoder().reconstruct(frames), scale=4)
         if self._renderer is not None:
             self._renderer.close()
 

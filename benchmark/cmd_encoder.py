@@ -1,12 +1,14 @@
-"""``hfbench encoder train|eval``: train the ``latent`` mode's autoencoder, or score it."""
+"""``hfbench encoder train|eval|compare``: train the ``latent`` mode's autoencoder, or score it."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from hfbench.cmd_run import positive_int
+from hfbench.scenarios.errors import UserError
 
 
 def _scenario_list(text: str) -> tuple[str, ...]:
@@ -46,10 +48,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.set_defaults(handler=main_train)
 
     e = actions.add_parser("eval", help="held-out PSNR and linear-probe R² of saved weights")
-    e.add_argument("--name", default="default", help="weights name or .pt path")
+    e.add_argument("--name", default="plain", help="weights name or .pt path")
     e.add_argument("--frames", type=positive_int, default=300, help="frames per scenario")
     e.add_argument("--json", action="store_true", help="print the metrics as JSON")
     e.set_defaults(handler=main_eval)
+
+    c = actions.add_parser("compare", help="held-out PSNR and probe R² of several weights")
+    c.add_argument("--names", default="plain,readout", help="comma-separated weights names")
+    c.add_argument("--frames", type=positive_int, default=300, help="frames per scenario")
+    c.add_argument("--seed", type=int, default=1_000_003, help="seed of the fresh frames")
+    c.add_argument("--json", type=Path, help="write the numbers there (JSON)")
+    c.add_argument("--plot", type=Path, help="write the figure there (.png or .svg)")
+    c.set_defaults(handler=main_compare)
 
 
 def _print_metrics(metrics: dict[str, float]) -> None:
@@ -91,6 +101,26 @@ def main_eval(args: argparse.Namespace) -> int:
     else:
         print(f"encoder {args.name!r} (held out: {meta.get('holdout') or 'none'})")
         _print_metrics(metrics)
+    return 0
+
+
+def main_compare(args: argparse.Namespace) -> int:
+    """Evaluate several weights on the same frames; print, and write JSON and figure."""
+    from hfbench.encoder_report import HELDOUT_METRICS, compare_encoders, draw_comparison
+    from hfbench.runfile import write_json_atomic
+
+    names = [n for n in args.names.split(",") if n]
+    if not names:
+        raise UserError("--names is empty")
+    document = compare_encoders(names, args.frames, args.seed)
+    print(f"held out: {document['holdout']}")
+    for name, entry in document["encoders"].items():
+        values = ", ".join(f"{key} {entry['metrics'][key]:.3f}" for key, _ in HELDOUT_METRICS)
+        print(f"  {name:10s} {values}")
+    if args.json is not None:
+        write_json_atomic(args.json, document)
+    if args.plot is not None:
+        draw_comparison(document, args.plot)
     return 0
 
 

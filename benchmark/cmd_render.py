@@ -26,7 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frames", type=positive_int, default=100, help="frames to render")
     p.add_argument("--out", type=Path, help="folder for the PNG frames (default: none)")
     p.add_argument("--video", type=Path, help="mp4 file: frames beside reconstructions")
-    p.add_argument("--encoder", default="default", help="weights for the reconstructions")
+    p.add_argument("--encoder", default="plain", help="weights for the reconstructions")
     p.add_argument("--scale", type=positive_int, default=4, help="video upscaling factor")
     p.add_argument("--seed", type=int, default=0, help="seed of the spawn")
     p.set_defaults(handler=main)

@@ -19,6 +19,7 @@ from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import get_scenario
 
 DEFAULT_OUT_ROOT = Path("results/runs")
+PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = "leaderboard.json"
 
 
@@ -53,12 +54,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--route", help="comma-separated edge ids of the route on --net")
     p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
     p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
-    p.add_argument("--steps", type=positive_int, help="training budget per run [env steps]")
+    budget = p.add_mutually_exclusive_group()
+    budget.add_argument("--steps", type=positive_int, help="training budget per run [env steps]")
+    budget.add_argument(
+        "--episodes", type=positive_int, help="training budget per run [training episodes]"
+    )
     p.add_argument("--preset", choices=preset_names(), default=DEFAULT_PRESET)
     p.add_argument("--feedback-steps", type=non_negative_int, help="feedback window [steps]")
     p.add_argument("--period", type=positive_int, help="expert acts every K-th step")
     p.add_argument("--bins", type=positive_int, help="bins of the discrete encoding")
     p.add_argument("--obs", help="observation: truth, camera or latent")
+    p.add_argument(
+        "--encoder",
+        help="autoencoder of the latent observation: plain (the paper's), readout, or a .pt path",
+    )
     p.add_argument("--eval-episodes", type=non_negative_int, help="evaluation episodes")
     p.add_argument("--steer-oracle", choices=("lqr", "pure_pursuit"), default="lqr")
     p.add_argument("--head-oracle", choices=("lqr", "pure_pursuit"), default="pure_pursuit")
@@ -88,6 +97,16 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
     return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
 
 
+def episode_step_limit(name: str, kind: str, net: Path | None, route: tuple[str, ...]) -> int:
+    """The episode step limit of a scenario [steps] (the cap of an episode budget)."""
+    if kind == "pendulum":
+        return PENDULUM_EPISODE_STEPS
+    from hfbench.scenarios.driving_spec import load_spec, spec_from_net
+
+    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None)
+    return spec.max_steps
+
+
 def _route(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(e for e in (args.route or "").split(",") if e)
 
@@ -100,17 +119,32 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     """
     name, kind, observations = scenario_name_and_kind(args)
     preset = load_preset(args.preset, kind)
+    obs = args.obs or observations[0]
+    if args.encoder is not None and obs != "latent":
+        raise UserError(f"--encoder applies to the latent observation, not {obs!r}")
+    encoder = ("", "")
+    if obs == "latent":
+        from hfbench.encoders.autoencoder import DEFAULT_WEIGHTS, encoder_identity
+
+        encoder = encoder_identity(args.encoder or DEFAULT_WEIGHTS)
+    episodes = args.episodes or (None if args.steps else preset.episodes)
+    steps = args.steps or preset.steps
+    if episodes is not None:
+        steps = episodes * episode_step_limit(name, kind, args.net, _route(args))
     base = RunConfig(
         scenario=name,
         condition="sac",
         seed=0,
-        steps=args.steps or preset.steps,
+        steps=steps,
+        episodes=episodes,
+        encoder=encoder[0],
+        encoder_sha256=encoder[1],
         feedback_steps=(
             preset.feedback_steps if args.feedback_steps is None else args.feedback_steps
         ),
         period=args.period or preset.period,
         bins=args.bins or preset.bins,
-        obs=args.obs or observations[0],
+        obs=obs,
         eval_episodes=preset.eval_episodes if args.eval_episodes is None else args.eval_episodes,
         steer_oracle=args.steer_oracle,
         head_oracle=args.head_oracle,

@@ -44,7 +44,8 @@ class RunConfig:
         scenario: Scenario name (``hfbench list``), or ``"net:<file stem>"`` for a user network.
         condition: Feedback condition, e.g. ``"sac"``, ``"oracle-discrete"``, ``"steer-discrete"``.
         seed: Seeds env, oracle noise, SAC and torch, >= 0.
-        steps: Training budget [env steps], >= 1.
+        steps: Training budget [env steps], >= 1; with ``episodes`` set, the cap on env
+            steps (``episodes`` x the episode step limit, never reached).
         feedback_steps: The expert acts only on steps t < feedback_steps [env steps], >= 0
             (paper: 5000).
         period: Within the window the expert acts on steps with t % period == 0, >= 1
@@ -57,6 +58,13 @@ class RunConfig:
         head_oracle: Oracle behind the head channel (driving).
         net: Path of a user ``.net.xml`` (driving on any network), or None.
         route: Edge ids of the route on ``net``; empty = picked automatically.
+        episodes: Training budget [episodes], >= 1, or None for a step budget: training
+            ends when that many training episodes have ended (paper: 90 for driving).
+        encoder: Autoencoder weights of the ``latent`` observation (a name in the
+            package's weights folder, e.g. ``"plain"`` or ``"readout"``, or a ``.pt`` path);
+            ``""`` where the observation uses no encoder.
+        encoder_sha256: SHA-256 (hex) of the encoder's weights file, ``""`` with no
+            encoder: runs with different weights never share an id.
         sac: SAC hyper-parameters.
     """
 
@@ -73,6 +81,9 @@ class RunConfig:
     head_oracle: str = "pure_pursuit"
     net: str | None = None
     route: tuple[str, ...] = ()
+    episodes: int | None = None
+    encoder: str = ""
+    encoder_sha256: str = ""
     sac: SACConfig = field(default_factory=SACConfig)
 
     def to_dict(self) -> dict[str, Any]:

@@ -22,6 +22,8 @@ def spec_for(config: RunConfig) -> DrivingSpec:
 
 def driving_config_for(config: RunConfig) -> DrivingConfig:
     """The env configuration of a run (the paper's defaults but the observation mode)."""
+    if config.encoder:
+        return DrivingConfig(obs=config.obs, encoder=config.encoder)
     return DrivingConfig(obs=config.obs)
 
 

@@ -19,7 +19,8 @@ class Preset:
     Attributes:
         name: Preset name.
         seeds: Seeds per condition, >= 1.
-        steps: Training budget per run [env steps], >= 1.
+        steps: Training budget per run [env steps], >= 1 (used where ``episodes`` is None).
+        episodes: Training budget per run [episodes], >= 1, or None for a step budget.
         feedback_steps: Feedback window [env steps], >= 0.
         period: The expert acts every ``period``-th step of the window, >= 1.
         bins: Bins of the discrete encoding, >= 1.
@@ -33,6 +34,7 @@ class Preset:
     period: int
     bins: int
     eval_episodes: int
+    episodes: int | None = None
 
 
 @cache
@@ -68,4 +70,5 @@ def load_preset(name: str, kind: str) -> Preset:
         period=p["period"],
         bins=p["bins"],
         eval_episodes=p["eval_episodes"],
+        episodes=p.get("episodes", {}).get(kind),
     )

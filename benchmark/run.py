@@ -83,7 +83,7 @@ def train(
     start = time.perf_counter()
     model.learn(
         total_timesteps=config.steps,
-        callback=EpisodeRecorder(log, progress),
+        callback=EpisodeRecorder(log, progress, max_episodes=config.episodes),
         tb_log_name=config.file_name().removesuffix(".json"),
     )
     return model, log, time.perf_counter() - start
@@ -161,5 +161,5 @@ def execute(
         },
         "eval_returns": eval_returns,
         "wall_seconds": train_seconds,
-        "steps_per_second": config.steps / train_seconds if train_seconds > 0 else None,
+        "steps_per_second": model.num_timesteps / train_seconds if train_seconds > 0 else None,
     }

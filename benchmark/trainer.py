@@ -115,6 +115,8 @@ class EpisodeRecorder(BaseCallback):
         log: Where the episodes go.
         progress: Called as ``progress(steps_done)`` every ``report_every`` steps, or None.
         report_every: Steps between progress reports, >= 1.
+        max_episodes: Stop training once this many episodes have ended (an episode
+            budget), or None to train for the step budget.
     """
 
     def __init__(
@@ -122,9 +124,11 @@ class EpisodeRecorder(BaseCallback):
         log: EpisodeLog,
         progress: Callable[[int], None] | None = None,
         report_every: int = 200,
+        max_episodes: int | None = None,
     ) -> None:
         super().__init__()
         self.log = log
+        self.max_episodes = max_episodes
         self.progress = progress
         self.report_every = report_every
         self._return = 0.0
@@ -156,4 +160,5 @@ class EpisodeRecorder(BaseCallback):
             model.reset_expert()
         if self.progress is not None and self.num_timesteps % self.report_every == 0:
             self.progress(self.num_timesteps)
-        return True
+        # Returning False ends SB3's learn() (BaseCallback.on_step contract).
+        return self.max_episodes is None or len(self.log.returns) < self.max_episodes

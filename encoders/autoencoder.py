@@ -18,6 +18,7 @@ line on any mismatch.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import logging
@@ -36,7 +37,7 @@ from hfbench.scenarios.errors import UserError
 logger = logging.getLogger("hfbench")
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
-DEFAULT_WEIGHTS = "default"
+DEFAULT_WEIGHTS = "plain"  # reconstruction only, as the paper's autoencoder
 CHANNELS = (16, 32, 64, 64)  # conv channels of the encoder, mirrored by the decoder
 FORMAT_VERSION = 1  # bump when the file layout or the architecture changes
 
@@ -193,6 +194,16 @@ def save_weights(
     tmp.write_text(json.dumps(meta, indent=1) + "\n")
     tmp.replace(side)
     return meta
+
+
+def encoder_identity(name: str) -> tuple[str, str]:
+    """The name and the SHA-256 (hex) of the weights file of ``name``, checked to exist.
+
+    Raises:
+        EncoderWeightsError: The ``.pt`` or its ``.json`` is missing or unreadable.
+    """
+    read_metadata(name)
+    return name, hashlib.sha256(weights_path(name).read_bytes()).hexdigest()
 
 
 def read_metadata(name: str) -> dict[str, Any]:

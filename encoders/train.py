@@ -70,7 +70,7 @@ class TrainConfig:
     state_weight: float = 0.01
     seed: int = 0
     threads: int = 1
-    name: str = "default"
+    name: str = "plain"
     camera: CameraConfig = field(default_factory=CameraConfig)
     collect: CollectConfig = field(default_factory=CollectConfig)
 

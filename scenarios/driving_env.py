@@ -60,7 +60,8 @@ class DrivingConfig:
         car: Constants of the ego car (kinematic bicycle).
         camera: The front camera of the ``"camera"`` and ``"latent"`` modes.
         encoder: Autoencoder weights of the ``"latent"`` mode: a name in
-            ``hfbench/encoders/weights/`` (``"default"`` ships) or a ``.pt`` path.
+            ``hfbench/encoders/weights/`` (``"plain"``, the paper's reconstruction-only
+            autoencoder, and ``"readout"`` ship) or a ``.pt`` path.
         latent_size: Latent values the encoder must produce [-]; checked against the
             weights' metadata.
         latent_include_speed: Append the speed [m/s] to the ``"latent"`` observation.
@@ -77,7 +78,7 @@ class DrivingConfig:
     traffic: bool | None = None
     car: BicycleParams = field(default_factory=BicycleParams)
     camera: CameraConfig = field(default_factory=CameraConfig)
-    encoder: str = "default"
+    encoder: str = "plain"
     latent_size: int = 32
     latent_include_speed: bool = False
 

@@ -42,7 +42,7 @@ LATERAL_R2_MIN = 0.8
 
 @pytest.fixture(scope="module")
 def shipped():
-    return load_encoder("default")
+    return load_encoder("readout")
 
 
 @pytest.fixture(scope="module")
@@ -53,14 +53,16 @@ def fresh_frames(shipped):
     return train, holdout
 
 
-def test_shipped_weights_metadata() -> None:
-    meta = read_metadata("default")
+@pytest.mark.parametrize(("name", "state_weight"), [("plain", 0.0), ("readout", 0.01)])
+def test_shipped_weights_metadata(name: str, state_weight: float) -> None:
+    meta = read_metadata(name)
+    assert meta["state_weight"] == state_weight  # plain: reconstruction only (the paper's)
     assert meta["input_size"] == [64, 64, 3] and meta["latent_size"] == 32
     assert meta["hfbench_version"] == hfbench_version()
     assert len(meta["data_sha256"]) == 64
     assert meta["holdout"] not in meta["scenarios"]
     assert meta["camera"] == json.loads(json.dumps(CameraConfig().__dict__))
-    size = (WEIGHTS_DIR / "default.pt").stat().st_size
+    size = (WEIGHTS_DIR / f"{name}.pt").stat().st_size
     assert size < 5e6, size  # a few MB at most
 
 
@@ -82,9 +84,9 @@ def test_heldout_psnr_and_lateral_probe(shipped, fresh_frames) -> None:
 
 
 def _copy_weights(tmp_path: Path, **changes) -> str:
-    meta = read_metadata("default")
+    meta = read_metadata("readout")
     meta.update(changes)
-    shutil.copy(WEIGHTS_DIR / "default.pt", tmp_path / "w.pt")
+    shutil.copy(WEIGHTS_DIR / "readout.pt", tmp_path / "w.pt")
     (tmp_path / "w.json").write_text(json.dumps(meta))
     return str(tmp_path / "w.pt")
 
@@ -188,3 +190,9 @@ def test_encoder_train_cli_tiny(tmp_path: Path, capsys) -> None:
     assert target.is_file() and target.with_suffix(".json").is_file()
     assert main([*argv[:4], "--holdout", "curvy_loop", *argv[6:]]) == 2
     assert "both trained on and held out" in capsys.readouterr().err
+
+
+def test_plain_encoder_reconstructs_the_heldout_road(fresh_frames) -> None:
+    # The paper's encoder: reconstruction only, so only the PSNR is asked of it.
+    metrics = evaluate_frames(load_encoder("plain"), *fresh_frames, seed=0)
+    assert metrics["holdout_psnr"] > HOLDOUT_PSNR_MIN, metrics
