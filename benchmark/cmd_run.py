@@ -62,6 +62,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", choices=preset_names(), default=DEFAULT_PRESET)
     p.add_argument("--feedback-steps", type=non_negative_int, help="feedback window [steps]")
     p.add_argument("--period", type=positive_int, help="expert acts every K-th step")
+    p.add_argument(
+        "--expert-acts",
+        type=positive_int,
+        default=1,
+        help="steps of every --period the expert takes (1; e.g. --period 3 --expert-acts 2)",
+    )
     p.add_argument("--bins", type=positive_int, help="bins of the discrete encoding")
     p.add_argument("--obs", help="observation: truth, camera or latent")
     p.add_argument(
@@ -143,6 +149,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
             preset.feedback_steps if args.feedback_steps is None else args.feedback_steps
         ),
         period=args.period or preset.period,
+        expert_acts=args.expert_acts,
         bins=args.bins or preset.bins,
         obs=obs,
         eval_episodes=preset.eval_episodes if args.eval_episodes is None else args.eval_episodes,

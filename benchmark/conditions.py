@@ -42,6 +42,8 @@ def validate(config: RunConfig) -> None:
     for name in ("steps", "period", "bins"):
         if getattr(config, name) < 1:
             raise UserError(f"--{name.replace('_', '-')} must be a positive integer")
+    if not 1 <= config.expert_acts <= config.period:
+        raise UserError("--expert-acts must be between 1 and --period")
     if config.feedback_steps < 0:
         raise UserError("--feedback-steps must be >= 0")
 

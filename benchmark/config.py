@@ -48,8 +48,10 @@ class RunConfig:
             steps (``episodes`` x the episode step limit, never reached).
         feedback_steps: The expert acts only on steps t < feedback_steps [env steps], >= 0
             (paper: 5000).
-        period: Within the window the expert acts on steps with t % period == 0, >= 1
-            (paper: 2, i.e. alternate steps).
+        period: Within the window the expert acts on steps with t % period < expert_acts,
+            >= 1 (paper: 2, i.e. alternate steps).
+        expert_acts: Steps of every ``period`` the expert takes, 1 <= expert_acts <= period
+            (paper: 1); e.g. period 3 and expert_acts 2 give the expert 2 of 3 steps.
         bins: Number of equal bins of the discrete encoding over the action range, >= 1
             (paper: 50).
         obs: Observation mode: ``"truth"``, ``"camera"`` or ``"latent"``.
@@ -74,6 +76,7 @@ class RunConfig:
     steps: int
     feedback_steps: int = 5000
     period: int = 2
+    expert_acts: int = 1
     bins: int = 50
     obs: str = "truth"
     eval_episodes: int = 5

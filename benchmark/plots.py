@@ -161,7 +161,7 @@ def _budget(config: dict[str, Any]) -> str:
     """One line of the protocol, e.g. "budget 8000 steps; feedback window 5000 steps, ..."."""
     return (
         f"budget {config['steps']} steps; feedback window {config['feedback_steps']} steps, "
-        f"expert acts on 1 step in {config['period']}"
+        f"expert acts on {config.get('expert_acts', 1)} step(s) in {config['period']}"
     )
 
 

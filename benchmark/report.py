@@ -193,13 +193,18 @@ def regenerate_command(runs: list[dict[str, Any]], folder: Path) -> str:
     words += [
         "--conditions", ",".join(conditions),
         "--seeds", str(n_seeds),
-        "--steps", str(config["steps"]),
+        *(("--episodes", str(config["episodes"])) if config.get("episodes")
+          else ("--steps", str(config["steps"]))),
         "--feedback-steps", str(config["feedback_steps"]),
         "--period", str(config["period"]),
         "--bins", str(config["bins"]),
         "--obs", config["obs"],
         "--eval-episodes", str(config["eval_episodes"]),
     ]  # fmt: skip
+    if config.get("expert_acts", 1) != 1:
+        words += ["--expert-acts", str(config["expert_acts"])]
+    if config.get("encoder"):
+        words += ["--encoder", config["encoder"]]
     for name, default in DEFAULT_ORACLES.items():
         if config.get(name, default) != default:
             words += ["--" + name.replace("_", "-"), config[name]]

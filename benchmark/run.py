@@ -53,7 +53,9 @@ def train(
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
     expert = make_expert(config, env)
-    schedule = FeedbackSchedule(window=config.feedback_steps, period=config.period)
+    schedule = FeedbackSchedule(
+        window=config.feedback_steps, period=config.period, acts=config.expert_acts
+    )
     sac = config.sac
     buffer_size = min(sac.buffer_size, config.steps)
     if config.obs == "camera":
