@@ -118,11 +118,11 @@ def _stem(kind: str, scenario: str, protocol: str, several_protocols: bool, tail
     return f"{stem}_{_slug(tail)}" if tail else stem
 
 
-def _budget(steps: int, feedback_steps: int, period: int) -> str:
+def _budget(steps: int, feedback_steps: int, period: int, expert_acts: int = 1) -> str:
     """One line of the protocol, e.g. "budget 8000 steps; feedback window 5000 steps, ..."."""
     return (
         f"budget {steps} steps; feedback window {feedback_steps} steps, "
-        f"expert acts on 1 step in {period}"
+        f"expert acts on {expert_acts} step(s) in {period}"
     )
 
 
@@ -222,7 +222,7 @@ def plot_learning_curves(
     for ax in (by_episode, by_step):
         ax.grid(alpha=0.3)
     seeds = _seeds_text({len(runs) for runs in by_condition.values()})
-    budget = _budget(config.steps, config.feedback_steps, config.period)
+    budget = _budget(config.steps, config.feedback_steps, config.period, config.expert_acts)
     figure.suptitle(
         f"{scenario}: training return, mean ± 1 std over {seeds}\n{budget}",
         fontsize="large",

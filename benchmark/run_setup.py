@@ -60,6 +60,8 @@ def validate(config: RunConfig) -> None:
     for name in ("steps", "period", "bins"):
         if getattr(config, name) < 1:
             raise UserError(f"--{name.replace('_', '-')} must be a positive integer")
+    if not 1 <= config.expert_acts <= config.period:
+        raise UserError("--expert-acts must be between 1 and --period")
     if config.feedback_steps < 0:
         raise UserError("--feedback-steps must be >= 0")
 
@@ -81,7 +83,10 @@ def make_env(config: RunConfig) -> gym.Env:
     from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
     load_observation_plugins()
-    return DrivingEnv(spec=spec_for(config), config=DrivingConfig(obs=config.obs))
+    driving = DrivingConfig(obs=config.obs)
+    if config.encoder:
+        driving = DrivingConfig(obs=config.obs, encoder=config.encoder)
+    return DrivingEnv(spec=spec_for(config), config=driving)
 
 
 def _pendulum_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:
