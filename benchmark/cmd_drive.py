@@ -27,7 +27,8 @@ from hfbench.cmd_run import positive_int
 from hfbench.oracles.driving_expert import ORACLES, DrivingExpert, make_driving_expert
 from hfbench.oracles.encodings import CHANNELS, ENCODINGS
 from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
-from hfbench.scenarios.driving_spec import DrivingSpec, load_spec, make_driving_env
+from hfbench.scenarios.driving_spec import DrivingSpec, load_spec
+from hfbench.seeds import expert_rng
 
 StepHook = Callable[[DrivingEnv], None]
 """Called with the env after the reset and after every step (e.g. a video recorder)."""
@@ -107,15 +108,15 @@ def drive(
         step [m], speed per step [m/s])``.
     """
     base = config if config is not None else DrivingConfig()
-    probe = make_driving_env(spec, base)
+    probe = DrivingEnv(spec, base)
     closed = probe.road.closed
     probe.close()
     per_episode = laps if closed else 1
     cfg = replace(
         base, laps=per_episode, max_steps=(base.max_steps or spec.max_steps) * per_episode
     )
-    env = make_driving_env(spec, cfg)
-    rng = np.random.default_rng([seed, 7])  # as the trainer's expert generator (run.py)
+    env = DrivingEnv(spec, cfg)
+    rng = expert_rng(seed)  # the trainer's expert generator
     completed = off_road = collisions = truncations = 0
     lateral: list[float] = []
     speed: list[float] = []

@@ -48,11 +48,10 @@ def rate(step: Callable[[], int], seconds: float) -> float:
 
 def driving_env_rate(scenario: str, obs: str, seconds: float) -> float:
     """Env steps/s of a driving scenario under its LQR steering expert (resets included)."""
-    from hfbench.envs import make_env
     from hfbench.oracles.driving_expert import make_driving_expert
-    from hfbench.scenarios.driving_env import DrivingConfig
+    from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
-    env = make_env(spec=scenario, config=DrivingConfig(obs=obs))
+    env = DrivingEnv(spec=scenario, config=DrivingConfig(obs=obs))
     expert = make_driving_expert("steer", "continuous", "lqr")
     rng = np.random.default_rng(0)
     env.reset(seed=0)

@@ -79,10 +79,8 @@ def make_env(config: RunConfig) -> gym.Env:
     """The training env of a run (a new one per call)."""
     if track_of(config) == "pendulum":
         return make_pendulum_env()
-    from hfbench.envs import load_observation_plugins
     from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
-    load_observation_plugins()
     driving = DrivingConfig(obs=config.obs)
     if config.encoder:
         driving = DrivingConfig(obs=config.obs, encoder=config.encoder)

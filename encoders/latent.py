@@ -6,8 +6,10 @@ observation is float32 ``(latent_size,)`` in [-1, 1] (the encoder's tanh), with 
 speed [m/s] appended when ``DrivingConfig.latent_include_speed`` is set (pixels do not
 show speed; the paper's MDP leaves it out, so the default does too).
 
-Importing this module registers the mode; weights are checked against the configured
-camera size and ``latent_size`` when an env is built (``EncoderWeightsError``).
+The scenarios' observation factory imports this class by name when an env asks for
+``latent`` (``hfbench.scenarios.observations.OBSERVATION_TYPES``); weights are checked
+against the configured camera size and ``latent_size`` when an env is built
+(``EncoderWeightsError``).
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ import torch
 
 from hfbench.encoders.autoencoder import load_encoder
 from hfbench.scenarios.camera import RoadRenderer
-from hfbench.scenarios.driving_env import register_observation
 
 if TYPE_CHECKING:
     from hfbench.scenarios.driving_env import DrivingEnv
@@ -65,6 +66,3 @@ class LatentObservation:
     def close(self) -> None:
         """Free the pybullet client."""
         self.renderer.close()
-
-
-register_observation("latent", LatentObservation)

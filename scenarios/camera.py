@@ -5,7 +5,7 @@ per ``CHUNK_LENGTH`` of road), lane markings as ribbons just above it (solid edg
 dashed centre line on one-lane roads or dashed lane dividers on wider ones), a ground
 box of a contrasting colour, and ``vehicles_max`` boxes for the background traffic,
 moved every frame with ``resetBasePositionAndOrientation`` (parked under the ground when
-unused). Markings are ``MARKING_WIDTH`` wide: FACTS.md, "Environments and rendering" —
+unused). Markings are ``MARKING_WIDTH`` wide: docs/design-notes.md, "Environments and rendering" —
 markings narrower than a pixel vanish at 64 px.
 
 Each ``RoadRenderer`` holds its own pybullet DIRECT client. On a machine with an NVIDIA
@@ -15,8 +15,8 @@ logger says which. The two rasterisers differ in the last bits of some pixels, s
 encoder trained on one may see slightly different images from the other; pin
 ``CameraConfig.renderer = "tiny"`` where results must match across machines.
 
-Importing this module registers the ``camera`` observation mode: a uint8 image
-``(height, width, 3)`` of ``DrivingConfig.camera``.
+``CameraObservation`` is the ``camera`` observation mode (``observations.OBSERVATION_TYPES``):
+a uint8 image ``(height, width, 3)`` of ``DrivingConfig.camera``.
 
 Replay memory: SB3's ``ReplayBuffer`` stores ``obs`` and ``next_obs`` as arrays of the
 observation's dtype, so a 64 × 64 × 3 uint8 frame costs 2 × 12,288 B = 24.6 kB per
@@ -41,7 +41,6 @@ import numpy as np
 import pybullet as p
 
 from hfbench.scenarios.camera_config import CameraConfig
-from hfbench.scenarios.driving_env import register_observation
 from hfbench.scenarios.road import Road
 
 if TYPE_CHECKING:
@@ -415,6 +414,3 @@ class CameraObservation:
     def close(self) -> None:
         """Free the pybullet client."""
         self.renderer.close()
-
-
-register_observation("camera", CameraObservation)

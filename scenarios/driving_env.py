@@ -10,18 +10,16 @@ bicycle moves the car, the road projects its pose, libsumo moves the background 
 off the road or in a collision. A completed lap (closed routes) or reaching the end
 (open routes) terminates the episode as a success, ``info["lap_completed"] = True``.
 
-Observation modes are pluggable: ``register_observation(mode, factory)`` adds one
-("camera" and "latent" are added by the rendering/encoder modules). ``"truth"`` is
-``[lateral offset [m], heading error [rad], speed [m/s], curvature [1/m] at each
-preview distance]``.
+Observation modes come from one factory, ``observations.observation_factory``: ``"truth"``
+is ``[lateral offset [m], heading error [rad], speed [m/s], curvature [1/m] at each
+preview distance]``; ``"camera"`` and ``"latent"`` are imported only when an env uses them.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -30,14 +28,14 @@ from hfbench.scenarios import bicycle
 from hfbench.scenarios.bicycle import BicycleParams
 from hfbench.scenarios.camera_config import CameraConfig
 from hfbench.scenarios.driving_spec import DrivingSpec, load_spec
-from hfbench.scenarios.road import Road, wrap_angle
+from hfbench.scenarios.observations import OBSERVATION_TYPES, observation_factory
+from hfbench.scenarios.road import Road
+from hfbench.scenarios.scalar import clamp, wrap_angle
 from hfbench.scenarios.traffic import TrafficSim, collides
 
 OFF_ROAD_PENALTY = -100.0  # reward of the step that leaves the road (paper, Sec. 3)
 END_MARGIN = 1.0  # [m] an open route is completed this close to its end
 OPEN_SPAWN_RESERVE = 100.0  # [m] open routes spawn at least this far before the end
-_MAX_LATERAL_OBS = 50.0  # [m] bound of the lateral offset in the observation
-_MAX_CURVATURE_OBS = 2.0  # [1/m] bound of the curvature preview
 
 
 @dataclass(frozen=True)
@@ -45,8 +43,8 @@ class DrivingConfig:
     """Configuration of a driving environment (written into every run's result).
 
     Attributes:
-        obs: Observation mode: ``"truth"`` (road-relative state); ``"camera"`` and
-            ``"latent"`` once their modules register them.
+        obs: Observation mode, a key of ``observations.OBSERVATION_TYPES``: ``"truth"``
+            (road-relative state), ``"camera"`` or ``"latent"``.
         throttle_offset: Added to every executed throttle, then clipped to [0, 1]
             (paper: +0.2 on the policy's throttle) [-].
         max_steps: Episode step limit [steps]; ``None`` takes the scenario's.
@@ -124,54 +122,6 @@ class DrivingState:
     cruise_speed: float
 
 
-class ObservationModel(Protocol):
-    """An observation mode: its space and how to read it from the env."""
-
-    space: gym.spaces.Space
-
-    def observe(self, env: DrivingEnv) -> Any:
-        """The observation of the env's current state."""
-
-
-_OBSERVATIONS: dict[str, Callable[[DrivingEnv], ObservationModel]] = {}
-
-
-def register_observation(mode: str, factory: Callable[[DrivingEnv], ObservationModel]) -> None:
-    """Make observation mode ``mode`` available to ``DrivingConfig.obs``.
-
-    Args:
-        mode: Name, e.g. ``"camera"``.
-        factory: Called once per env (after road, spec and config are set) to build
-            the model; it may keep per-env resources (a renderer) and is closed with
-            the env if it has a ``close()`` method.
-    """
-    _OBSERVATIONS[mode] = factory
-
-
-class TruthObservation:
-    """``[lateral [m], heading error [rad], speed [m/s], curvature ahead [1/m] ...]``."""
-
-    def __init__(self, env: DrivingEnv) -> None:
-        n = len(env.config.preview_distances)
-        k = _MAX_CURVATURE_OBS
-        low = np.array([-_MAX_LATERAL_OBS, -math.pi, 0.0] + [-k] * n, dtype=np.float32)
-        high = np.array(
-            [_MAX_LATERAL_OBS, math.pi, env.config.car.max_speed] + [k] * n, dtype=np.float32
-        )
-        self.space = gym.spaces.Box(low, high, dtype=np.float32)
-        self._preview = tuple(float(d) for d in env.config.preview_distances)
-
-    def observe(self, env: DrivingEnv) -> np.ndarray:
-        lat = min(max(env._lateral, -_MAX_LATERAL_OBS), _MAX_LATERAL_OBS)
-        k = _MAX_CURVATURE_OBS
-        s, road = env._s, env.road
-        preview = [min(max(road.curvature_fast(s + d), -k), k) for d in self._preview]
-        return np.array([lat, env._heading_error, env._speed, *preview], dtype=np.float32)
-
-
-register_observation("truth", TruthObservation)
-
-
 class DrivingEnv(gym.Env):
     """Lane keeping on a route of a SUMO network.
 
@@ -191,8 +141,8 @@ class DrivingEnv(gym.Env):
     ) -> None:
         self.scenario = load_spec(spec) if isinstance(spec, str) else spec
         self.config = config if config is not None else DrivingConfig()
-        if self.config.obs not in _OBSERVATIONS:
-            known = ", ".join(sorted(_OBSERVATIONS))
+        if self.config.obs not in OBSERVATION_TYPES:
+            known = ", ".join(OBSERVATION_TYPES)
             raise ValueError(f"observation mode {self.config.obs!r} not available (have: {known})")
         if self.config.laps < 1:
             raise ValueError(f"laps must be >= 1, got {self.config.laps}")
@@ -210,7 +160,7 @@ class DrivingEnv(gym.Env):
             np.array([1.0, 1.0], dtype=np.float32),
             dtype=np.float32,
         )
-        self._obs_model = _OBSERVATIONS[self.config.obs](self)
+        self._obs_model = observation_factory(self, self.config.obs)
         self.observation_space = self._obs_model.space
         self._clear_episode()
         self._set_state(0.0, 0.0, 0.0, 0.0)
@@ -266,10 +216,8 @@ class DrivingEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Apply ``[steer, throttle]``; see the module docstring for reward and ends."""
-        steer_cmd = float(action[0])
-        steer_cmd = -1.0 if steer_cmd < -1.0 else (1.0 if steer_cmd > 1.0 else steer_cmd)
-        throttle = float(action[1]) + self.config.throttle_offset
-        throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
+        steer_cmd = clamp(float(action[0]), -1.0, 1.0)
+        throttle = clamp(float(action[1]) + self.config.throttle_offset, 0.0, 1.0)
         self._executed = (steer_cmd, throttle)
         x, y, h, v, self._steer = bicycle.step(
             self.car, self._x, self._y, self._heading, self._speed, steer_cmd, throttle, self._steer

@@ -18,8 +18,7 @@ DRIVING_ENV_IDS = {
     "highway_traffic": "hfbench/HighwayTraffic-v0",
     "urban_grid": "hfbench/UrbanGrid-v0",
 }
-# The entry point loads the camera and latent observation modes before building the env.
-ENTRY_POINT = "hfbench.envs:make_env"
+ENTRY_POINT = "hfbench.scenarios.driving_env:DrivingEnv"
 
 
 def register_driving_envs() -> list[str]:

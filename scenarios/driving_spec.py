@@ -6,15 +6,11 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from hfbench.scenarios.bicycle import DT
 from hfbench.scenarios.errors import InvalidNetwork, ScenarioNotFound
 from hfbench.scenarios.network import CATALOGUE_DIR, catalogue_scenarios, scenario_network
 from hfbench.scenarios.road import Road, read_net
-
-if TYPE_CHECKING:
-    from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
 # The camera image encoded by the autoencoder is the paper's state, so latent is the default.
 DRIVING_OBSERVATIONS = ("latent", "camera", "truth")
@@ -139,13 +135,6 @@ def spec_from_net(path: str | Path, route: list[str] | None = None) -> DrivingSp
         max_steps=max(steps, 100),
         user_net=path.resolve(),
     )
-
-
-def make_driving_env(spec: DrivingSpec | str, config: DrivingConfig | None = None) -> DrivingEnv:
-    """A ``DrivingEnv`` for a spec (or catalogue name) and a config (default config if None)."""
-    from hfbench.scenarios.driving_env import DrivingEnv
-
-    return DrivingEnv(spec=spec, config=config)
 
 
 def _drivable(edge) -> bool:

@@ -164,9 +164,9 @@ def lap_of_curvy_loop(expert: DrivingExpert, seed: int = 0) -> tuple[int, int, f
 
 
 def test_expert_actions_are_float32_and_in_range() -> None:
-    from hfbench.scenarios.driving_spec import make_driving_env
+    from hfbench.scenarios.driving_env import DrivingEnv
 
-    env = make_driving_env(load_spec("curvy_loop"))
+    env = DrivingEnv(load_spec("curvy_loop"))
     env.reset(seed=0)
     for name in ("steer-continuous", "head-continuous", "head-discrete"):
         expert = expert_for_condition(name, "lqr", "pure_pursuit", 50)

@@ -8,12 +8,11 @@ from hfbench.oracles.channels import SteerChannelConfig
 from hfbench.oracles.driving_expert import DrivingExpert, make_steer_oracle
 from hfbench.oracles.pure_pursuit import PurePursuit
 from hfbench.oracles.quantizer import Quantizer
-from hfbench.scenarios.driving_env import DrivingConfig
-from hfbench.scenarios.driving_spec import make_driving_env
+from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
 
 def test_delay_is_in_env_steps_when_the_expert_acts_on_alternate_steps():
-    env = make_driving_env("curvy_loop", DrivingConfig(obs="truth"))
+    env = DrivingEnv("curvy_loop", DrivingConfig(obs="truth"))
     oracle = make_steer_oracle("lqr")
     expert = DrivingExpert(
         "steer",

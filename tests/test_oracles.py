@@ -23,8 +23,8 @@ from hfbench.oracles.pure_pursuit import (
     wheel_angle_for_curvature,
 )
 from hfbench.oracles.speed_keeper import SpeedKeeper
-from hfbench.scenarios.driving_env import DrivingConfig, DrivingState
-from hfbench.scenarios.driving_spec import catalogue_names, load_spec, make_driving_env
+from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv, DrivingState
+from hfbench.scenarios.driving_spec import catalogue_names, load_spec
 from hfbench.scenarios.road import Road
 
 WHEELBASE = 2.7  # [m] BicycleParams' default
@@ -147,7 +147,7 @@ def test_speed_keeper_compensates_the_throttle_offset() -> None:
     assert keeper.throttle(state_on(road, 0.0)) == pytest.approx(0.0)  # 0.2 offset = 10 m/s
     fast = state_on(road, 0.0, cruise_speed=20.0)
     assert keeper.throttle(fast) + fast.throttle_offset == pytest.approx(20.0 / 50.0)
-    env = make_driving_env(load_spec("curvy_loop"), DrivingConfig(spawn_speed=4.0))
+    env = DrivingEnv(load_spec("curvy_loop"), DrivingConfig(spawn_speed=4.0))
     env.reset(seed=0)
     for _ in range(80):
         env.step(np.array([0.0, keeper.throttle(env.privileged_state())], dtype=np.float32))
@@ -179,7 +179,7 @@ def drive_spawns(name: str, driver, spawns: int, laps: int) -> tuple[int, float,
         ``(failed episodes, mean |lateral| [m], max |lateral| [m])``.
     """
     spec = load_spec(name)
-    env = make_driving_env(spec, DrivingConfig(laps=laps, max_steps=spec.max_steps * laps))
+    env = DrivingEnv(spec, DrivingConfig(laps=laps, max_steps=spec.max_steps * laps))
     closed = env.road.closed
     failures, lateral = 0, []
     try:

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from hfbench.scenarios.driving_spec import make_driving_env, spec_from_net
+from hfbench.scenarios.driving_env import DrivingEnv
+from hfbench.scenarios.driving_spec import spec_from_net
 from hfbench.scenarios.errors import InvalidNetwork, UserError
 from hfbench.scenarios.network import sumo_binary
 
@@ -33,7 +34,7 @@ def random_net(tmp_path_factory) -> Path:
 def test_random_network_loads_and_runs(random_net: Path) -> None:
     spec = spec_from_net(random_net)
     assert spec.user_net == random_net.resolve() and len(spec.route) >= 2
-    env = make_driving_env(spec)
+    env = DrivingEnv(spec)
     assert env.road.length > 100
     check_env(env, skip_render_check=True)
     obs, _ = env.reset(seed=0)
