@@ -1,6 +1,7 @@
 """``report.md`` of a sweep folder: our Table 2 beside the paper's, significance against ``sac``,
-the three returns per entry (DESIGN.md, Metrics), the figures, the command that regenerates the
-runs, and where the numbers came from. Everything is computed from the run files."""
+the three returns per entry (docs/design-notes.md, Metrics), the figures, the command that
+regenerates the runs, and where the numbers came from. Everything is computed from the run
+files."""
 
 from __future__ import annotations
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import random
 import time
 from collections.abc import Callable
 
@@ -10,22 +9,15 @@ import numpy as np
 import torch
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import set_random_seed
 
 from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.provenance import git_commit, machine, package_versions
 from hfbench.records import EpisodeLog, RunRecord, RunSummary
 from hfbench.run_setup import make_env, make_expert
+from hfbench.seeds import eval_seed, expert_rng
 from hfbench.trainer import EpisodeRecorder, FeedbackSAC
-
-EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
-
-
-def seed_everything(seed: int) -> None:
-    """Seed Python's, numpy's and torch's global generators (SB3 also reads them)."""
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
 
 
 def train(
@@ -47,7 +39,7 @@ def train(
         The trained model, its episode log and the training wall time [s].
     """
     torch.set_num_threads(config.sac.torch_threads)
-    seed_everything(config.seed)
+    set_random_seed(config.seed)
     env = make_env(config)
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
@@ -66,7 +58,7 @@ def train(
         env,
         expert=expert,
         schedule=schedule,
-        expert_rng=np.random.default_rng([config.seed, 7]),
+        expert_rng=expert_rng(config.seed),
         record_expert_actions=record_expert_actions,
         learning_rate=sac.learning_rate,
         buffer_size=buffer_size,
@@ -95,7 +87,7 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
     if config.eval_episodes == 0:
         return []
     env = Monitor(make_env(config))
-    env.reset(seed=config.seed + EVAL_SEED_OFFSET)
+    env.reset(seed=eval_seed(config.seed))
     returns, _ = evaluate_policy(
         model,
         env,
@@ -108,7 +100,7 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
 
 
 def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> tuple[float | None, float | None]:
-    """The training returns a leaderboard keeps apart (see DESIGN.md, Metrics).
+    """The training returns a leaderboard keeps apart (docs/design-notes.md, Metrics).
 
     Returns:
         The mean return over all finished training episodes (the paper's metric) and over

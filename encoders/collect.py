@@ -30,6 +30,7 @@ from hfbench.oracles.speed_keeper import SpeedKeeper
 from hfbench.scenarios.camera import CameraConfig, RoadRenderer
 from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv, DrivingState
 from hfbench.scenarios.driving_spec import load_spec
+from hfbench.scenarios.scalar import clamp
 
 
 @dataclass(frozen=True)
@@ -172,7 +173,7 @@ def collect_scenario(
                     steer += push
                     push_left -= 1
                 action = np.array(
-                    [min(max(steer, -1.0), 1.0), speed_oracle.throttle(state)], dtype=np.float32
+                    [clamp(steer, -1.0, 1.0), speed_oracle.throttle(state)], dtype=np.float32
                 )
                 _, _, terminated, truncated, _ = env.step(action)
                 if t % cfg.every == 0:

@@ -8,7 +8,6 @@ their metadata to ``hfbench/encoders/weights/<name>.pt`` (+ ``.json``).
 
 from __future__ import annotations
 
-import random
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -16,6 +15,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from stable_baselines3.common.utils import set_random_seed
 
 from hfbench.encoders.autoencoder import (
     ConvAutoencoder,
@@ -90,13 +90,6 @@ class TrainConfig:
         return names
 
 
-def seed_everything(seed: int) -> None:
-    """Seed random, numpy's legacy global state and torch (CleanRL's four lines)."""
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
-
-
 def fit(
     model: ConvAutoencoder,
     frames: np.ndarray,
@@ -168,7 +161,7 @@ def train(config: TrainConfig, log: Any = None, save: bool = True) -> dict[str, 
     """
     names = config.training_scenarios()
     say = log if log is not None else (lambda _msg: None)
-    seed_everything(config.seed)
+    set_random_seed(config.seed)
     threads = torch.get_num_threads()
     torch.set_num_threads(config.threads)
     try:

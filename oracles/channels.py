@@ -29,12 +29,10 @@ import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
+from hfbench.scenarios.scalar import clamp
+
 _MIN_MEASUREMENT_VAR = 1e-10  # [rad²] keeps the filter well posed with the noise off
 _INITIAL_RATE_VAR = 1.0  # [(rad/s)²] prior on the head's yaw rate at an episode start
-
-
-def _clip1(value: float) -> float:
-    return -1.0 if value < -1.0 else (1.0 if value > 1.0 else value)
 
 
 @dataclass(frozen=True)
@@ -85,7 +83,7 @@ class SteerChannel:
         out = self._fifo.popleft()
         if self.config.noise_std > 0.0:
             out += self.config.noise_std * float(self._rng.standard_normal())
-        return _clip1(out)
+        return clamp(out, -1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -166,4 +164,4 @@ class HeadChannel:
         if self.config.measurement_noise > 0.0:
             z += self.config.measurement_noise * float(self._rng.standard_normal())
         kf.update(np.array([[z]]))
-        return _clip1(self.config.gain * float(kf.x[0, 0]))
+        return clamp(self.config.gain * float(kf.x[0, 0]), -1.0, 1.0)

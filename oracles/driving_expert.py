@@ -36,6 +36,7 @@ from hfbench.oracles.pure_pursuit import PurePursuit
 from hfbench.oracles.quantizer import DEFAULT_BINS, Quantizer
 from hfbench.oracles.speed_keeper import SpeedKeeper
 from hfbench.scenarios.driving_env import DrivingState
+from hfbench.scenarios.scalar import wrap_angle
 
 ORACLES = ("lqr", "pure_pursuit")
 
@@ -43,7 +44,7 @@ ORACLES = ("lqr", "pure_pursuit")
 def gaze_yaw(state: DrivingState, point: tuple[float, float]) -> float:
     """Yaw [rad] in [-π, π) from the car's heading to ``point`` (x, y) [m], positive left."""
     angle = math.atan2(point[1] - state.y, point[0] - state.x) - state.heading
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return float(wrap_angle(angle))
 
 
 class DrivingExpert:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from hfbench.oracles.quantizer import Quantizer
+from hfbench.scenarios.scalar import clamp
 
 ENCODINGS = ("continuous", "discrete")
 CHANNELS = ("steer", "head")
@@ -52,4 +53,4 @@ def encode(
         return reading
     half = 0.5 * quantizer.width
     noisy = reading + float(rng.uniform(-half, half))
-    return min(max(noisy, quantizer.low), quantizer.high)
+    return clamp(noisy, quantizer.low, quantizer.high)

@@ -21,7 +21,6 @@ cached (the cars cruise at a few speeds, so the cache stays small).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -30,6 +29,7 @@ from scipy.linalg import expm, solve_discrete_are
 
 from hfbench.oracles.pure_pursuit import slip_angle
 from hfbench.scenarios.driving_env import DrivingState
+from hfbench.scenarios.scalar import clamp, wrap_angle
 
 MIN_DESIGN_SPEED = 0.5  # [m/s] the lateral dynamics lose controllability at v = 0
 
@@ -135,10 +135,10 @@ class LateralLQR:
         curvature = state.road.curvature_fast(state.s + preview) if preview else state.curvature
         delta_ff = state.wheelbase * curvature
         heading = state.heading_error + slip_angle(delta_ff)
-        heading = (heading + math.pi) % (2.0 * math.pi) - math.pi
+        heading = wrap_angle(heading)
         return delta_ff - (k_y * state.lateral + k_psi * heading)
 
     def steer(self, state: DrivingState) -> float:
         """Steering command in [-1, 1]: road-wheel angle / ``max_steer``, clipped."""
         command = self.wheel_angle(state) / state.max_steer
-        return -1.0 if command < -1.0 else (1.0 if command > 1.0 else command)
+        return clamp(command, -1.0, 1.0)

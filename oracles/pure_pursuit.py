@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from hfbench.scenarios.driving_env import DrivingState
 from hfbench.scenarios.road import Road
+from hfbench.scenarios.scalar import clamp
 
 # Tuned on the catalogue (tests/test_oracles.py): 6 m at the 10 m/s cruise speed keeps the
 # corner cutting in the 15 m hairpins and the urban junctions small, and stays stable behind
@@ -79,7 +80,7 @@ def slip_angle(wheel_angle: float) -> float:
 
 def wheel_angle_for_curvature(curvature: float, wheelbase: float) -> float:
     """Road-wheel angle [rad] whose steady-state path of the centre has ``curvature`` [1/m]."""
-    sin_beta = min(max(0.5 * curvature * wheelbase, -1.0), 1.0)
+    sin_beta = clamp(0.5 * curvature * wheelbase, -1.0, 1.0)
     return math.atan(2.0 * math.tan(math.asin(sin_beta)))
 
 
@@ -117,4 +118,4 @@ class PurePursuit:
         """Steering command in [-1, 1]: road-wheel angle / ``max_steer``, clipped."""
         delta = wheel_angle_for_curvature(self.curvature(state), state.wheelbase)
         command = delta / state.max_steer
-        return -1.0 if command < -1.0 else (1.0 if command > 1.0 else command)
+        return clamp(command, -1.0, 1.0)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from hfbench.scenarios.bicycle import BicycleParams
 from hfbench.scenarios.driving_env import DrivingState
+from hfbench.scenarios.scalar import clamp
 
 
 @dataclass(frozen=True)
@@ -46,4 +47,4 @@ class SpeedKeeper:
         c = self.config
         target = state.cruise_speed / c.max_speed
         command = target + c.gain * (state.cruise_speed - state.speed) - state.throttle_offset
-        return 0.0 if command < 0.0 else (1.0 if command > 1.0 else command)
+        return clamp(command, 0.0, 1.0)

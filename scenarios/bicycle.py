@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hfbench.scenarios.scalar import clamp, wrap_angle
+
 DT = 0.1  # [s] control period of the driving environments
 
 
@@ -83,8 +85,8 @@ def step(
         ``(x, y, heading, speed, steer)`` after the step; ``steer`` is the road-wheel
         angle [rad] that was applied.
     """
-    steer_cmd = -1.0 if steer_cmd < -1.0 else (1.0 if steer_cmd > 1.0 else steer_cmd)
-    throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
+    steer_cmd = clamp(steer_cmd, -1.0, 1.0)
+    throttle = clamp(throttle, 0.0, 1.0)
     target = steer_cmd * p.max_steer
     if steer is None:
         steer = target
@@ -95,11 +97,11 @@ def step(
     x += speed * math.cos(heading + beta) * p.dt
     y += speed * math.sin(heading + beta) * p.dt
     heading += speed * math.sin(beta) / (0.5 * p.wheelbase) * p.dt
-    heading = (heading + math.pi) % (2.0 * math.pi) - math.pi
+    heading = wrap_angle(heading)
     accel = p.speed_gain * (throttle * p.max_speed - speed)
-    accel = p.min_accel if accel < p.min_accel else (p.max_accel if accel > p.max_accel else accel)
+    accel = clamp(accel, p.min_accel, p.max_accel)
     speed += accel * p.dt
-    speed = 0.0 if speed < 0.0 else (p.max_speed if speed > p.max_speed else speed)
+    speed = clamp(speed, 0.0, p.max_speed)
     return x, y, heading, speed, steer
 
 
@@ -123,7 +125,7 @@ def step_batch(
     x = x + v * np.cos(h + beta) * p.dt
     y = y + v * np.sin(h + beta) * p.dt
     h = h + v * np.sin(beta) / (0.5 * p.wheelbase) * p.dt
-    h = (h + np.pi) % (2 * np.pi) - np.pi
+    h = wrap_angle(h)
     accel = np.clip(
         p.speed_gain * (np.clip(throttle, 0, 1) * p.max_speed - v), p.min_accel, p.max_accel
     )
@@ -133,4 +135,4 @@ def step_batch(
 
 def steady_throttle(p: BicycleParams, speed: float) -> float:
     """Executed throttle that holds ``speed`` [m/s] constant."""
-    return min(max(speed / p.max_speed, 0.0), 1.0)
+    return clamp(speed / p.max_speed, 0.0, 1.0)

@@ -3,7 +3,7 @@
 The lanes of the route, junction-internal (``:``) lanes included, are joined into one
 polyline with arc length ``s``. Coordinates are the network's (``.net.xml``) frame, i.e.
 the plain-XML source shifted by the ``netOffset`` of ``<location>``; that is the frame
-libsumo's ``moveToXY`` and ``getPosition`` use (FACTS.md, "SUMO").
+libsumo's ``moveToXY`` and ``getPosition`` use (docs/design-notes.md, "SUMO").
 
 Curvature is the derivative of the heading over a short window (``CURVATURE_WINDOW``),
 which keeps it smooth on densely sampled lanes and bounded on kinked user networks.
@@ -27,16 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from hfbench.scenarios.errors import InvalidNetwork
+from hfbench.scenarios.scalar import clamp, wrap_angle
 
 CURVATURE_WINDOW = 2.0  # [m] heading is differentiated over s ± CURVATURE_WINDOW / 2
 _GRID_STEP = 0.25  # [m] spacing of the curvature look-up table
 _MERGE_DISTANCE = 1e-3  # [m] consecutive points closer than this are merged
-_TWO_PI = 2.0 * math.pi
-
-
-def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
-    """Wrap an angle [rad] into [-π, π)."""
-    return (a + math.pi) % _TWO_PI - math.pi
 
 
 class Road:
@@ -262,7 +257,7 @@ class Road:
         rx, ry = x - self._px[i], y - self._py[i]
         dx, dy = self._dx[i], self._dy[i]
         t = (rx * dx + ry * dy) * self._inv_len2[i]
-        t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+        t = clamp(t, 0.0, 1.0)
         ex, ey = rx - t * dx, ry - t * dy
         return ex * ex + ey * ey, t
 

@@ -4,7 +4,7 @@ A road is a sequence of pieces of linearly varying curvature (straights, arcs,
 clothoids), so heading and curvature are continuous by construction. The centre
 line is integrated finely and written with at most ``SAMPLE_SPACING`` between
 points: netconvert keeps the given points, and sparse shapes give kinked lanes
-(see FACTS.md, "SUMO").
+(see docs/design-notes.md, "SUMO").
 
 Closed circuits are closed exactly by solving for the lengths of two straights
 (straights do not change heading, so the end point is linear in their lengths).

@@ -2,8 +2,8 @@
 
 The ego is a SUMO vehicle that SUMO does not drive: every step it is placed at the
 bicycle model's pose with ``vehicle.moveToXY(..., keepRoute=2)`` (free mapping to the
-nearest lane, ≈ 7-30 µs; keepRoute 1 or 3 get slow on long routes, FACTS.md), so the
-background vehicles see it and follow it; then SUMO advances one step.
+nearest lane, ≈ 7-30 µs; keepRoute 1 or 3 get slow on long routes: docs/design-notes.md,
+"SUMO"), so the background vehicles see it and follow it; then SUMO advances one step.
 
 **libsumo holds one simulation per process.** Only one ``TrafficSim`` may be open at
 a time; opening a second raises ``TrafficSimBusy``. Run several traffic environments in

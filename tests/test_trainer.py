@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 from stable_baselines3 import SAC
+from stable_baselines3.common.utils import set_random_seed
 
 from hfbench.config import RunConfig, SACConfig
 from hfbench.oracles.pendulum_lqr import PendulumLQR
 from hfbench.oracles.quantizer import Quantizer
-from hfbench.run import seed_everything, train
+from hfbench.run import train
 from hfbench.scenarios.pendulum import make_pendulum_env
 
 SMALL = SACConfig(learning_starts=50, batch_size=32, net_arch=(32, 32))
@@ -61,7 +62,7 @@ def test_sac_condition_is_plain_sb3_sac():
     model, log, _ = train(config)
     assert model.expert_steps == 0 and model.policy_steps == config.steps
 
-    seed_everything(config.seed)
+    set_random_seed(config.seed)
     env = make_pendulum_env()
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
