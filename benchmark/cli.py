@@ -11,6 +11,7 @@ from typing import NoReturn
 from hfbench.scenarios.errors import UserError
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
 
 # Subcommand name → module that implements it.
 COMMANDS = {
@@ -49,18 +50,41 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _error(message: object) -> None:
+    text = " ".join(str(message).split())  # one line, whatever the exception held
+    print(f"hfbench: error: {text}", file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``hfbench`` script; returns the exit code."""
-    parser = build_parser()
+    """Entry point of the ``hfbench`` script; returns the exit code.
+
+    Exit codes: 0 success, 2 bad input (one line on stderr), 130 Ctrl-C, 143 SIGTERM of a
+    sweep, 1 a sweep whose runs failed or whose worker died.
+    """
+    try:
+        return _run(argv)
+    except KeyboardInterrupt:  # also while the commands are still being imported
+        print("hfbench: interrupted", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
+
+
+def _run(argv: list[str] | None) -> int:
+    from hfbench.sweep import SweepInterrupted
+
+    parser = build_parser()  # imports every command (seconds): Ctrl-C here is caught too
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
     except UserError as error:
-        print(f"hfbench: error: {error}", file=sys.stderr)
+        _error(error)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("hfbench: interrupted", file=sys.stderr)
-        return 130
+    except SweepInterrupted as error:
+        print(f"hfbench: {error}", file=sys.stderr, flush=True)
+        return error.exit_code
+    except OSError as error:  # a file the user named cannot be written or read
+        where = f"{error.filename}: " if error.filename else ""
+        _error(f"{where}{error.strerror or error}")
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

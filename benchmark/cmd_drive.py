@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from hfbench.cmd_run import positive_int
+from hfbench.arguments import non_negative_int, positive_int
 from hfbench.oracles.driving_expert import ORACLES, DrivingExpert, make_driving_expert
 from hfbench.oracles.encodings import CHANNELS, ENCODINGS
 from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
@@ -78,7 +78,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--channel", choices=CHANNELS, default="steer", help="feedback channel")
     p.add_argument("--encoding", choices=ENCODINGS, default="continuous", help="encoding")
     p.add_argument("--laps", type=positive_int, default=1, help="laps (open roads: passes)")
-    p.add_argument("--seed", type=int, default=0, help="seed of spawns and expert noise")
+    p.add_argument(
+        "--seed", type=non_negative_int, default=0, help="seed of spawns and expert noise"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--video", type=Path, help="mp4 of the expert's drive: camera | reconstruction")
     p.set_defaults(handler=main)
@@ -221,7 +223,7 @@ def main(args: argparse.Namespace) -> int:
     """Drive and print the result."""
     recorder = FrameRecorder() if args.video is not None else None
     if args.video is not None:
-        from hfbench.cmd_run import ensure_writable
+        from hfbench.runfile import ensure_writable
 
         ensure_writable(args.video.parent if str(args.video.parent) else Path("."))
     result = run_drive(

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from hfbench.cmd_run import positive_int
+from hfbench.arguments import positive_int
 
 
 def _scenario_list(text: str) -> tuple[str, ...]:

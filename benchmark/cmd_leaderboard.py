@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
-
-from rich.console import Console
-from rich.table import Table
 
 from hfbench import leaderboard
 from hfbench.runfile import load_runs
@@ -21,23 +19,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("leaderboard", help="merge run folders into a leaderboard")
     p.add_argument("dirs", nargs="+", type=Path, metavar="DIR", help="sweep folders")
     p.add_argument("--format", choices=FORMATS, default="table")
+    p.add_argument(
+        "--skip-invalid",
+        action="store_true",
+        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
+    )
     p.set_defaults(handler=main)
-
-
-def wide_console() -> Console:
-    """A console for tables: the terminal's width, or 200 columns when piped to a file."""
-    console = Console()
-    return console if console.is_terminal else Console(width=200)
-
-
-def print_table(document: dict) -> None:
-    """The leaderboard as a rich table on stdout."""
-    table = Table(title="hfbench leaderboard (returns per episode)")
-    for column in leaderboard.COLUMNS:
-        table.add_column(column)
-    for row in leaderboard.rows(document):
-        table.add_row(*row)
-    wide_console().print(table)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -45,7 +32,7 @@ def main(args: argparse.Namespace) -> int:
     for folder in args.dirs:
         if not folder.is_dir():
             raise UserError(f"no such folder: {folder}")
-    runs = load_runs(args.dirs)
+    runs = load_runs(args.dirs, skip_invalid=args.skip_invalid, warn=sys.stderr)
     if not runs:
         raise UserError(f"no run files under {', '.join(str(d) for d in args.dirs)}")
     document = leaderboard.build(runs)
@@ -56,5 +43,5 @@ def main(args: argparse.Namespace) -> int:
     elif args.format == "csv":
         print(leaderboard.to_csv(document), end="")
     else:
-        print_table(document)
+        leaderboard.print_table(document)
     return 0

@@ -7,7 +7,7 @@ import json
 
 from rich.table import Table
 
-from hfbench.cmd_leaderboard import wide_console
+from hfbench.leaderboard import wide_console
 from hfbench.presets import describe, preset_names
 from hfbench.scenarios.registry import list_scenarios
 

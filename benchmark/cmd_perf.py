@@ -38,7 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Measure, print, write the JSON."""
-    from hfbench.cmd_run import ensure_writable
+    from hfbench.runfile import ensure_writable
 
     ensure_writable(args.json.parent if str(args.json.parent) else Path("."))
     document = measure_all(PerfConfig(seconds=args.seconds, train_steps=args.train_steps))

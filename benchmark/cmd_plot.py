@@ -13,11 +13,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="draw learning curves, improvement bars and trajectories")
     p.add_argument("dir", type=Path, metavar="DIR", help="sweep folder (with runs/*.json)")
     p.add_argument("--out", type=Path, help=f"where the figures go (default: DIR/{PLOTS_FOLDER})")
+    p.add_argument(
+        "--skip-invalid",
+        action="store_true",
+        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
+    )
     p.set_defaults(handler=main)
 
 
 def main(args: argparse.Namespace) -> int:
     """Draw and list the files written."""
-    for path in plot_folder(args.dir, args.out):
+    for path in plot_folder(args.dir, args.out, args.skip_invalid):
         print(path)
     return 0

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hfbench.cmd_run import positive_int
+from hfbench.arguments import non_negative_int, positive_int
+from hfbench.runfile import ensure_writable
 from hfbench.scenarios.errors import UserError
 
 VIDEO_FPS = 10.0  # [frames/s] one frame per env step of 0.1 s: real time
@@ -28,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", type=Path, help="mp4 file: frames beside reconstructions")
     p.add_argument("--encoder", default="default", help="weights for the reconstructions")
     p.add_argument("--scale", type=positive_int, default=4, help="video upscaling factor")
-    p.add_argument("--seed", type=int, default=0, help="seed of the spawn")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the spawn")
     p.set_defaults(handler=main)
 
 
@@ -89,6 +90,10 @@ def main(args: argparse.Namespace) -> int:
     load_spec(args.scenario)  # ScenarioNotFound before any work
     if args.out is None and args.video is None:
         raise UserError("nothing to write: give --out DIR and/or --video FILE")
+    if args.out is not None:  # before any rendering: a file in the way, a read-only folder
+        ensure_writable(args.out)
+    if args.video is not None:
+        ensure_writable(args.video.parent)
     encoder = None
     if args.video is not None:  # check the weights before rendering
         from hfbench.encoders.autoencoder import load_encoder, read_metadata

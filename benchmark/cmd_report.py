@@ -12,10 +12,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``report``."""
     p = sub.add_parser("report", help="write DIR/report.md from a sweep folder")
     p.add_argument("dir", type=Path, metavar="DIR", help="sweep folder (with runs/*.json)")
+    p.add_argument(
+        "--skip-invalid",
+        action="store_true",
+        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
+    )
     p.set_defaults(handler=main)
 
 
 def main(args: argparse.Namespace) -> int:
     """Write the report and print its path."""
-    print(write_report(args.dir))
+    print(write_report(args.dir, args.skip_invalid))
     return 0

@@ -4,44 +4,23 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
+import sys
 from pathlib import Path
 
 from hfbench import leaderboard
-from hfbench.cmd_leaderboard import print_table
+from hfbench.arguments import non_negative_int, positive_int
 from hfbench.conditions import conditions_for, validate
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.progress import make_reporter
-from hfbench.runfile import load_runs, write_json_atomic
-from hfbench.runner import SweepInterrupted, run_sweep
+from hfbench.runfile import ensure_writable, load_runs, write_json_atomic
+from hfbench.runner import run_sweep
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import get_scenario
+from hfbench.sweep import EXIT_FAILED
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 LEADERBOARD_FILE = "leaderboard.json"
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
-
-
-def non_negative_int(text: str) -> int:
-    """argparse type: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -78,6 +57,8 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
         UserError: Unknown scenario, or a ``--net`` that is missing or unusable.
     """
     if args.net is None:
+        if args.route is not None:
+            raise UserError("--route needs --net (a catalogue scenario has its own route)")
         scenario = get_scenario(args.scenario)
         return scenario.name, scenario.kind, scenario.observations
     if not args.net.is_file():
@@ -89,7 +70,31 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
 
 
 def _route(args: argparse.Namespace) -> tuple[str, ...]:
-    return tuple(e for e in (args.route or "").split(",") if e)
+    route = tuple(e for e in (args.route or "").split(",") if e)
+    internal = [e for e in route if e.startswith(":")]
+    if internal:  # SUMO names the lanes inside a junction ':<junction>_<n>'
+        raise UserError(
+            f"--route edge {internal[0]!r} is inside a junction; give the edges between "
+            "junctions (ids without a leading ':')"
+        )
+    return route
+
+
+def parse_conditions(text: str) -> list[str]:
+    """The ``--conditions`` list, in the order given.
+
+    Raises:
+        UserError: Empty, or a condition named twice (it would train the same runs twice).
+    """
+    conditions = [c.strip() for c in text.split(",")]
+    if not any(conditions):
+        raise UserError("--conditions is empty; name at least one (hfbench list shows them)")
+    if "" in conditions:
+        raise UserError(f"--conditions {text!r} has an empty name")
+    twice = sorted({c for c in conditions if conditions.count(c) > 1})
+    if twice:
+        raise UserError(f"--conditions names {', '.join(twice)} more than once")
+    return conditions
 
 
 def build_configs(args: argparse.Namespace) -> list[RunConfig]:
@@ -117,8 +122,8 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
     )
-    if args.conditions:
-        conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    if args.conditions is not None:
+        conditions = parse_conditions(args.conditions)
     else:
         conditions = list(conditions_for(base))
     if args.obs is not None and args.obs not in observations:
@@ -132,20 +137,6 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
             validate(config)
             configs.append(config)
     return configs
-
-
-def ensure_writable(folder: Path) -> None:
-    """Create ``folder`` if needed and check a file can be written there.
-
-    Raises:
-        UserError: It cannot be created or written.
-    """
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
-            pass
-    except OSError as error:
-        raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
 
 
 def _require_tensorboard() -> None:
@@ -166,21 +157,27 @@ def main(args: argparse.Namespace) -> int:
         _require_tensorboard()
         ensure_writable(args.tensorboard)
     reporter = make_reporter(args.quiet)
-    try:
-        run_sweep(
-            configs,
-            out,
-            workers=args.workers or os.cpu_count(),
-            reporter=reporter,
-            backend=args.backend,
-            address=args.address,
-            tensorboard_dir=args.tensorboard,
+    result = run_sweep(  # SweepInterrupted goes to the CLI: one line, exit 130/143/1
+        configs,
+        out,
+        workers=args.workers or os.cpu_count(),
+        reporter=reporter,
+        backend=args.backend,
+        address=args.address,
+        tensorboard_dir=args.tensorboard,
+    )
+    runs = load_runs([out], skip_invalid=True, warn=sys.stderr)
+    if runs:
+        document = leaderboard.build(runs)
+        write_json_atomic(out / LEADERBOARD_FILE, document)
+        if not args.quiet:
+            leaderboard.print_table(document)
+            print(f"leaderboard: {out / LEADERBOARD_FILE}")
+    if result.failed:
+        print(
+            f"hfbench: error: {len(result.failed)} of {len(configs)} runs failed (named "
+            "above); run the same command again to retry them",
+            file=sys.stderr,
         )
-    except SweepInterrupted as error:
-        raise UserError(str(error)) from None
-    document = leaderboard.build(load_runs([out]))
-    write_json_atomic(out / LEADERBOARD_FILE, document)
-    if not args.quiet:
-        print_table(document)
-        print(f"leaderboard: {out / LEADERBOARD_FILE}")
+        return EXIT_FAILED
     return 0

@@ -10,6 +10,8 @@ from collections import defaultdict
 from typing import Any
 
 import numpy as np
+from rich.console import Console
+from rich.table import Table
 
 from hfbench import statistics
 from hfbench.runfile import validate
@@ -129,9 +131,27 @@ COLUMNS = (
 )
 
 
+PROTOCOL_COLUMN = "protocol"
+PROTOCOL_ID_CHARS = 8  # a short protocol id, as ``git log --oneline`` shortens commits
+
+
+def several_protocols(document: dict[str, Any]) -> bool:
+    """Whether the leaderboard's entries come from more than one protocol."""
+    return len({e["protocol_id"] for e in document["entries"]}) > 1
+
+
+def columns(document: dict[str, Any]) -> tuple[str, ...]:
+    """``COLUMNS``, with a short protocol id after the scenario where several protocols are
+    present (else two entries of one scenario and condition could not be told apart)."""
+    if not several_protocols(document):
+        return COLUMNS
+    return (COLUMNS[0], PROTOCOL_COLUMN, *COLUMNS[1:])
+
+
 def rows(document: dict[str, Any]) -> list[list[str]]:
-    """One row of text cells per entry, in the order of ``COLUMNS``."""
+    """One row of text cells per entry, in the order of ``columns(document)``."""
     out = []
+    with_protocol = several_protocols(document)
     for e in document["entries"]:
         t = e["train_return"]
         improvement = "baseline" if e["condition"] == BASELINE else _fmt(e["improvement_pct"])
@@ -151,12 +171,15 @@ def rows(document: dict[str, Any]) -> list[list[str]]:
                 f"{e['expert_steps']:.0f}",
             ]
         )
+        if with_protocol:
+            out[-1].insert(1, e["protocol_id"][:PROTOCOL_ID_CHARS])
     return out
 
 
 def to_markdown(document: dict[str, Any]) -> str:
     """The leaderboard as a Markdown table."""
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    header = columns(document)
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(row) + " |" for row in rows(document)]
     return "\n".join(lines) + "\n"
 
@@ -165,6 +188,22 @@ def to_csv(document: dict[str, Any]) -> str:
     """The leaderboard as CSV with the table's columns."""
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(COLUMNS)
+    writer.writerow(columns(document))
     writer.writerows(rows(document))
     return buffer.getvalue()
+
+
+def wide_console() -> Console:
+    """A console for tables: the terminal's width, or 200 columns when piped to a file."""
+    console = Console()
+    return console if console.is_terminal else Console(width=200)
+
+
+def print_table(document: dict[str, Any]) -> None:
+    """The leaderboard as a rich table on stdout."""
+    table = Table(title="hfbench leaderboard (returns per episode)")
+    for column in columns(document):
+        table.add_column(column)
+    for row in rows(document):
+        table.add_row(*row)
+    wide_console().print(table)

@@ -7,6 +7,7 @@ global backend switch) and written as PNG and SVG; each function returns the pat
 
 from __future__ import annotations
 
+import sys
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from hfbench import leaderboard
-from hfbench.runfile import load_runs, runs_dir
+from hfbench.runfile import ensure_writable, load_runs, runs_dir
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import DRIVING_CONDITIONS, PENDULUM_CONDITIONS
 
@@ -423,35 +424,51 @@ def plot_trajectories(
     return _save(figure, out, stem)
 
 
-def load_sweep(folder: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def load_sweep(
+    folder: Path, skip_invalid: bool = False, report_invalid: bool = True
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The run files of a sweep folder and their leaderboard document.
+
+    Args:
+        folder: The sweep folder.
+        skip_invalid: Go on without invalid run files instead of raising.
+        report_invalid: Name each invalid run file on stderr (one line each).
 
     Raises:
         UserError: The folder does not exist or holds no valid run file.
+        InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
     """
     if not folder.is_dir():
         raise UserError(f"no such folder: {folder}")
-    runs = load_runs([folder])
+    runs = load_runs([folder], skip_invalid, sys.stderr if report_invalid else None)
     if not runs:
         raise UserError(f"no run files under {runs_dir(folder)}")
     return runs, leaderboard.build(runs)
 
 
-def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
+def plot_folder(
+    folder: Path, out: Path | None = None, skip_invalid: bool = False, report_invalid: bool = True
+) -> list[Path]:
     """Every figure of a sweep folder (``folder/runs/*.json``).
 
     Args:
         folder: The sweep folder.
         out: Where the figures go; default ``folder/plots``.
+        skip_invalid: Draw without invalid run files instead of raising.
+        report_invalid: Name each invalid run file on stderr (one line each).
 
     Returns:
         The written paths (PNG and SVG of each figure).
 
     Raises:
-        UserError: No run files under ``folder/runs``.
+        UserError: No run files under ``folder/runs``, or ``out`` cannot be written.
+        InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
     """
-    runs, document = load_sweep(folder)
+    if not folder.is_dir():
+        raise UserError(f"no such folder: {folder}")
     out = folder / PLOTS_FOLDER if out is None else out
+    ensure_writable(out)  # before the work: a file in the way, a read-only folder
+    runs, document = load_sweep(folder, skip_invalid, report_invalid)
     groups = _group(runs)
     scenarios = [scenario for scenario, _ in groups]
     improvements = _improvement_entries(document)

@@ -2,41 +2,86 @@
 
 Each task runs in a fresh worker process (``max_calls=1``), as libsumo needs; the driver
 writes each run file atomically as its task returns, so workers need no shared disk.
+Progress comes back through a Ray queue (``ray.util.queue.Queue``) as ``(run_id, steps)``,
+as the local backend's manager queue does. TensorBoard logs are written by the worker to
+``tensorboard_dir`` on the machine it runs on: on a local Ray that is this machine; on a
+cluster, give a folder every node shares.
 """
 
 from __future__ import annotations
 
+import queue
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from hfbench.config import RunConfig
 from hfbench.progress import Reporter
-from hfbench.runfile import runs_dir, write_json_atomic
+from hfbench.runfile import write_json_atomic
 from hfbench.scenarios.errors import UserError
+from hfbench.sweep import (
+    RunFailed,
+    interrupted,
+    os_error_reason,
+    run_path,
+    train_and_write,
+)
+
+POLL_SECONDS = 0.5
 
 
-def _remote_execute(config: dict) -> dict:
-    from hfbench.run import execute
+def _remote_execute(
+    config: dict[str, Any], out: str, progress_queue: Any, tensorboard_dir: str | None
+) -> dict[str, Any] | RunFailed:
+    """The task: train one run; its record, or the ``RunFailed`` (returned, not raised, so
+    the driver gets the one-line reason rather than Ray's wrapped remote traceback)."""
+    run_config = RunConfig.from_dict(config)
+    run_id = run_config.run_id()
 
-    return execute(RunConfig.from_dict(config))
+    def report(steps: int) -> None:
+        progress_queue.put_nowait((run_id, steps))
+
+    try:
+        _, document = train_and_write(run_config, Path(out), report, tensorboard_dir, write=False)
+    except RunFailed as failure:
+        return failure
+    return document
+
+
+def _drain(progress_queue: Any, steps_by_run: dict[str, int], finished: set[str]) -> None:
+    while True:
+        try:
+            run_id, steps = progress_queue.get_nowait()
+        except queue.Empty:
+            return
+        if run_id not in finished:
+            steps_by_run[run_id] = steps
 
 
 def run_on_ray(
-    todo: list[RunConfig], out: Path, address: str | None, reporter: Reporter
-) -> Iterator[Path]:
-    """Run ``todo`` as Ray tasks; yields each run file as it is written.
+    todo: list[RunConfig],
+    out: Path,
+    address: str | None,
+    reporter: Reporter,
+    tensorboard_dir: Path | None = None,
+) -> Iterator[Path | RunFailed]:
+    """Run ``todo`` as Ray tasks; yields each run file as it is written, or its failure.
 
     Args:
         todo: Runs to do.
         out: Sweep folder.
         address: Ray cluster address, or None to start (or join) a local Ray.
-        reporter: Progress display.
+        reporter: Progress display: ``advance`` with the env steps done over all runs, and
+            ``run_done`` per finished run.
+        tensorboard_dir: TensorBoard logs of every run go there (on the worker's machine).
 
     Raises:
         UserError: Ray is not installed or the cluster cannot be reached.
+        SweepInterrupted: Ctrl-C or SIGTERM; pending tasks are cancelled.
     """
     try:
         import ray
+        from ray.util.queue import Queue
     except ImportError:
         raise UserError("--backend ray needs Ray: pip install 'hfbench[ray]'") from None
     try:
@@ -44,25 +89,39 @@ def run_on_ray(
     except (ConnectionError, RuntimeError, ValueError) as error:
         raise UserError(f"cannot reach the Ray cluster at {address}: {error}") from None
     task = ray.remote(num_cpus=1, max_calls=1)(_remote_execute)
-    pending = {task.remote(c.to_dict()): c for c in todo}
+    progress_queue = Queue()
+    board = str(tensorboard_dir) if tensorboard_dir is not None else None
+    pending = {task.remote(c.to_dict(), str(out), progress_queue, board): c for c in todo}
+    steps_by_run: dict[str, int] = {}
+    finished: set[str] = set()
     finished_steps = 0
+    complete = 0
     try:
         while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
+            done, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_SECONDS)
             for ref in done:
                 config = pending.pop(ref)
-                document = ray.get(ref)
-                path = runs_dir(out) / config.file_name()
-                write_json_atomic(path, document)
+                outcome = ray.get(ref)
+                finished.add(config.run_id())
+                steps_by_run.pop(config.run_id(), None)
                 finished_steps += config.steps
-                reporter.run_done(document)
-                reporter.advance(finished_steps)
+                if isinstance(outcome, RunFailed):
+                    yield outcome
+                    continue
+                path = run_path(out, config)
+                try:
+                    write_json_atomic(path, outcome)
+                except OSError as error:
+                    yield RunFailed(path.name.removesuffix(".json"), os_error_reason(error))
+                    continue
+                complete += 1
+                reporter.run_done(outcome)
                 yield path
-    except KeyboardInterrupt:
+            _drain(progress_queue, steps_by_run, finished)
+            reporter.advance(finished_steps + sum(steps_by_run.values()))
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (Terminated)
         for ref in pending:
             ray.cancel(ref, force=True)
-        from hfbench.runner import SweepInterrupted
-
-        raise SweepInterrupted(
-            "interrupted: run the same command again to finish the rest"
-        ) from None
+        raise interrupted(error, complete) from None
+    finally:
+        progress_queue.shutdown()

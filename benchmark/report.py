@@ -12,7 +12,7 @@ from typing import Any
 
 from hfbench import leaderboard, plots
 from hfbench.plots import PLOTS_FOLDER, load_sweep
-from hfbench.runfile import runs_dir
+from hfbench.runfile import ensure_writable, runs_dir
 
 REPORT_FILE = "report.md"
 BASELINE = leaderboard.BASELINE
@@ -234,7 +234,9 @@ def _plots(folder: Path, runs_mtime: float) -> list[Path]:
     out = folder / PLOTS_FOLDER
     pngs = sorted(out.glob("*.png"))
     if not pngs or min(p.stat().st_mtime for p in pngs) < runs_mtime:
-        pngs = [p for p in plots.plot_folder(folder, out) if p.suffix == ".png"]
+        # write_report has already reported (or refused) the invalid run files
+        drawn = plots.plot_folder(folder, out, skip_invalid=True, report_invalid=False)
+        pngs = [p for p in drawn if p.suffix == ".png"]
     return pngs
 
 
@@ -308,20 +310,25 @@ HOW_TO_READ = """\
 """
 
 
-def write_report(folder: Path) -> Path:
+def write_report(folder: Path, skip_invalid: bool = False) -> Path:
     """Write ``folder/report.md`` from the run files of a sweep folder.
 
     Args:
         folder: The sweep folder (``folder/runs/*.json``). Figures under ``folder/plots`` are
             drawn if missing or older than the newest run file.
+        skip_invalid: Write the report without invalid run files (each is named on stderr)
+            instead of raising.
 
     Returns:
         The path of the report.
 
     Raises:
-        UserError: No run files under ``folder/runs``.
+        UserError: No run files under ``folder/runs``, or the folder cannot be written.
+        InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
     """
-    runs, document = load_sweep(folder)
+    if folder.is_dir():
+        ensure_writable(folder)  # before the work (load_sweep names a missing folder)
+    runs, document = load_sweep(folder, skip_invalid)
     runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
     pngs = _plots(folder, runs_mtime)
     scenarios = sorted({r["scenario"] for r in runs})

@@ -8,9 +8,11 @@ import tempfile
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import jsonschema
+
+from hfbench.scenarios.errors import UserError
 
 RUNS_FOLDER = "runs"
 TEMP_SUFFIX = ".partial"
@@ -53,25 +55,113 @@ def runs_dir(out: Path) -> Path:
     return out / RUNS_FOLDER
 
 
-def load_run(path: Path) -> dict[str, Any] | None:
-    """A complete, schema-valid run file, or None (missing, truncated, or invalid)."""
+class InvalidRunFile(UserError):
+    """A run file that cannot be read, is not JSON, or does not match the run schema.
+
+    Args:
+        path: The file.
+        reason: One line: what is wrong with it.
+    """
+
+    def __init__(self, path: Path, reason: str) -> None:
+        super().__init__(path, reason)
+        self.path = path
+        self.reason = reason
+
+    def __str__(self) -> str:
+        return f"invalid run file {self.path}: {self.reason}"
+
+
+class InvalidRunFiles(UserError):
+    """Some run files of the folders read are invalid (each was reported on stderr)."""
+
+
+def read_run(path: Path) -> dict[str, Any]:
+    """A complete, schema-valid run file.
+
+    Raises:
+        InvalidRunFile: Unreadable (or missing), truncated, not JSON, or not matching the
+            run schema; the reason is one line.
+    """
     try:
         document = json.loads(path.read_text())
+    except OSError as error:
+        raise InvalidRunFile(path, error.strerror or type(error).__name__) from None
+    except ValueError as error:  # JSONDecodeError, UnicodeDecodeError
+        raise InvalidRunFile(path, f"not valid JSON ({error})") from None
+    try:
         validate(document, "run")
-    except (OSError, ValueError, jsonschema.ValidationError):
-        return None
+    except jsonschema.ValidationError as error:
+        where = "/".join(str(part) for part in error.absolute_path) or "top level"
+        message = " ".join(error.message.split())
+        if len(message) > 120:
+            message = message[:117] + "..."
+        raise InvalidRunFile(path, f"does not match the run schema at {where}: {message}") from None
     return document
 
 
-def load_runs(folders: list[Path]) -> list[dict[str, Any]]:
-    """All valid run files under ``FOLDER/runs/`` of each folder, sorted by file name."""
-    runs = []
+def load_run(path: Path) -> dict[str, Any] | None:
+    """A complete, schema-valid run file, or None (missing, truncated, or invalid)."""
+    try:
+        return read_run(path)
+    except InvalidRunFile:
+        return None
+
+
+def scan_runs(folders: list[Path]) -> tuple[list[dict[str, Any]], list[InvalidRunFile]]:
+    """Every run file under ``FOLDER/runs/`` of each folder, sorted by file name.
+
+    Returns:
+        The valid run documents, and one ``InvalidRunFile`` per file that is not.
+    """
+    runs, invalid = [], []
     for folder in folders:
         for path in sorted(runs_dir(folder).glob("*.json")):
-            document = load_run(path)
-            if document is not None:
-                runs.append(document)
+            try:
+                runs.append(read_run(path))
+            except InvalidRunFile as error:
+                invalid.append(error)
+    return runs, invalid
+
+
+def load_runs(
+    folders: list[Path], skip_invalid: bool = True, warn: TextIO | None = None
+) -> list[dict[str, Any]]:
+    """All valid run files under ``FOLDER/runs/`` of each folder, sorted by file name.
+
+    Args:
+        folders: Sweep folders.
+        skip_invalid: Go on without invalid files; otherwise raise once all are reported.
+        warn: Where each invalid file is reported, one line naming it (None: nowhere; the
+            CLI passes ``sys.stderr``).
+
+    Raises:
+        InvalidRunFiles: Some file is invalid and ``skip_invalid`` is False.
+    """
+    runs, invalid = scan_runs(folders)
+    if warn is not None:
+        for error in invalid:
+            print(f"hfbench: {'warning' if skip_invalid else 'error'}: {error}", file=warn)
+    if invalid and not skip_invalid:
+        raise InvalidRunFiles(
+            f"{len(invalid)} invalid run file{'s' if len(invalid) > 1 else ''} (listed above); "
+            "fix or remove them, or pass --skip-invalid to go on without them"
+        )
     return runs
+
+
+def ensure_writable(folder: Path) -> None:
+    """Create ``folder`` if needed and check a file can be written there.
+
+    Raises:
+        UserError: It cannot be created or written (a file in the way, read-only, full).
+    """
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
+            pass
+    except OSError as error:
+        raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
 
 
 def remove_partial_files(out: Path) -> int:

@@ -12,22 +12,33 @@ import multiprocessing
 import os
 import queue
 import signal
-from collections.abc import Iterable
+import sys
+import threading
+from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
+from multiprocessing.managers import SyncManager
 from pathlib import Path
 from typing import Any
 
 from hfbench.config import RunConfig
 from hfbench.progress import QuietReporter, Reporter
-from hfbench.runfile import load_run, remove_partial_files, runs_dir, write_json_atomic
+from hfbench.ray_backend import run_on_ray
+from hfbench.runfile import InvalidRunFile, read_run, remove_partial_files
+from hfbench.sweep import (
+    RunFailed,
+    SweepInterrupted,
+    Terminated,
+    interrupted,
+    run_path,
+    train_and_write,
+)
+
+__all__ = ["SweepInterrupted", "SweepResult", "execute_to_file", "run_path", "run_sweep"]
 
 POLL_SECONDS = 0.5
-
-
-class SweepInterrupted(Exception):
-    """The sweep stopped before all runs finished (Ctrl-C or a worker died)."""
 
 
 @dataclass
@@ -37,15 +48,12 @@ class SweepResult:
     Attributes:
         completed: Run files written by this sweep.
         skipped: Run files that were already complete.
+        failed: Runs that ended without a file (``RunFailed``), in the order they failed.
     """
 
     completed: list[Path] = field(default_factory=list)
     skipped: list[Path] = field(default_factory=list)
-
-
-def run_path(out: Path, config: RunConfig) -> Path:
-    """Where the run file of ``config`` lives in the sweep folder ``out``."""
-    return runs_dir(out) / config.file_name()
+    failed: list[RunFailed] = field(default_factory=list)
 
 
 def execute_to_file(
@@ -64,9 +72,10 @@ def execute_to_file(
 
     Returns:
         Path of the written run file and its content.
-    """
-    from hfbench.run import execute
 
+    Raises:
+        RunFailed: The run could not be finished or written (one line naming it).
+    """
     run_config = RunConfig.from_dict(config)
     run_id = run_config.run_id()
 
@@ -74,15 +83,58 @@ def execute_to_file(
         if progress_queue is not None:
             progress_queue.put((run_id, steps))
 
-    document = execute(run_config, report, tensorboard_dir)
-    path = run_path(Path(out), run_config)
-    write_json_atomic(path, document)
+    path, document = train_and_write(run_config, Path(out), report, tensorboard_dir)
     return str(path), document
 
 
-def _ignore_sigint() -> None:
-    # Ctrl-C goes to the whole process group; the parent alone decides what stops.
+def _child_signals() -> None:
+    # Ctrl-C goes to the whole process group; the parent alone decides what stops. A child
+    # starts with SIGINT and SIGTERM blocked (inherited from the thread that spawned it, see
+    # _signals_blocked); it keeps ignoring SIGINT and takes SIGTERM again, so that the
+    # parent can stop it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
+_ignore_sigint = _child_signals  # the name the batch scheduler may import
+
+
+@contextmanager
+def _signals_blocked() -> Iterator[None]:
+    """Block SIGINT and SIGTERM in this thread while it starts child processes.
+
+    A spawned child inherits the blocked mask, so a Ctrl-C that reaches the whole process
+    group while a child is still starting (before it can ignore SIGINT) cannot print a
+    ``KeyboardInterrupt`` traceback there; the executor's manager thread, started inside,
+    keeps the mask for the workers it spawns later. Python's resource tracker is started
+    the same way. Signals that arrive meanwhile are delivered when the block ends.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+@contextmanager
+def _sigterm_stops_sweep() -> Iterator[None]:
+    """While the sweep runs, SIGTERM raises ``Terminated`` (a ``KeyboardInterrupt``) in the
+    main thread, so a ``kill`` stops workers and manager as Ctrl-C does."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _terminate(executor: ProcessPoolExecutor) -> None:
@@ -91,6 +143,21 @@ def _terminate(executor: ProcessPoolExecutor) -> None:
     for process in processes:
         if process.is_alive():
             process.terminate()
+
+
+def _stop_manager(manager: SyncManager) -> None:
+    """Shut the manager down, also when it was interrupted while starting."""
+    with suppress(Exception):
+        manager.shutdown()  # type: ignore[attr-defined]  # set by start()
+    process = getattr(manager, "_process", None)
+    if process is not None and process.is_alive():
+        process.terminate()
+        process.join(timeout=5)
+
+
+def _run_failed(result: SweepResult, failure: RunFailed) -> None:
+    result.failed.append(failure)
+    print(f"hfbench: error: {failure}", file=sys.stderr, flush=True)
 
 
 def run_sweep(
@@ -104,6 +171,11 @@ def run_sweep(
 ) -> SweepResult:
     """Run every config not yet complete in ``out``.
 
+    A run file that exists but is unreadable or fails the schema is reported (one line on
+    stderr, naming it) and its run is trained again. A run that fails (``RunFailed``: its
+    file cannot be written, say the disk is full) is reported in one line naming it; the
+    other runs go on.
+
     Args:
         configs: The runs of the sweep.
         out: Sweep folder; run files go to ``out/runs/``.
@@ -111,13 +183,14 @@ def run_sweep(
         reporter: Progress display.
         backend: ``"local"`` (a process pool here) or ``"ray"`` (Ray tasks).
         address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
-        tensorboard_dir: TensorBoard logs of every run go there (local backend), or None.
+        tensorboard_dir: TensorBoard logs of every run go there, or None.
 
     Returns:
-        The files written and skipped.
+        The files written and skipped, and the runs that failed.
 
     Raises:
-        SweepInterrupted: Ctrl-C or a dead worker; completed run files are kept.
+        SweepInterrupted: Ctrl-C (exit code 130), SIGTERM (143) or a dead worker (1);
+            completed run files are kept, workers and the manager are gone.
     """
     reporter = reporter or QuietReporter()
     result = SweepResult()
@@ -125,19 +198,27 @@ def run_sweep(
     todo = []
     for config in configs:
         path = run_path(out, config)
-        if load_run(path) is not None:
-            result.skipped.append(path)
-        else:
+        if not path.exists():
             todo.append(config)
+            continue
+        try:
+            read_run(path)
+        except InvalidRunFile as error:
+            print(f"hfbench: warning: {error}; training it again", file=sys.stderr, flush=True)
+            todo.append(config)
+        else:
+            result.skipped.append(path)
     reporter.start(len(todo), len(result.skipped), sum(c.steps for c in todo))
     try:
-        if todo and backend == "ray":
-            from hfbench.ray_backend import run_on_ray
-
-            for path in run_on_ray(todo, out, address, reporter):
-                result.completed.append(path)
-        elif todo:
-            _run_local(todo, out, workers, reporter, result, tensorboard_dir)
+        with _sigterm_stops_sweep():
+            if todo and backend == "ray":
+                for outcome in run_on_ray(todo, out, address, reporter, tensorboard_dir):
+                    if isinstance(outcome, RunFailed):
+                        _run_failed(result, outcome)
+                    else:
+                        result.completed.append(outcome)
+            elif todo:
+                _run_local(todo, out, workers, reporter, result, tensorboard_dir)
     finally:
         reporter.close()
     return result
@@ -153,29 +234,37 @@ def _run_local(
 ) -> None:
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     context = multiprocessing.get_context("spawn")
-    manager = context.Manager()
-    progress_queue = manager.Queue()
     steps_by_run: dict[str, int] = {}
     finished_runs: set[str] = set()
-    executor = ProcessPoolExecutor(
-        n_workers, mp_context=context, initializer=_ignore_sigint, max_tasks_per_child=1
-    )
+    manager: SyncManager | None = None
+    executor: ProcessPoolExecutor | None = None
     try:
-        pending: set[Future] = {
-            executor.submit(
-                execute_to_file,
-                c.to_dict(),
-                str(out),
-                progress_queue,
-                str(tensorboard_dir) if tensorboard_dir else None,
+        with _signals_blocked():
+            manager = SyncManager(ctx=context)
+            manager.start(_child_signals)
+            progress_queue = manager.Queue()
+            executor = ProcessPoolExecutor(
+                n_workers, mp_context=context, initializer=_child_signals, max_tasks_per_child=1
             )
-            for c in todo
-        }
+            pending: set[Future] = {
+                executor.submit(
+                    execute_to_file,
+                    c.to_dict(),
+                    str(out),
+                    progress_queue,
+                    str(tensorboard_dir) if tensorboard_dir else None,
+                )
+                for c in todo
+            }
         finished_steps = 0
         while pending:
             done, pending = wait(pending, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
             for future in done:
-                path, document = future.result()
+                try:
+                    path, document = future.result()
+                except RunFailed as failure:
+                    _run_failed(result, failure)
+                    continue
                 result.completed.append(Path(path))
                 steps_by_run.pop(document["run_id"], None)
                 finished_runs.add(document["run_id"])
@@ -189,18 +278,19 @@ def _run_local(
                 if run_id not in finished_runs:
                     steps_by_run[run_id] = steps
             reporter.advance(finished_steps + sum(steps_by_run.values()))
-    except KeyboardInterrupt:
-        _terminate(executor)
-        raise SweepInterrupted(
-            f"interrupted: {len(result.completed) + len(result.skipped)} runs complete; "
-            "run the same command again to finish the rest"
-        ) from None
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (Terminated)
+        if executor is not None:
+            _terminate(executor)
+        raise interrupted(error, len(result.completed) + len(result.skipped)) from None
     except BrokenProcessPool:
-        _terminate(executor)
+        if executor is not None:
+            _terminate(executor)
         raise SweepInterrupted(
             f"a worker process died: {len(result.completed) + len(result.skipped)} runs "
             "complete; run the same command again to finish the rest"
         ) from None
     finally:
-        executor.shutdown(wait=True, cancel_futures=True)
-        manager.shutdown()
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+        if manager is not None:
+            _stop_manager(manager)

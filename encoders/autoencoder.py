@@ -195,6 +195,12 @@ def save_weights(
     return meta
 
 
+# Keys every weights' metadata must hold (what load_encoder reads).
+REQUIRED_METADATA = ("format", "input_size", "latent_size")
+# And what ``hfbench encoder eval`` reads too: the camera and scenarios it was trained on.
+EVAL_METADATA = ("camera", "scenarios")
+
+
 def read_metadata(name: str) -> dict[str, Any]:
     """The sidecar metadata of weights ``name`` (no torch load).
 
@@ -210,9 +216,24 @@ def read_metadata(name: str) -> dict[str, Any]:
             "train them with 'hfbench encoder train'"
         )
     try:
-        return json.loads(side.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise EncoderWeightsError(f"encoder metadata {side} unreadable: {exc}") from None
+        meta = json.loads(side.read_text())
+    except (OSError, ValueError) as exc:
+        reason = " ".join(str(exc).split())
+        raise EncoderWeightsError(f"encoder metadata {side} unreadable: {reason}") from None
+    if not isinstance(meta, dict):
+        raise EncoderWeightsError(f"encoder metadata {side} is not a JSON object")
+    missing = [key for key in REQUIRED_METADATA if key not in meta]
+    if missing:
+        raise EncoderWeightsError(
+            f"encoder metadata {side} lacks {', '.join(repr(k) for k in missing)}; "
+            "retrain with 'hfbench encoder train'"
+        )
+    size = meta["input_size"]
+    if not (isinstance(size, list) and len(size) == 3 and all(isinstance(v, int) for v in size)):
+        raise EncoderWeightsError(
+            f"encoder metadata {side}: input_size must be [height, width, 3], got {size!r}"
+        )
+    return meta
 
 
 def check_metadata(
@@ -248,6 +269,19 @@ def check_metadata(
 
 
 _CACHE: dict[tuple, Encoder] = {}
+
+
+def _first_reason(exc: Exception) -> str:
+    """The first informative line of a (possibly multi-line) torch error, with a count of
+    the others: ``load_state_dict`` lists every mismatched tensor on its own line."""
+    lines = [" ".join(line.split()) for line in str(exc).splitlines()]
+    lines = [line for line in lines if line]
+    if not lines:
+        return "no details"
+    if len(lines) > 1 and lines[0].startswith("Error(s) in loading state_dict"):
+        lines = lines[1:]
+    more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
+    return lines[0] + more
 
 
 def load_encoder(
@@ -290,7 +324,8 @@ def load_encoder(
             model.load_state_dict(blob["state_dict"])
         except Exception as exc:  # torch raises many types on truncated or foreign files
             raise EncoderWeightsError(
-                f"encoder weights {path} unreadable ({type(exc).__name__}: {exc})"
+                f"encoder weights {path} unreadable or not this network's "
+                f"({type(exc).__name__}: {_first_reason(exc)})"
             ) from None
         if blob.get("metadata", {}).get("data_sha256") != meta.get("data_sha256"):
             raise EncoderWeightsError(

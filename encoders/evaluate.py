@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from hfbench.encoders.autoencoder import Encoder, to_tensor
+from hfbench.encoders.autoencoder import EVAL_METADATA, Encoder, EncoderWeightsError, to_tensor
 from hfbench.encoders.collect import FrameSet, collect
 
 PROBE_TARGETS = ("lateral", "heading_error")
@@ -129,7 +129,16 @@ def evaluate_encoder(
     from hfbench.scenarios.camera import CameraConfig
 
     meta = encoder.metadata
-    camera = CameraConfig(**meta["camera"])
+    missing = [key for key in EVAL_METADATA if key not in meta]
+    if missing:
+        raise EncoderWeightsError(
+            f"encoder metadata lacks {', '.join(repr(k) for k in missing)} (needed to collect "
+            "evaluation frames like the training ones); retrain with 'hfbench encoder train'"
+        )
+    try:
+        camera = CameraConfig(**meta["camera"])
+    except TypeError as error:
+        raise EncoderWeightsError(f"encoder metadata has an invalid camera: {error}") from None
     train = collect(meta["scenarios"], frames_per_scenario, seed=seed, camera=camera)
     holdout = None
     if meta.get("holdout"):

@@ -38,11 +38,14 @@ from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
 
 from hfbench.scenarios.camera_config import CameraConfig
 from hfbench.scenarios.driving_env import register_observation
+from hfbench.scenarios.native_output import native_output_silenced
 from hfbench.scenarios.road import Road
+
+with native_output_silenced():  # pybullet prints its build banner from C at import
+    import pybullet as p
 
 if TYPE_CHECKING:
     from hfbench.scenarios.driving_env import DrivingEnv
@@ -212,8 +215,9 @@ class RoadRenderer:
     def __init__(self, road: Road, config: CameraConfig | None = None, vehicles_max: int = 0):
         self.config = config if config is not None else CameraConfig()
         self.road = road
-        self.client = p.connect(p.DIRECT)
-        self._renderer, self.backend = renderer_backend(self.client, self.config.renderer)
+        with native_output_silenced():  # connect and the EGL plugin print from C too
+            self.client = p.connect(p.DIRECT)
+            self._renderer, self.backend = renderer_backend(self.client, self.config.renderer)
         self._build_scene(road)
         self._vehicle_ids = [self._box(VEHICLE_SIZE, VEHICLE_RGBA) for _ in range(vehicles_max)]
         self._parked = [False] * vehicles_max

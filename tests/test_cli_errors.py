@@ -1,0 +1,192 @@
+"""Every way a user can get a command wrong: one line on stderr, the documented exit code, no
+traceback, no pybullet banner, nothing written. One parametrised test, one case each."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from hfbench.cli import main
+from hfbench.encoders.autoencoder import WEIGHTS_DIR, ConvAutoencoder, save_weights
+from hfbench.scenarios.camera_config import CameraConfig
+from hfbench.scenarios.network import sumo_binary
+
+INTERRUPT_DEADLINE = 60.0  # [s] for the Ctrl-C cases to reach their moment
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input.
+
+    Attributes:
+        argv: The command line, with ``{tmp}`` for the case's folder.
+        code: Expected exit code.
+        setup: Prepares ``tmp`` (files the command reads), or None.
+        interrupt: For a real subprocess sent Ctrl-C: a predicate on its pid that says the
+            moment has come; None runs the command in-process.
+    """
+
+    argv: tuple[str, ...]
+    code: int = 2
+    setup: Callable[[Path], None] | None = None
+    interrupt: Callable[[int], bool] | None = None
+
+
+def grid_net(tmp: Path) -> None:
+    subprocess.run(
+        [str(sumo_binary("netgenerate")), "--grid", "--grid.number", "3"]
+        + ["--output-file", str(tmp / "grid.net.xml")],
+        check=True,
+        capture_output=True,
+    )
+
+
+def existing_file(tmp: Path) -> None:
+    (tmp / "sweep" / "runs").mkdir(parents=True)
+    (tmp / "file").write_text("keep me\n")
+
+
+def read_only_folder(tmp: Path) -> None:
+    folder = tmp / "ro"
+    folder.mkdir()
+    # Tests run as root, which ignores permission bits: a read-only mount is read-only for
+    # root too.
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(folder)])
+    if done.returncode != 0:
+        pytest.skip("mount -t tmpfs is not permitted here: no read-only folder for root")
+
+
+def weights_lacking_a_key(tmp: Path) -> None:
+    meta = json.loads((WEIGHTS_DIR / "default.json").read_text())
+    del meta["input_size"]
+    shutil.copy(WEIGHTS_DIR / "default.pt", tmp / "w.pt")
+    (tmp / "w.json").write_text(json.dumps(meta))
+
+
+def mismatched_weights(tmp: Path) -> None:
+    """Weights of an 8-latent network whose sidecar claims the shipped 32-latent shape."""
+    meta = save_weights(ConvAutoencoder(latent_size=8), tmp / "w.pt", "ab" * 32, CameraConfig())
+    (tmp / "w.json").write_text(json.dumps({**meta, "latent_size": 32}))
+
+
+def _maps(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return ""
+
+
+def importing_torch(pid: int) -> bool:
+    """The command is still importing its modules (torch's library is being mapped)."""
+    return "libtorch" in _maps(pid)
+
+
+def spawning_workers(pid: int) -> bool:
+    """The sweep has started its first child process (manager or worker)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children")
+    return children.exists() and bool(children.read_text().split())
+
+
+PENDULUM = ("run", "--scenario", "pendulum", "--steps", "100", "--out", "{tmp}/out", "--quiet")
+
+CASES = {
+    "run-internal-edge": Case(
+        ("run", "--net", "{tmp}/grid.net.xml", "--route", ":A0_0", "--out", "{tmp}/out"),
+        setup=grid_net,
+    ),
+    "run-route-with-scenario": Case(("run", "--scenario", "curvy_loop", "--route", "e1")),
+    "run-conditions-empty": Case((*PENDULUM, "--conditions", "")),
+    "run-conditions-twice": Case((*PENDULUM, "--conditions", "sac,sac")),
+    "plot-out-is-a-file": Case(("plot", "{tmp}/sweep", "--out", "{tmp}/file"), setup=existing_file),
+    "report-read-only-folder": Case(("report", "{tmp}/ro"), setup=read_only_folder),
+    "render-out-is-a-file": Case(
+        ("render", "--scenario", "curvy_loop", "--frames", "2", "--out", "{tmp}/file"),
+        setup=existing_file,
+    ),
+    "render-negative-seed": Case(("render", "--scenario", "curvy_loop", "--seed", "-1")),
+    "drive-negative-seed": Case(("drive", "--scenario", "curvy_loop", "--seed", "-1")),
+    "encoder-eval-metadata-lacks-key": Case(
+        ("encoder", "eval", "--name", "{tmp}/w.pt"), setup=weights_lacking_a_key
+    ),
+    "encoder-eval-mismatched-weights": Case(
+        ("encoder", "eval", "--name", "{tmp}/w.pt"), setup=mismatched_weights
+    ),
+    "ctrl-c-while-importing": Case(PENDULUM, code=130, interrupt=importing_torch),
+    "ctrl-c-while-spawning-workers": Case(
+        (*PENDULUM, "--workers", "2"), code=130, interrupt=spawning_workers
+    ),
+}
+
+
+def _run_interrupted(argv: list[str], moment: Callable[[int], bool]) -> tuple[int, str]:
+    """Run the CLI in a new process group and send SIGINT to the whole group (as a terminal's
+    Ctrl-C does) once ``moment(pid)`` holds."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hfbench.cli", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + INTERRUPT_DEADLINE
+    while not moment(process.pid) and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.005)
+    assert process.poll() is None, "the command ended before the moment to interrupt it"
+    os.killpg(process.pid, signal.SIGINT)
+    try:
+        _, err = process.communicate(timeout=60)
+    finally:
+        with_group_gone(process.pid)
+    return process.returncode, err
+
+
+def with_group_gone(pgid: int, timeout: float = 20.0) -> None:
+    """Wait until no process of the group is left (workers, manager, resource tracker)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    os.killpg(pgid, signal.SIGKILL)
+    raise AssertionError(f"processes of group {pgid} still running {timeout:.0f} s after exit")
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_bad_input_is_one_line(name: str, tmp_path: Path, capfd) -> None:
+    case = CASES[name]
+    if case.setup is not None:
+        case.setup(tmp_path)
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in case.argv]
+    try:
+        if case.interrupt is not None:
+            code, err = _run_interrupted(argv, case.interrupt)
+        else:
+            try:
+                code = main(argv)
+            except SystemExit as exit_info:  # argparse's usage errors exit from parse_args
+                code = exit_info.code
+            err = capfd.readouterr().err
+    finally:
+        if name == "report-read-only-folder":
+            subprocess.run(["umount", str(tmp_path / "ro")], check=False)
+    lines = err.strip().splitlines()
+    assert code == case.code, err
+    assert len(lines) == 1 and lines[0].startswith("hfbench:"), err
+    assert "Traceback" not in err and "pybullet build time" not in err
+    if case.interrupt is None:
+        assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
+        if (tmp_path / "file").exists():
+            assert (tmp_path / "file").read_text() == "keep me\n"
