@@ -210,8 +210,8 @@ class FrameRecorder:
 
     def write(self, path: Path) -> None:
         """The recorded frames beside the shipped encoder's reconstructions, as an mp4."""
-        from hfbench.cmd_render import write_video
         from hfbench.encoders.autoencoder import load_encoder
+        from hfbench.frames import write_video
 
         frames = np.stack(self.frames)
         write_video(path, frames, load_encoder("default").reconstruct(frames), scale=4)

@@ -17,7 +17,7 @@ from hfbench.runfile import ensure_writable, load_runs, write_json_atomic
 from hfbench.runner import run_sweep
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import get_scenario
-from hfbench.sweep import EXIT_FAILED
+from hfbench.sweep import EXIT_FAILED, os_error_reason
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 LEADERBOARD_FILE = "leaderboard.json"
@@ -169,7 +169,11 @@ def main(args: argparse.Namespace) -> int:
     runs = load_runs([out], skip_invalid=True, warn=sys.stderr)
     if runs:
         document = leaderboard.build(runs)
-        write_json_atomic(out / LEADERBOARD_FILE, document)
+        try:
+            write_json_atomic(out / LEADERBOARD_FILE, document)
+        except OSError as error:  # the disk filled up during the sweep, say
+            print(f"hfbench: error: {os_error_reason(error)}", file=sys.stderr)
+            return EXIT_FAILED
         if not args.quiet:
             leaderboard.print_table(document)
             print(f"leaderboard: {out / LEADERBOARD_FILE}")

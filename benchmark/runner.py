@@ -14,6 +14,7 @@ import queue
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -39,6 +40,7 @@ from hfbench.sweep import (
 __all__ = ["SweepInterrupted", "SweepResult", "execute_to_file", "run_path", "run_sweep"]
 
 POLL_SECONDS = 0.5
+KILL_SECONDS = 10.0  # [s] at most spent killing workers after Ctrl-C or SIGTERM
 
 
 @dataclass
@@ -137,12 +139,32 @@ def _sigterm_stops_sweep() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _terminate(executor: ProcessPoolExecutor) -> None:
-    processes = list(getattr(executor, "_processes", {}).values())
-    executor.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        if process.is_alive():
-            process.terminate()
+def _terminate(executor: ProcessPoolExecutor, pending: set[Future]) -> None:
+    """Cancel the runs not started and kill every worker, also one the executor's thread is
+    just starting to replace a finished one (``max_tasks_per_child=1``).
+
+    ``shutdown(wait=False)`` would drop the executor's process table while its thread may
+    still respawn a worker (a ``TypeError`` traceback there, Python 3.11) and leave a queued
+    run training; so the shutdown is flagged as ``shutdown()`` does, and the workers are
+    killed until that thread has seen the broken pool and ended.
+    """
+    for future in pending:
+        future.cancel()
+    thread = getattr(executor, "_executor_manager_thread", None)
+    with executor._shutdown_lock:  # type: ignore[attr-defined]
+        executor._cancel_pending_futures = True  # type: ignore[attr-defined]
+        executor._shutdown_thread = True  # type: ignore[attr-defined]
+        wakeup = getattr(executor, "_executor_manager_thread_wakeup", None)
+        if wakeup is not None:
+            wakeup.wakeup()
+    deadline = time.monotonic() + KILL_SECONDS
+    while True:
+        for process in list((getattr(executor, "_processes", None) or {}).values()):
+            if process.is_alive():
+                process.terminate()
+        if thread is None or not thread.is_alive() or time.monotonic() > deadline:
+            return
+        thread.join(POLL_SECONDS / 10)
 
 
 def _stop_manager(manager: SyncManager) -> None:
@@ -238,6 +260,7 @@ def _run_local(
     finished_runs: set[str] = set()
     manager: SyncManager | None = None
     executor: ProcessPoolExecutor | None = None
+    pending: set[Future] = set()
     try:
         with _signals_blocked():
             manager = SyncManager(ctx=context)
@@ -246,7 +269,7 @@ def _run_local(
             executor = ProcessPoolExecutor(
                 n_workers, mp_context=context, initializer=_child_signals, max_tasks_per_child=1
             )
-            pending: set[Future] = {
+            pending = {
                 executor.submit(
                     execute_to_file,
                     c.to_dict(),
@@ -280,11 +303,11 @@ def _run_local(
             reporter.advance(finished_steps + sum(steps_by_run.values()))
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (Terminated)
         if executor is not None:
-            _terminate(executor)
+            _terminate(executor, pending)
         raise interrupted(error, len(result.completed) + len(result.skipped)) from None
     except BrokenProcessPool:
         if executor is not None:
-            _terminate(executor)
+            _terminate(executor, pending)
         raise SweepInterrupted(
             f"a worker process died: {len(result.completed) + len(result.skipped)} runs "
             "complete; run the same command again to finish the rest"

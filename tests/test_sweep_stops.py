@@ -1,0 +1,116 @@
+"""A sweep that is stopped from outside (SIGTERM) or whose disk fills up: finished runs are
+kept, every process of the sweep is gone, and the user reads one line per event."""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hfbench.runfile import read_run
+
+from .test_cli_errors import with_group_gone
+
+SWEEP = [
+    "run",
+    "--scenario",
+    "pendulum",
+    "--seeds",
+    "1",
+    "--steps",
+    "200",
+    "--feedback-steps",
+    "100",
+    "--eval-episodes",
+    "0",
+    "--workers",
+    "1",
+    "--quiet",
+]
+FIRST_FILE_DEADLINE = 240.0  # [s] a loaded machine needs long for torch's first import
+
+
+def _start(out: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "hfbench.cli", *SWEEP, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
+def _wait_for_first_run(process: subprocess.Popen, out: Path) -> list[Path]:
+    deadline = time.monotonic() + FIRST_FILE_DEADLINE
+    while time.monotonic() < deadline and process.poll() is None:
+        files = list((out / "runs").glob("*.json"))
+        if files:
+            return files
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    raise AssertionError(f"no run file within {FIRST_FILE_DEADLINE} s: {process.stderr.read()}")
+
+
+def test_sigterm_to_the_parent_stops_the_sweep_cleanly(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    process = _start(out)
+    finished = _wait_for_first_run(process, out)
+    process.send_signal(signal.SIGTERM)  # the parent alone, as `kill PID` or a scheduler does
+    _, err = process.communicate(timeout=60)
+    with_group_gone(process.pid)  # workers, multiprocessing manager, resource tracker
+    assert process.returncode == 143, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hfbench: terminated:"), err
+    kept = list((out / "runs").glob("*.json"))
+    assert set(finished) <= set(kept) and len(kept) < 3
+    for path in kept:
+        read_run(path)  # complete and valid
+    assert not list((out / "runs").glob("*.partial"))
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path):
+    """A 1 MiB tmpfs: the sweep's disk, filled up on purpose mid-sweep."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)])
+    if done.returncode != 0:
+        pytest.skip("mount -t tmpfs is not permitted here: no disk to fill")
+    yield mount
+    subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def _fill(disk: Path) -> None:
+    with open(disk / "filler", "wb", buffering=0) as f:
+        try:
+            while True:
+                f.write(b"\0" * 4096)
+        except OSError as error:
+            assert error.errno == errno.ENOSPC
+
+
+def test_disk_full_mid_sweep_fails_those_runs_in_one_line_each(small_disk: Path) -> None:
+    out = small_disk / "out"
+    process = _start(out)
+    finished = _wait_for_first_run(process, out)
+    _fill(small_disk)
+    _, err = process.communicate(timeout=FIRST_FILE_DEADLINE)
+    with_group_gone(process.pid)
+    assert process.returncode == 1, err
+    assert "Traceback" not in err
+    failed = [line for line in err.splitlines() if " failed: " in line]
+    assert failed and all("No space left on device" in line for line in failed), err
+    assert all(line.startswith("hfbench: error: ") for line in err.strip().splitlines()), err
+    kept = list((out / "runs").glob("*.json"))
+    assert set(finished) <= set(kept) and len(kept) + len(failed) == 3, err
+    for path in kept:
+        read_run(path)
+    for name in (p.name.removesuffix(".json") for p in kept):
+        assert not any(name in line for line in failed)
+    assert not list((out / "runs").glob("*.partial"))
