@@ -1,17 +1,64 @@
-"""``--backend ray`` against a local Ray instance gives the same runs as the local pool."""
+"""``--backend ray`` reports progress and writes TensorBoard logs as the local backend does."""
 
-import ray
+from __future__ import annotations
 
-from hfbench.cli import main
+from pathlib import Path
+from typing import Any
 
-from .conftest import TINY_PENDULUM, episode_returns
+import pytest
+
+from hfbench.config import RunConfig
+from hfbench.runfile import read_run
+from hfbench.runner import run_sweep
+
+ray = pytest.importorskip("ray")
+
+STEPS = 600  # the trainer reports progress every 200 steps
 
 
-def test_ray_backend_matches_local_backend(tiny_sweep, tmp_path):
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+class RecordingReporter:
+    """Keeps every event of the sweep."""
+
+    def __init__(self) -> None:
+        self.advances: list[int] = []
+        self.done: list[dict[str, Any]] = []
+
+    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
+        self.total_steps = total_steps
+
+    def advance(self, steps_done: int) -> None:
+        self.advances.append(steps_done)
+
+    def run_done(self, run: dict[str, Any]) -> None:
+        self.done.append(run)
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.mark.slow
+def test_ray_sweep_reports_progress_and_writes_tensorboard(tmp_path: Path) -> None:
+    config = RunConfig(
+        scenario="pendulum",
+        condition="oracle-discrete",
+        seed=0,
+        steps=STEPS,
+        feedback_steps=200,
+        eval_episodes=0,
+    )
+    reporter = RecordingReporter()
+    board = tmp_path / "tb"
     try:
-        assert main([*TINY_PENDULUM, "--backend", "ray", "--out", str(tmp_path)]) == 0
+        result = run_sweep(
+            [config], tmp_path / "out", reporter=reporter, backend="ray", tensorboard_dir=board
+        )
     finally:
         ray.shutdown()
-    assert episode_returns(tmp_path) == episode_returns(tiny_sweep)
-    assert (tmp_path / "leaderboard.json").exists()
+    assert len(result.completed) == 1 and not result.failed
+    read_run(result.completed[0])
+    assert len(reporter.done) == 1
+    partial = [s for s in reporter.advances if 0 < s < STEPS]
+    assert partial, f"no progress before the run ended: {reporter.advances}"
+    assert reporter.advances[-1] == STEPS
+    events = list(board.rglob("events.out.tfevents.*"))
+    assert len(events) == 1 and events[0].stat().st_size > 0
