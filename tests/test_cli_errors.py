@@ -43,9 +43,9 @@ class Case:
 
 
 def grid_net(tmp: Path) -> None:
+    netgenerate = str(sumo_binary("netgenerate"))
     subprocess.run(
-        [str(sumo_binary("netgenerate")), "--grid", "--grid.number", "3"]
-        + ["--output-file", str(tmp / "grid.net.xml")],
+        [netgenerate, "--grid", "--grid.number", "3", "--output-file", str(tmp / "grid.net.xml")],
         check=True,
         capture_output=True,
     )
@@ -91,10 +91,24 @@ def importing_torch(pid: int) -> bool:
     return "libtorch" in _maps(pid)
 
 
-def spawning_workers(pid: int) -> bool:
-    """The sweep has started its first child process (manager or worker)."""
-    children = Path(f"/proc/{pid}/task/{pid}/children")
-    return children.exists() and bool(children.read_text().split())
+def child_starting(pid: int) -> bool:
+    """A child of the sweep (manager or worker) is importing its modules: Python is up in it
+    but it has not yet reached the code that ignores SIGINT."""
+    try:
+        children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    except OSError:
+        return False
+    return any(
+        _spawned(int(child)) and "_multiarray_umath" in _maps(int(child)) for child in children
+    )
+
+
+def _spawned(pid: int) -> bool:
+    """A child started by multiprocessing's spawn (exec'd; not the fork before the exec)."""
+    try:
+        return b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
 
 
 PENDULUM = ("run", "--scenario", "pendulum", "--steps", "100", "--out", "{tmp}/out", "--quiet")
@@ -122,8 +136,8 @@ CASES = {
         ("encoder", "eval", "--name", "{tmp}/w.pt"), setup=mismatched_weights
     ),
     "ctrl-c-while-importing": Case(PENDULUM, code=130, interrupt=importing_torch),
-    "ctrl-c-while-spawning-workers": Case(
-        (*PENDULUM, "--workers", "2"), code=130, interrupt=spawning_workers
+    "ctrl-c-while-workers-start": Case(
+        (*PENDULUM, "--workers", "2"), code=130, interrupt=child_starting
     ),
 }
 

@@ -69,8 +69,7 @@ def test_tables_show_the_protocol_when_a_folder_holds_several(tiny_sweep: Path) 
     runs = load_runs([tiny_sweep], skip_invalid=False)
     assert "protocol" not in leaderboard.columns(leaderboard.build(runs))
     other = [
-        {**r, "run_id": r["run_id"][::-1], "protocol_id": "f" * len(r["protocol_id"])}
-        for r in runs
+        {**r, "run_id": r["run_id"][::-1], "protocol_id": "f" * len(r["protocol_id"])} for r in runs
     ]
     document = leaderboard.build(runs + other)
     header = leaderboard.columns(document)
