@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from hfbench import leaderboard
-from hfbench.runfile import load_runs
+from hfbench.records import load_records
 from hfbench.scenarios.errors import UserError
 
 FORMATS = ("table", "json", "markdown", "csv")
@@ -32,7 +32,7 @@ def main(args: argparse.Namespace) -> int:
     for folder in args.dirs:
         if not folder.is_dir():
             raise UserError(f"no such folder: {folder}")
-    runs = load_runs(args.dirs, skip_invalid=args.skip_invalid, warn=sys.stderr)
+    runs = load_records(args.dirs, skip_invalid=args.skip_invalid, warn=sys.stderr)
     if not runs:
         raise UserError(f"no run files under {', '.join(str(d) for d in args.dirs)}")
     document = leaderboard.build(runs)

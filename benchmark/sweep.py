@@ -124,7 +124,7 @@ def train_and_write(
     path = run_path(out, config)
     name = path.name.removesuffix(".json")
     try:
-        document = execute(config, progress, tensorboard_dir)
+        document = execute(config, progress, tensorboard_dir).to_dict()
         if write:
             write_json_atomic(path, document)
     except OSError as error:

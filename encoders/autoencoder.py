@@ -18,6 +18,7 @@ line on any mismatch.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import logging
@@ -36,7 +37,7 @@ from hfbench.scenarios.errors import UserError
 logger = logging.getLogger("hfbench")
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
-DEFAULT_WEIGHTS = "default"
+DEFAULT_WEIGHTS = "plain"  # reconstruction only, as the paper's autoencoder
 CHANNELS = (16, 32, 64, 64)  # conv channels of the encoder, mirrored by the decoder
 FORMAT_VERSION = 1  # bump when the file layout or the architecture changes
 
@@ -199,6 +200,16 @@ def save_weights(
 REQUIRED_METADATA = ("format", "input_size", "latent_size")
 # And what ``hfbench encoder eval`` reads too: the camera and scenarios it was trained on.
 EVAL_METADATA = ("camera", "scenarios")
+
+
+def encoder_identity(name: str) -> tuple[str, str]:
+    """The name and the SHA-256 (hex) of the weights file of ``name``, checked to exist.
+
+    Raises:
+        EncoderWeightsError: The ``.pt`` or its ``.json`` is missing or unreadable.
+    """
+    read_metadata(name)
+    return name, hashlib.sha256(weights_path(name).read_bytes()).hexdigest()
 
 
 def read_metadata(name: str) -> dict[str, Any]:

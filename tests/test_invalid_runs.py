@@ -7,12 +7,14 @@ from __future__ import annotations
 import ast
 import json
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from hfbench import leaderboard
 from hfbench.cli import main
+from hfbench.records import load_records
 from hfbench.runfile import load_runs
 
 from .conftest import TINY_PENDULUM
@@ -66,16 +68,14 @@ def test_resume_trains_a_corrupt_run_again_with_a_notice(broken_sweep, capfd) ->
 
 
 def test_tables_show_the_protocol_when_a_folder_holds_several(tiny_sweep: Path) -> None:
-    runs = load_runs([tiny_sweep], skip_invalid=False)
+    runs = load_records([tiny_sweep], skip_invalid=False)
     assert "protocol" not in leaderboard.columns(leaderboard.build(runs))
-    other = [
-        {**r, "run_id": r["run_id"][::-1], "protocol_id": "f" * len(r["protocol_id"])} for r in runs
-    ]
+    other = [replace(r, run_id=r.run_id[::-1], protocol_id="f" * len(r.protocol_id)) for r in runs]
     document = leaderboard.build(runs + other)
     header = leaderboard.columns(document)
     assert header[1] == "protocol"
     table = leaderboard.rows(document)
-    assert {row[1] for row in table} == {runs[0]["protocol_id"][:8], "f" * 8}
+    assert {row[1] for row in table} == {runs[0].protocol_id[:8], "f" * 8}
     assert all(len(row) == len(header) for row in table)
     assert "| protocol |" in leaderboard.to_markdown(document)
 
