@@ -17,7 +17,12 @@ from pathlib import Path
 import pytest
 
 from hfbench.cli import main
-from hfbench.encoders.autoencoder import WEIGHTS_DIR, ConvAutoencoder, save_weights
+from hfbench.encoders.autoencoder import (
+    DEFAULT_WEIGHTS,
+    ConvAutoencoder,
+    save_weights,
+    weights_path,
+)
 from hfbench.scenarios.camera_config import CameraConfig
 from hfbench.scenarios.network import sumo_binary
 
@@ -67,9 +72,10 @@ def read_only_folder(tmp: Path) -> None:
 
 
 def weights_lacking_a_key(tmp: Path) -> None:
-    meta = json.loads((WEIGHTS_DIR / "default.json").read_text())
+    shipped = weights_path(DEFAULT_WEIGHTS)
+    meta = json.loads(shipped.with_suffix(".json").read_text())
     del meta["input_size"]
-    shutil.copy(WEIGHTS_DIR / "default.pt", tmp / "w.pt")
+    shutil.copy(shipped, tmp / "w.pt")
     (tmp / "w.json").write_text(json.dumps(meta))
 
 
@@ -204,3 +210,20 @@ def test_bad_input_is_one_line(name: str, tmp_path: Path, capfd) -> None:
         assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
         if (tmp_path / "file").exists():
             assert (tmp_path / "file").read_text() == "keep me\n"
+
+
+def test_pybullet_banner_never_reaches_the_terminal(tmp_path: Path) -> None:
+    """pybullet prints its build banner from C at import; the camera silences descriptors 1
+    and 2 around import and connect, so neither stream of a driving command shows it."""
+    frames = tmp_path / "frames"
+    argv = ["render", "--scenario", "curvy_loop", "--frames", "1", "--out", str(frames)]
+    done = subprocess.run(
+        [sys.executable, "-m", "hfbench.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "frames" / "frame_0000.png").is_file()
+    assert "pybullet" not in done.stdout + done.stderr
+    assert done.stdout.strip().splitlines() == [f"wrote 1 frames to {tmp_path / 'frames'}/"]
