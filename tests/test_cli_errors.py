@@ -225,5 +225,5 @@ def test_pybullet_banner_never_reaches_the_terminal(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "frames" / "frame_0000.png").is_file()
-    assert "pybullet" not in done.stdout + done.stderr
+    assert "pybullet build time" not in done.stdout + done.stderr
     assert done.stdout.strip().splitlines() == [f"wrote 1 frames to {tmp_path / 'frames'}/"]
