@@ -1,79 +1,35 @@
 """``hfbench drive``: the simulated human drives a scenario alone (no learning).
 
-Shows what feedback the agent would get: the expert of one oracle × channel × encoding
-drives ``--laps`` laps and the command reports laps completed, off-road events, mean
-absolute lateral offset [m] and mean speed [m/s].
+Parses the arguments and calls ``hfbench.drive``, which holds the drive itself.
 
-Closed routes drive one episode of ``--laps`` laps from a random spawn. Open routes
-(``s_bends``, ``hairpin``) have no laps (``DrivingEnv`` ends their episode at the road's
-end), so a "lap" there is one pass from the start of the road (random lateral and
-heading offset) to its end, and ``--laps N`` drives N passes. Leaving the road (or a
-collision, or the step limit) ends an episode; the drive then respawns for the laps
-still to go, and gives up after ``--laps`` such failures.
+The expert of one oracle × channel × encoding drives ``--laps`` laps of a catalogue
+``--scenario`` or of any ``--net`` (``--route``, ``--vclass`` as for ``hfbench run``) and
+the command prints laps completed, off-road events, mean absolute lateral offset [m] and
+mean speed [m/s].
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from hfbench.cmd_run import positive_int
-from hfbench.oracles.driving_expert import ORACLES, DrivingExpert, make_driving_expert
+from hfbench.drive import FrameRecorder, drive_spec, run_drive
+from hfbench.oracles.driving_expert import ORACLES
 from hfbench.oracles.encodings import CHANNELS, ENCODINGS
-from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
-from hfbench.scenarios.driving_spec import DrivingSpec, load_spec, make_driving_env
-
-StepHook = Callable[[DrivingEnv], None]
-"""Called with the env after the reset and after every step (e.g. a video recorder)."""
-
-
-@dataclass(frozen=True)
-class DriveResult:
-    """What one drive measured.
-
-    Attributes:
-        scenario: Scenario name.
-        oracle: ``lqr`` or ``pure_pursuit``.
-        channel: ``steer`` or ``head``.
-        encoding: ``continuous`` or ``discrete``.
-        seed: Seed of the spawns and the expert's noise.
-        laps_requested: ``--laps``.
-        laps_completed: Laps (closed routes) or passes to the end (open routes) driven.
-        off_road_events: Episodes ended by leaving the road.
-        collisions: Episodes ended by hitting a background vehicle.
-        truncations: Episodes ended by the step limit.
-        steps: Env steps driven [steps of dt].
-        mean_abs_lateral: Mean absolute offset from the lane centre over all steps [m].
-        max_abs_lateral: Largest absolute offset [m].
-        mean_speed: Mean speed over all steps [m/s].
-    """
-
-    scenario: str
-    oracle: str
-    channel: str
-    encoding: str
-    seed: int
-    laps_requested: int
-    laps_completed: int
-    off_road_events: int
-    collisions: int
-    truncations: int
-    steps: int
-    mean_abs_lateral: float
-    max_abs_lateral: float
-    mean_speed: float
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``drive``."""
     p = sub.add_parser("drive", help="let the simulated human drive a scenario (no learning)")
-    p.add_argument("--scenario", required=True, help="driving scenario (hfbench list)")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--scenario", help="driving scenario (hfbench list)")
+    where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
+    p.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    p.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
     p.add_argument("--oracle", choices=ORACLES, default="lqr", help="steering oracle")
     p.add_argument("--channel", choices=CHANNELS, default="steer", help="feedback channel")
     p.add_argument("--encoding", choices=ENCODINGS, default="continuous", help="encoding")
@@ -84,148 +40,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=main)
 
 
-def drive(
-    spec: DrivingSpec,
-    expert: DrivingExpert,
-    laps: int,
-    seed: int,
-    on_step: StepHook | None = None,
-    config: DrivingConfig | None = None,
-) -> tuple[int, int, int, int, list[float], list[float]]:
-    """Drive ``laps`` laps with ``expert`` (see the module docstring for open routes).
-
-    Args:
-        spec: The scenario.
-        expert: The driver; reset with its own generator at each episode start.
-        laps: Laps (closed routes) or passes (open routes) to drive, ≥ 1.
-        seed: Seeds the first spawn and the expert's noise.
-        on_step: Optional hook called after the reset and every step.
-        config: Env config to start from (``laps`` and ``max_steps`` are set here).
-
-    Returns:
-        ``(laps_completed, off_road_events, collisions, truncations, |lateral| per
-        step [m], speed per step [m/s])``.
-    """
-    base = config if config is not None else DrivingConfig()
-    probe = make_driving_env(spec, base)
-    closed = probe.road.closed
-    probe.close()
-    per_episode = laps if closed else 1
-    cfg = replace(
-        base, laps=per_episode, max_steps=(base.max_steps or spec.max_steps) * per_episode
-    )
-    env = make_driving_env(spec, cfg)
-    rng = np.random.default_rng([seed, 7])  # as the trainer's expert generator (run.py)
-    completed = off_road = collisions = truncations = 0
-    lateral: list[float] = []
-    speed: list[float] = []
-    episode_seed: int | None = seed
-    try:
-        while completed < laps and off_road + collisions + truncations < laps:
-            options = None if closed else {"s": 0.0}
-            env.reset(seed=episode_seed, options=options)
-            episode_seed = None  # later episodes continue the env's generator
-            expert.reset(rng)
-            if on_step is not None:
-                on_step(env)
-            before = completed
-            while True:
-                _, _, terminated, truncated, info = env.step(expert.act(env))
-                state = env.privileged_state()
-                lateral.append(abs(state.lateral))
-                speed.append(state.speed)
-                if on_step is not None:
-                    on_step(env)
-                completed = before + (info["laps"] if closed else int(info["lap_completed"]))
-                if completed >= laps or info["lap_completed"]:
-                    break
-                if terminated:
-                    if info["collision"]:
-                        collisions += 1
-                    else:
-                        off_road += 1
-                    break
-                if truncated:
-                    truncations += 1
-                    break
-    finally:
-        env.close()
-    return completed, off_road, collisions, truncations, lateral, speed
-
-
-def run_drive(
-    scenario: str,
-    oracle: str = "lqr",
-    channel: str = "steer",
-    encoding: str = "continuous",
-    laps: int = 1,
-    seed: int = 0,
-    on_step: StepHook | None = None,
-) -> DriveResult:
-    """Build the expert, drive, and summarise.
-
-    Raises:
-        ScenarioNotFound: ``scenario`` is not a driving scenario of the catalogue.
-    """
-    spec = load_spec(scenario)
-    expert = make_driving_expert(channel, encoding, oracle)
-    completed, off_road, collisions, truncations, lateral, speed = drive(
-        spec, expert, laps, seed, on_step
-    )
-    return DriveResult(
-        scenario=scenario,
-        oracle=oracle,
-        channel=channel,
-        encoding=encoding,
-        seed=seed,
-        laps_requested=laps,
-        laps_completed=completed,
-        off_road_events=off_road,
-        collisions=collisions,
-        truncations=truncations,
-        steps=len(lateral),
-        mean_abs_lateral=float(np.mean(lateral)) if lateral else 0.0,
-        max_abs_lateral=float(np.max(lateral)) if lateral else 0.0,
-        mean_speed=float(np.mean(speed)) if speed else 0.0,
-    )
-
-
-class FrameRecorder:
-    """Renders the front camera at every step of a drive (an ``on_step`` hook)."""
-
-    def __init__(self) -> None:
-        self.frames: list[np.ndarray] = []
-        self._renderer = None
-
-    def __call__(self, env: Any) -> None:
-        """Render the camera at the env's current pose."""
-        from hfbench.scenarios.camera import CameraConfig, RoadRenderer
-
-        if self._renderer is None:
-            self._renderer = RoadRenderer(env.road, CameraConfig())
-        state = env.privileged_state()
-        self.frames.append(self._renderer.render(state.x, state.y, state.heading, state.vehicles))
-
-    def write(self, path: Path) -> None:
-        """The recorded frames beside the shipped encoder's reconstructions, as an mp4."""
-        from hfbench.cmd_render import write_video
-        from hfbench.encoders.autoencoder import load_encoder
-
-        frames = np.stack(self.frames)
-        write_video(path, frames, load_encoder("default").reconstruct(frames), scale=4)
-        if self._renderer is not None:
-            self._renderer.close()
-
-
 def main(args: argparse.Namespace) -> int:
     """Drive and print the result."""
+    route = tuple(e for e in (args.route or "").split(",") if e)
+    spec = drive_spec(args.scenario, args.net, route, args.vclass)
     recorder = FrameRecorder() if args.video is not None else None
     if args.video is not None:
         from hfbench.cmd_run import ensure_writable
 
         ensure_writable(args.video.parent if str(args.video.parent) else Path("."))
     result = run_drive(
-        args.scenario, args.oracle, args.channel, args.encoding, args.laps, args.seed, recorder
+        spec, args.oracle, args.channel, args.encoding, args.laps, args.seed, recorder
     )
     if recorder is not None:
         recorder.write(args.video)

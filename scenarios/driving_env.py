@@ -375,7 +375,7 @@ def _cached_road(spec: DrivingSpec) -> Road:
     """One ``Road`` per (network, route, lane), shared by envs (it is read-only for them)."""
     net = spec.net_file()
     stat = net.stat()  # user networks may change on disk; built ones are content-addressed
-    key = (str(net), stat.st_mtime_ns, stat.st_size, spec.route, spec.lane_index)
+    key = (str(net), stat.st_mtime_ns, stat.st_size, spec.route, spec.lane_index, spec.vclass)
     if key not in _ROADS:
         _ROADS[key] = spec.road()
     return _ROADS[key]

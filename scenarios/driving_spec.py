@@ -10,6 +10,12 @@ from typing import TYPE_CHECKING
 
 from hfbench.scenarios.bicycle import DT
 from hfbench.scenarios.errors import InvalidNetwork, ScenarioNotFound
+from hfbench.scenarios.lane_route import (
+    DEFAULT_VCLASS,
+    check_vclass,
+    longest_route,
+    no_route_reason,
+)
 from hfbench.scenarios.network import CATALOGUE_DIR, catalogue_scenarios, scenario_network
 from hfbench.scenarios.road import Road, read_net
 
@@ -19,7 +25,6 @@ if TYPE_CHECKING:
 # The camera image encoded by the autoencoder is the paper's state, so latent is the default.
 DRIVING_OBSERVATIONS = ("latent", "camera", "truth")
 USER_CRUISE_SPEED = 10.0  # [m/s] cruise speed of user networks (reward ≈ 1.1 per step)
-_SEARCH_BUDGET = 50_000  # route-search expansions for user networks
 _STEP_MARGIN = 1.25  # episode step limit of user networks = margin × steps of one pass
 
 
@@ -41,6 +46,7 @@ class DrivingSpec:
         source_dir: Catalogue folder of the XML sources, ``None`` for user networks.
         user_net: The user's ``.net.xml``, ``None`` for catalogue scenarios.
         observations: Observation modes offered, the default first.
+        vclass: SUMO vehicle class whose lanes the car may use (``--vclass``).
     """
 
     name: str
@@ -56,6 +62,7 @@ class DrivingSpec:
     source_dir: Path | None = None
     user_net: Path | None = None
     observations: tuple[str, ...] = DRIVING_OBSERVATIONS
+    vclass: str = DEFAULT_VCLASS
 
     def net_file(self) -> Path:
         """Path of the ``.net.xml``: the user's, or the catalogue's (built on first use)."""
@@ -71,7 +78,7 @@ class DrivingSpec:
 
     def road(self) -> Road:
         """The route's ``Road`` (reads the network; cache it if you need it often)."""
-        return Road.from_net(self.net_file(), self.route, self.lane_index)
+        return Road.from_net(self.net_file(), self.route, self.lane_index, self.vclass)
 
 
 def catalogue_names() -> list[str]:
@@ -106,28 +113,34 @@ def load_spec(name: str) -> DrivingSpec:
     )
 
 
-def spec_from_net(path: str | Path, route: list[str] | None = None) -> DrivingSpec:
+def spec_from_net(
+    path: str | Path, route: list[str] | None = None, vclass: str = DEFAULT_VCLASS
+) -> DrivingSpec:
     """A spec for any user ``.net.xml`` (OSM import, netgenerate grid or random network).
 
-    Without ``route``, the longest simple loop of drivable edges is taken (searched
-    within a budget on large networks), else the longest simple path.
+    Without ``route``, the longest simple loop of edges ``vclass`` can drive is taken
+    (searched within a budget on large networks), else the longest simple path; the
+    lanes are planned on the lane graph (``lane_route``).
 
     Args:
         path: The network file.
         route: Edge ids in driving order, or ``None`` to choose one.
+        vclass: SUMO vehicle class whose lane permissions apply (default ``passenger``).
 
     Raises:
-        InvalidNetwork: Malformed file, unknown or unconnected route edges, or no
-            drivable route at all.
+        InvalidNetwork: Malformed file, unknown, internal or unconnected route edges, or
+            no drivable route at all (the message says which check failed).
+        UserError: ``vclass`` is not a SUMO vehicle class.
     """
+    check_vclass(vclass)
     path = Path(path)
     net = read_net(path)
     if route is None:
-        route = _longest_route(net)
+        route = longest_route(net, vclass)
         if not route:
-            raise InvalidNetwork(f"{path}: no drivable route (no edge allows passenger cars)")
+            raise InvalidNetwork(f"{path}: no drivable route: {no_route_reason(net, vclass)}")
     route = list(route)
-    road = Road.from_net(path, route, 0)  # validates edges and connections
+    road = Road.from_net(path, route, 0, vclass)  # validates edges, lanes and connections
     steps = math.ceil(_STEP_MARGIN * road.length / (USER_CRUISE_SPEED * DT))
     lanes = net.getEdge(route[0]).getLaneNumber()
     kind = "loop" if road.closed else "road"
@@ -138,6 +151,7 @@ def spec_from_net(path: str | Path, route: list[str] | None = None) -> DrivingSp
         lane_count=lanes,
         max_steps=max(steps, 100),
         user_net=path.resolve(),
+        vclass=vclass,
     )
 
 
@@ -146,47 +160,3 @@ def make_driving_env(spec: DrivingSpec | str, config: DrivingConfig | None = Non
     from hfbench.scenarios.driving_env import DrivingEnv
 
     return DrivingEnv(spec=spec, config=config)
-
-
-def _drivable(edge) -> bool:
-    return edge.getFunction() == "" and edge.allows("passenger") and edge.getLength() > 0.5
-
-
-def _longest_route(net) -> list[str]:
-    """Longest simple loop, else longest simple path, of drivable edges (by length).
-
-    Depth-first search without revisiting nodes, bounded by ``_SEARCH_BUDGET``
-    expansions in all; U-turns onto the reverse edge are skipped.
-    """
-    edges = [e for e in net.getEdges(withInternal=False) if _drivable(e)]
-    succ = {}
-    for e in edges:
-        out = []
-        for nxt in e.getOutgoing():
-            if not _drivable(nxt) or nxt.getToNode() is e.getFromNode():
-                continue
-            out.append(nxt)
-        succ[e] = sorted(out, key=lambda n: -n.getLength())
-    best_loop: tuple[float, list] = (0.0, [])
-    best_path: tuple[float, list] = (0.0, [])
-    budget = _SEARCH_BUDGET
-    for start in sorted(edges, key=lambda e: -e.getLength()):
-        if budget <= 0:
-            break
-        origin = start.getFromNode()
-        stack = [(start, [start], {origin, start.getToNode()}, start.getLength())]
-        while stack and budget > 0:
-            edge, path, seen, length = stack.pop()
-            budget -= 1
-            if length > best_path[0]:
-                best_path = (length, path)
-            for nxt in succ[edge]:
-                to = nxt.getToNode()
-                if to is origin and len(path) >= 2:
-                    if length + nxt.getLength() > best_loop[0]:
-                        best_loop = (length + nxt.getLength(), [*path, nxt])
-                elif to not in seen:
-                    stack.append((nxt, [*path, nxt], seen | {to}, length + nxt.getLength()))
-    if best_loop[1]:
-        return [e.getID() for e in best_loop[1]]
-    return [e.getID() for e in best_path[1]]

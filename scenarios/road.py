@@ -19,14 +19,15 @@ Two ways to project a point:
 from __future__ import annotations
 
 import bisect
-import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from hfbench.scenarios import lane_route
 from hfbench.scenarios.errors import InvalidNetwork
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
 
 CURVATURE_WINDOW = 2.0  # [m] heading is differentiated over s ± CURVATURE_WINDOW / 2
 _GRID_STEP = 0.25  # [m] spacing of the curvature look-up table
@@ -120,20 +121,28 @@ class Road:
     # ------------------------------------------------------------------ building
 
     @classmethod
-    def from_net(cls, net_file: str | Path, route: Sequence[str], lane_index: int = 0) -> Road:
-        """Build the road of ``route`` through a ``.net.xml``.
+    def from_net(
+        cls,
+        net_file: str | Path,
+        route: Sequence[str],
+        lane_index: int = 0,
+        vclass: str = DEFAULT_VCLASS,
+    ) -> Road:
+        """Build the road of ``route`` through a ``.net.xml``, planned lane by lane.
 
-        The lane on each edge is the one closest to ``lane_index`` that still connects to
-        the rest of the route. The route is closed when its last edge connects back to
-        the first edge's lane.
+        ``lane_route.plan_lanes`` chooses the lanes (connections and lane permissions of
+        ``vclass``, lane changes where the route needs them); the route is closed when
+        its last edge connects back to the first edge's lane.
 
         Args:
             net_file: Path of the network.
             route: Edge ids in driving order (no internal edges).
             lane_index: Preferred lane, 0 = rightmost.
+            vclass: SUMO vehicle class whose lanes the car may use.
 
         Raises:
-            InvalidNetwork: Unreadable file, unknown edge, or consecutive edges not connected.
+            InvalidNetwork: Unreadable file, unknown or internal edge, an edge without a
+                lane for ``vclass``, or consecutive edges not connected.
         """
         net = read_net(net_file)
         try:
@@ -142,22 +151,13 @@ class Road:
             raise InvalidNetwork(f"{net_file}: route edge {exc} is not in the network") from None
         if not edges:
             raise InvalidNetwork(f"{net_file}: empty route")
-        lanes, closing = _choose_lanes(net_file, edges, lane_index)
-        shapes: list[list[tuple[float, float]]] = []
-        ids: list[str] = []
-        for k, lane in enumerate(lanes):
-            shapes.append([p[:2] for p in lane.getShape()])
-            ids.append(lane.getID())
-            nxt = lanes[k + 1] if k + 1 < len(lanes) else (lanes[0] if closing else None)
-            if nxt is not None:
-                for via in _internal_chain(net, lane, nxt):
-                    shapes.append([p[:2] for p in via.getShape()])
-                    ids.append(via.getID())
-        points = np.array([p for shape in shapes for p in shape], dtype=float)
-        left, right = _road_bounds(lanes)
-        width = float(np.median([ln.getWidth() for ln in lanes]))
+        plan = lane_route.plan_lanes(net_file, edges, vclass, lane_index)
+        points, ids = lane_route.route_polyline(net, plan)
+        points = lane_route.limit_curvature(points, plan.closed)
+        left, right = lane_route.road_bounds(plan, vclass)
+        width = float(np.median([ln.getWidth() for ln in plan.entries]))
         offset = net.getLocationOffset()
-        return cls(points, width, closing, left, right, ids, (offset[0], offset[1]))
+        return cls(points, width, plan.closed, left, right, ids, (offset[0], offset[1]))
 
     def _curvature_table(self) -> tuple[np.ndarray, np.ndarray]:
         """Curvature [1/m] on a uniform grid of s, from the windowed heading derivative."""
@@ -386,93 +386,3 @@ def _merge_close(pts: np.ndarray) -> np.ndarray:
         if np.hypot(*(pts[i] - pts[keep[-1]])) >= _MERGE_DISTANCE:
             keep.append(i)
     return pts[keep]
-
-
-def _connections(lane, to_edge) -> list:
-    return [c for c in lane.getOutgoing() if c.getTo() is to_edge]
-
-
-def _choose_lanes(net_file, edges: list, preferred: int) -> tuple[list, bool]:
-    """Pick one lane per edge so that consecutive lanes connect; returns (lanes, closed)."""
-
-    def reachable_sets(wrap: bool, first_allowed: set | None) -> list[set] | None:
-        allowed: list[set] = [set() for _ in edges]
-        last = set(edges[-1].getLanes())
-        if wrap and first_allowed is not None:
-            last = {
-                ln
-                for ln in last
-                if any(c.getToLane() in first_allowed for c in _connections(ln, edges[0]))
-            }
-        allowed[-1] = last
-        for k in range(len(edges) - 2, -1, -1):
-            allowed[k] = {
-                ln
-                for ln in edges[k].getLanes()
-                if any(c.getToLane() in allowed[k + 1] for c in _connections(ln, edges[k + 1]))
-            }
-            if not allowed[k]:
-                return None
-        return allowed if allowed[-1] else None
-
-    def walk(allowed: list[set], start=None) -> list:
-        def pick(cands):
-            return min(cands, key=lambda ln: (abs(ln.getIndex() - preferred), ln.getIndex()))
-
-        lanes = [start if start is not None else pick(allowed[0])]
-        for k in range(1, len(edges)):
-            cands = {
-                c.getToLane()
-                for c in _connections(lanes[-1], edges[k])
-                if c.getToLane() in allowed[k]
-            }
-            lanes.append(pick(cands))
-        return lanes
-
-    wraps = len(edges) > 1 and edges[-1].getToNode() is edges[0].getFromNode()
-    if wraps or (len(edges) == 1 and edges[0].getToNode() is edges[0].getFromNode()):
-        for start in sorted(edges[0].getLanes(), key=lambda ln: abs(ln.getIndex() - preferred)):
-            allowed = reachable_sets(True, {start})
-            if allowed is not None and start in allowed[0]:
-                return walk(allowed, start), True
-    allowed = reachable_sets(False, None)
-    if allowed is None:
-        for a, b in itertools.pairwise(edges):
-            if not any(_connections(ln, b) for ln in a.getLanes()):
-                raise InvalidNetwork(
-                    f"{net_file}: route edges {a.getID()} and {b.getID()} are not connected"
-                )
-        raise InvalidNetwork(f"{net_file}: no lane sequence connects the route")
-    return walk(allowed), False
-
-
-def _internal_chain(net, lane, nxt) -> list:
-    """Internal lanes between ``lane`` and the next route lane ``nxt``."""
-    for c in lane.getOutgoing():
-        if c.getToLane() is not nxt:
-            continue
-        chain, via = [], c.getViaLaneID()
-        while via:
-            try:
-                vlane = net.getLane(via)
-            except KeyError:
-                break
-            chain.append(vlane)
-            out = [
-                o for o in vlane.getOutgoing() if o.getTo() is nxt.getEdge()
-            ] or vlane.getOutgoing()
-            via = out[0].getViaLaneID() if out else ""
-        return chain
-    return []
-
-
-def _road_bounds(lanes: list) -> tuple[float, float]:
-    """Drivable widths left and right of the chosen lanes' centre [m] (minimum over edges)."""
-    left, right = [], []
-    for lane in lanes:
-        widths = [ln.getWidth() for ln in lane.getEdge().getLanes()]
-        k = lane.getIndex()
-        half = 0.5 * widths[k]
-        right.append(half + sum(widths[:k]))
-        left.append(half + sum(widths[k + 1 :]))
-    return min(left), min(right)

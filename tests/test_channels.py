@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from hfbench.cmd_drive import drive
+from hfbench.drive import drive
 from hfbench.oracles.channels import (
     HeadChannel,
     HeadChannelConfig,
