@@ -16,6 +16,8 @@ from hfbench.progress import make_reporter
 from hfbench.runfile import load_runs, write_json_atomic
 from hfbench.runner import SweepInterrupted, run_sweep
 from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.registry import get_scenario
 
 DEFAULT_OUT_ROOT = Path("results/runs")
@@ -51,6 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--scenario", help="scenario name (hfbench list)")
     where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
     p.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    p.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
     p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
     p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
     p.add_argument("--steps", type=positive_int, help="training budget per run [env steps]")
@@ -78,13 +81,15 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
         UserError: Unknown scenario, or a ``--net`` that is missing or unusable.
     """
     if args.net is None:
+        if args.route or args.vclass != DEFAULT_VCLASS:
+            raise UserError("--route and --vclass apply to --net only")
         scenario = get_scenario(args.scenario)
         return scenario.name, scenario.kind, scenario.observations
     if not args.net.is_file():
         raise UserError(f"no such network file: {args.net}")
     from hfbench.driving_setup import check_user_network
 
-    observations = check_user_network(args.net, _route(args))
+    observations = check_user_network(args.net, _route(args), args.vclass)
     return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
 
 
@@ -116,6 +121,8 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         head_oracle=args.head_oracle,
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
+        vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,
+        net_sha256=network_digest(args.net) if args.net is not None else None,
     )
     if args.conditions:
         conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]

@@ -57,6 +57,9 @@ class RunConfig:
         head_oracle: Oracle behind the head channel (driving).
         net: Path of a user ``.net.xml`` (driving on any network), or None.
         route: Edge ids of the route on ``net``; empty = picked automatically.
+        vclass: SUMO vehicle class whose lanes the car may use on ``net``.
+        net_sha256: SHA-256 of the ``net`` file's content (hex), so that an edited network
+            gets new run ids; ``None`` for catalogue scenarios.
         sac: SAC hyper-parameters.
     """
 
@@ -73,6 +76,8 @@ class RunConfig:
     head_oracle: str = "pure_pursuit"
     net: str | None = None
     route: tuple[str, ...] = ()
+    vclass: str = "passenger"
+    net_sha256: str | None = None
     sac: SACConfig = field(default_factory=SACConfig)
 
     def to_dict(self) -> dict[str, Any]:

@@ -11,12 +11,16 @@ from hfbench.envs import load_observation_plugins
 from hfbench.oracles.expert import Expert
 from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 from hfbench.scenarios.driving_spec import DrivingSpec, load_spec, spec_from_net
+from hfbench.scenarios.errors import InvalidNetwork
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.network import network_digest
 
 
 def spec_for(config: RunConfig) -> DrivingSpec:
     """The scenario spec of a run: a catalogue scenario or the user's ``--net``."""
     if config.net is not None:
-        return spec_from_net(Path(config.net), list(config.route) or None)
+        check_network_unchanged(Path(config.net), config.net_sha256)
+        return spec_from_net(Path(config.net), list(config.route) or None, config.vclass)
     return load_spec(config.scenario)
 
 
@@ -40,10 +44,22 @@ def make_driving_expert_for(config: RunConfig, env: gym.Env) -> Expert:
     )
 
 
-def check_user_network(path: Path, route: tuple[str, ...]) -> tuple[str, ...]:
+def check_user_network(
+    path: Path, route: tuple[str, ...], vclass: str = DEFAULT_VCLASS
+) -> tuple[str, ...]:
     """Validate a user network and route before any work; returns its observation modes.
 
     Raises:
         InvalidNetwork: Malformed network or no drivable route (a ``UserError``).
     """
-    return spec_from_net(path, list(route) or None).observations
+    return spec_from_net(path, list(route) or None, vclass).observations
+
+
+def check_network_unchanged(path: Path, sha256: str | None) -> None:
+    """Refuse to train on a network edited since its run ids were made.
+
+    Raises:
+        InvalidNetwork: The file's content no longer has the digest ``sha256``.
+    """
+    if sha256 is not None and network_digest(path) != sha256:
+        raise InvalidNetwork(f"{path} changed since the sweep was planned; run it again")

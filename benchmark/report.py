@@ -188,6 +188,8 @@ def regenerate_command(runs: list[dict[str, Any]], folder: Path) -> str:
         words += ["--net", config["net"]]
         if config.get("route"):
             words += ["--route", ",".join(config["route"])]
+        if config.get("vclass", "passenger") != "passenger":
+            words += ["--vclass", config["vclass"]]
     else:
         words += ["--scenario", config["scenario"]]
     words += [

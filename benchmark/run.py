@@ -93,6 +93,9 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
     """Returns of ``config.eval_episodes`` episodes of the deterministic policy."""
     if config.eval_episodes == 0:
         return []
+    if model.get_env() is not None:
+        # libsumo holds one simulation per process: the training env's SUMO must go first.
+        model.get_env().close()
     env = Monitor(make_env(config))
     env.reset(seed=config.seed + EVAL_SEED_OFFSET)
     returns, _ = evaluate_policy(

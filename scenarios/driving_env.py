@@ -5,10 +5,17 @@ throttle offset added (paper: "+0.2 added to each generated action ... for the
 acceleration"; here it is added to *every* executed action, the expert's too, and
 reported in ``info`` and ``DrivingState`` so an expert can compensate), the kinematic
 bicycle moves the car, the road projects its pose, libsumo moves the background traffic
-(traffic scenarios only), and the reward is ``speed / (max_accel - min_accel)``
-(paper, eq. 11: ≈ 1.1 per step at 10 m/s) on the road, ``-100`` and ``terminated``
-off the road or in a collision. A completed lap (closed routes) or reaching the end
-(open routes) terminates the episode as a success, ``info["lap_completed"] = True``.
+(traffic scenarios only), and the reward is the speed along the road,
+``speed · cos(heading error) / (max_accel - min_accel)`` (paper, eq. 11, which pays the
+speed itself: the two agree while the car follows the road, ≈ 1.1 per step at 10 m/s;
+circling, reversing and zig-zagging earn less than driving the route). ``-100`` and
+``terminated`` off the road, in a collision, facing against the road (heading error
+beyond ``WRONG_WAY_ANGLE``) or after ``STALL_TIME`` without progress along the route. A
+completed lap (closed routes) or reaching the end (open routes) terminates the episode as
+a success, ``info["lap_completed"] = True``.
+
+Actions and reset options must be finite (a ``ValueError`` otherwise, at once); an action
+has exactly two values.
 
 Observation modes are pluggable: ``register_observation(mode, factory)`` adds one
 ("camera" and "latent" are added by the rendering/encoder modules). ``"truth"`` is
@@ -36,6 +43,9 @@ from hfbench.scenarios.traffic import TrafficSim, collides
 OFF_ROAD_PENALTY = -100.0  # reward of the step that leaves the road (paper, Sec. 3)
 END_MARGIN = 1.0  # [m] an open route is completed this close to its end
 OPEN_SPAWN_RESERVE = 100.0  # [m] open routes spawn at least this far before the end
+WRONG_WAY_ANGLE = 0.5 * math.pi  # [rad] facing further from the road's direction ends it
+STALL_TIME = 5.0  # [s] an episode without new progress along the route for this long ends
+_STALL_PROGRESS = 0.1  # [m] progress beyond the best so far that counts as new
 _MAX_LATERAL_OBS = 50.0  # [m] bound of the lateral offset in the observation
 _MAX_CURVATURE_OBS = 2.0  # [1/m] bound of the curvature preview
 
@@ -224,8 +234,11 @@ class DrivingEnv(gym.Env):
 
         Args:
             seed: Seeds ``self.np_random`` (and through it SUMO's ``--seed``).
-            options: Optional fixed spawn: ``"s"`` [m], ``"lateral"`` [m],
-                ``"heading_offset"`` [rad], ``"speed"`` [m/s].
+            options: Optional fixed spawn: ``"s"`` [m] (open roads: before the end),
+                ``"lateral"`` [m], ``"heading_offset"`` [rad], ``"speed"`` [m/s] ≥ 0.
+
+        Raises:
+            ValueError: An option is not a finite number, or out of its range.
         """
         super().reset(seed=seed)
         rng = self.np_random
@@ -238,11 +251,19 @@ class DrivingEnv(gym.Env):
         lat0 = rng.uniform(-cfg.spawn_lateral, cfg.spawn_lateral)
         dh = rng.uniform(-cfg.spawn_heading, cfg.spawn_heading)
         sumo_seed = int(rng.integers(0, 2**31 - 1))
-        s0 = float(options.get("s", s0))
-        lat0 = float(options.get("lateral", lat0))
-        dh = float(options.get("heading_offset", dh))
+        s0 = _finite_option(options, "s", s0)
+        lat0 = _finite_option(options, "lateral", lat0)
+        dh = _finite_option(options, "heading_offset", dh)
         speed = options.get("speed", cfg.spawn_speed)
-        speed = float(self.cruise_speed if speed is None else speed)
+        speed = self.cruise_speed if speed is None else _finite_option({"speed": speed}, "speed", 0)
+        if speed < 0.0:
+            raise ValueError(f"reset option speed must be >= 0 m/s, got {speed}")
+        if not road.closed and not 0.0 <= s0 < road.length - END_MARGIN:
+            # Beyond the end, the first step would count as reaching it: a free success.
+            raise ValueError(
+                f"reset option s must lie in [0, {road.length - END_MARGIN:.1f}) m on this "
+                f"open road, got {s0}"
+            )
 
         s0 = float(road.wrap_s(s0))
         px, py = road.point_at(s0)
@@ -264,10 +285,14 @@ class DrivingEnv(gym.Env):
         return self._obs_model.observe(self), self._info(False)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        """Apply ``[steer, throttle]``; see the module docstring for reward and ends."""
-        steer_cmd = float(action[0])
+        """Apply ``[steer, throttle]``; see the module docstring for reward and ends.
+
+        Raises:
+            ValueError: ``action`` is not two finite numbers.
+        """
+        steer_cmd, throttle = _finite_action(action)
         steer_cmd = -1.0 if steer_cmd < -1.0 else (1.0 if steer_cmd > 1.0 else steer_cmd)
-        throttle = float(action[1]) + self.config.throttle_offset
+        throttle = throttle + self.config.throttle_offset
         throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
         self._executed = (steer_cmd, throttle)
         x, y, h, v, self._steer = bicycle.step(
@@ -282,6 +307,8 @@ class DrivingEnv(gym.Env):
             ds = ds - road.length if ds > half else (ds + road.length if ds < -half else ds)
         self._progress += ds
         self._steps += 1
+        if self._progress > self._best_progress + _STALL_PROGRESS:
+            self._best_progress, self._best_step = self._progress, self._steps
 
         if self._sim is not None:
             self._vehicles = self._sim.step(x, y, h, v)
@@ -292,10 +319,14 @@ class DrivingEnv(gym.Env):
             done = self._laps >= self.config.laps
         else:
             done = self._s >= road.length - END_MARGIN
-        if not on_road or self._collision:
+        self._wrong_way = abs(self._heading_error) > WRONG_WAY_ANGLE
+        self._stalled = (self._steps - self._best_step) * self.car.dt >= STALL_TIME
+        if not on_road or self._collision or self._wrong_way or self._stalled:
             reward, terminated, done = OFF_ROAD_PENALTY, True, False
         else:
-            reward, terminated = v * self._reward_scale, done
+            # The speed along the road: the paper's reward while the car follows it.
+            reward = v * math.cos(self._heading_error) * self._reward_scale
+            terminated = done
         truncated = not terminated and self._steps >= self.max_steps
         return self._obs_model.observe(self), reward, terminated, truncated, self._info(done)
 
@@ -318,6 +349,10 @@ class DrivingEnv(gym.Env):
         self._progress = 0.0
         self._laps = 0
         self._collision = False
+        self._wrong_way = False
+        self._stalled = False
+        self._best_progress = 0.0
+        self._best_step = 0
         self._executed = (0.0, 0.0)
 
     def _set_state(self, x: float, y: float, heading: float, speed: float) -> None:
@@ -335,6 +370,8 @@ class DrivingEnv(gym.Env):
             "laps": self._laps,
             "on_road": self._on_road,
             "collision": self._collision,
+            "wrong_way": self._wrong_way,
+            "stalled": self._stalled,
             "lap_completed": lap_completed,
             "pose": (self._x, self._y),
             "executed_action": self._executed,
@@ -366,6 +403,41 @@ class DrivingEnv(gym.Env):
     def traffic(self) -> TrafficSim | None:
         """The SUMO coupling, ``None`` without traffic (or before the first reset)."""
         return self._sim
+
+
+def _finite_action(action: Any) -> tuple[float, float]:
+    """``(steer, throttle)`` of an action of shape (2,).
+
+    Raises:
+        ValueError: Not exactly two values, or a value that is not finite.
+    """
+    try:
+        if getattr(action, "ndim", 1) != 1:
+            raise ValueError
+        steer, throttle = action
+        steer, throttle = float(steer), float(throttle)
+    except (TypeError, ValueError):
+        shape = np.shape(action) if not isinstance(action, str) else "a string"
+        raise ValueError(f"action must be [steer, throttle], shape (2,); got {shape}") from None
+    if not (math.isfinite(steer) and math.isfinite(throttle)):
+        raise ValueError(f"action must be finite, got [{steer}, {throttle}]")
+    return steer, throttle
+
+
+def _finite_option(options: dict[str, Any], key: str, default: float) -> float:
+    """``options[key]`` (or ``default`` if absent) as a finite float.
+
+    Raises:
+        ValueError: The value is not a finite number.
+    """
+    value = options.get(key, default)
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"reset option {key} must be a number, got {value!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"reset option {key} must be finite, got {value}")
+    return value
 
 
 _ROADS: dict[tuple, Road] = {}

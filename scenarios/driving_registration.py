@@ -1,8 +1,9 @@
-"""Gymnasium ids of the driving scenarios: ``hfbench/CurvyLoop-v0`` and friends.
+"""Gymnasium ids of the driving scenarios: ``hfbench/CurvyLoop-v1`` and friends.
 
 Each id's default kwargs hold the scenario name and a default ``DrivingConfig``; override
-with ``gymnasium.make(id, config=DrivingConfig(...))``. Bump the version (``-v1``) when
-dynamics, reward or observation of a scenario change.
+with ``gymnasium.make(id, config=DrivingConfig(...))``. Bump the version (``-v2``) when
+dynamics, reward or observation of a scenario change. v1: the reward pays the speed along
+the road, and wrong-way driving or a stall ends the episode (v0 paid the speed alone).
 """
 
 from __future__ import annotations
@@ -12,11 +13,11 @@ import gymnasium as gym
 from hfbench.scenarios.driving_env import DrivingConfig
 
 DRIVING_ENV_IDS = {
-    "curvy_loop": "hfbench/CurvyLoop-v0",
-    "s_bends": "hfbench/SBends-v0",
-    "hairpin": "hfbench/Hairpin-v0",
-    "highway_traffic": "hfbench/HighwayTraffic-v0",
-    "urban_grid": "hfbench/UrbanGrid-v0",
+    "curvy_loop": "hfbench/CurvyLoop-v1",
+    "s_bends": "hfbench/SBends-v1",
+    "hairpin": "hfbench/Hairpin-v1",
+    "highway_traffic": "hfbench/HighwayTraffic-v1",
+    "urban_grid": "hfbench/UrbanGrid-v1",
 }
 # The entry point loads the camera and latent observation modes before building the env.
 ENTRY_POINT = "hfbench.envs:make_env"

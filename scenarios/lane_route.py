@@ -34,7 +34,6 @@ from hfbench.scenarios.errors import InvalidNetwork, UserError
 
 DEFAULT_VCLASS = "passenger"
 LANE_CHANGE_LENGTH = 30.0  # [m] per lane changed: a 3.2 m shift bends at a radius ≈ 57 m
-MIN_EDGE_LENGTH = 0.5  # [m] shorter edges are no road to drive
 _CHANGE_MARGIN = 0.15  # fraction of an edge kept free of lane changes at both ends
 _SAMPLE_STEP = 0.5  # [m] spacing of the centre line where it changes lanes
 _SEARCH_BUDGET = 50_000  # route-search expansions on large networks
@@ -71,7 +70,7 @@ def drivable_edge(edge, vclass: str) -> bool:
     """A normal edge (not internal, crossing or walking area) with a lane for ``vclass``."""
     return (
         edge.getFunction() == ""
-        and edge.getLength() > MIN_EDGE_LENGTH
+        and edge.getLength() > 0.0
         and bool(usable_lanes(edge, vclass))
     )
 
@@ -115,8 +114,6 @@ def no_route_reason(net, vclass: str) -> str:
         allowed = sorted({c for e in edges for ln in e.getLanes() for c in ln.getPermissions()})
         hint = f"its lanes allow: {', '.join(allowed[:6])}" if allowed else "no lane allows any"
         return f"no lane allows vehicle class {vclass!r} ({hint}; choose one with --vclass)"
-    if not any(drivable_edge(e, vclass) for e in edges):
-        return f"every edge usable by {vclass!r} is shorter than {MIN_EDGE_LENGTH} m"
     return f"no two edges usable by {vclass!r} are connected (no connection allows it)"
 
 

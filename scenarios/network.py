@@ -87,6 +87,15 @@ def source_hash(node_file: Path, edge_file: Path) -> str:
     return digest.hexdigest()[:16]
 
 
+def network_digest(path: str | Path) -> str:
+    """SHA-256 (hex) of a network file's content: a user network's identity in run ids."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
 def build_network(node_file: Path, edge_file: Path, name: str | None = None) -> Path:
     """Build (or take from the cache) the ``.net.xml`` of a pair of plain-XML sources.
 

@@ -27,7 +27,7 @@ class Scenario:
     Attributes:
         name: CLI name and JSON key, e.g. ``"curvy_loop"``.
         kind: ``"pendulum"`` (MuJoCo) or ``"driving"`` (SUMO road network).
-        env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v0"``.
+        env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v1"``.
         description: One line for ``hfbench list``.
         conditions: Feedback conditions that apply, the baseline ``"sac"`` first.
         observations: Observation modes the scenario offers, the default first.

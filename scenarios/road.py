@@ -234,7 +234,13 @@ class Road:
         Returns:
             ``(s, lateral, segment, t)``: arc length [m], signed offset [m] (positive
             left), segment index and position in it (0..1).
+
+        Raises:
+            ValueError: ``x`` or ``y`` is not finite.
         """
+        if not (math.isfinite(x) and math.isfinite(y)):
+            # A NaN would never stop the hill climb below (every comparison is False).
+            raise ValueError(f"cannot locate a non-finite point ({x}, {y})")
         if hint < 0 or hint >= self._n_seg:
             return self._locate_global(x, y)
         i = hint

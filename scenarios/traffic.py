@@ -22,14 +22,20 @@ from pathlib import Path
 
 import numpy as np
 
+from hfbench.scenarios.errors import UserError
+
 _ACTIVE: TrafficSim | None = None
 EGO_ID = "ego"
 _MATCH_THRESHOLD = 5.0  # [m] lane search radius of moveToXY: small radius, fast search
 _CLEAR_RADIUS = 15.0  # [m] background vehicles inserted this close to the ego are removed
 
 
-class TrafficSimBusy(RuntimeError):
-    """A second libsumo simulation was requested while one is open in this process."""
+class TrafficSimBusy(UserError, RuntimeError):
+    """A second libsumo simulation was requested while one is open in this process.
+
+    A ``UserError``: the CLI prints it as one line (exit 2); it stays a ``RuntimeError``
+    for code that caught it as one.
+    """
 
 
 def sumo_angle(heading: float) -> float:
@@ -64,8 +70,9 @@ class TrafficSim:
         global _ACTIVE
         if _ACTIVE is not None:
             raise TrafficSimBusy(
-                "libsumo holds one simulation per process and another traffic env is open; "
-                "close it first or run traffic envs in separate processes (AsyncVectorEnv)"
+                "libsumo holds one simulation per process and another traffic env is open "
+                "in this one: close it first, or run each traffic env in its own process "
+                "(gymnasium.vector.AsyncVectorEnv; hfbench run does so)"
             )
         _ACTIVE = self
         self.net_file = Path(net_file)
