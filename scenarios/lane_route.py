@@ -68,11 +68,7 @@ def usable_lanes(edge, vclass: str) -> list:
 
 def drivable_edge(edge, vclass: str) -> bool:
     """A normal edge (not internal, crossing or walking area) with a lane for ``vclass``."""
-    return (
-        edge.getFunction() == ""
-        and edge.getLength() > 0.0
-        and bool(usable_lanes(edge, vclass))
-    )
+    return edge.getFunction() == "" and edge.getLength() > 0.0 and bool(usable_lanes(edge, vclass))
 
 
 def _links(lane, to_edge, vclass: str) -> list:
