@@ -44,11 +44,14 @@ class RunConfig:
         scenario: Scenario name (``hfbench list``), or ``"net:<file stem>"`` for a user network.
         condition: Feedback condition, e.g. ``"sac"``, ``"oracle-discrete"``, ``"steer-discrete"``.
         seed: Seeds env, oracle noise, SAC and torch, >= 0.
-        steps: Training budget [env steps], >= 1.
+        steps: Training budget [env steps], >= 1; with ``episodes`` set, the cap on env
+            steps (``episodes`` x the episode step limit, never reached).
         feedback_steps: The expert acts only on steps t < feedback_steps [env steps], >= 0
             (paper: 5000).
-        period: Within the window the expert acts on steps with t % period == 0, >= 1
-            (paper: 2, i.e. alternate steps).
+        period: Within the window the expert acts on steps with t % period < expert_acts,
+            >= 1 (paper: 2, i.e. alternate steps).
+        expert_acts: Steps of every ``period`` the expert takes, 1 <= expert_acts <= period
+            (paper: 1); e.g. period 3 and expert_acts 2 give the expert 2 of 3 steps.
         bins: Number of equal bins of the discrete encoding over the action range, >= 1
             (paper: 50).
         obs: Observation mode: ``"truth"``, ``"camera"`` or ``"latent"``.
@@ -60,6 +63,13 @@ class RunConfig:
         vclass: SUMO vehicle class whose lanes the car may use on ``net``.
         net_sha256: SHA-256 of the ``net`` file's content (hex), so that an edited network
             gets new run ids; ``None`` for catalogue scenarios.
+        episodes: Training budget [episodes], >= 1, or None for a step budget: training
+            ends when that many training episodes have ended (paper: 90 for driving).
+        encoder: Autoencoder weights of the ``latent`` observation (a name in the
+            package's weights folder, e.g. ``"plain"`` or ``"readout"``, or a ``.pt`` path);
+            ``""`` where the observation uses no encoder.
+        encoder_sha256: SHA-256 (hex) of the encoder's weights file, ``""`` with no
+            encoder: runs with different weights never share an id.
         sac: SAC hyper-parameters.
     """
 
@@ -69,6 +79,7 @@ class RunConfig:
     steps: int
     feedback_steps: int = 5000
     period: int = 2
+    expert_acts: int = 1
     bins: int = 50
     obs: str = "truth"
     eval_episodes: int = 5
@@ -78,6 +89,9 @@ class RunConfig:
     route: tuple[str, ...] = ()
     vclass: str = "passenger"
     net_sha256: str | None = None
+    episodes: int | None = None
+    encoder: str = ""
+    encoder_sha256: str = ""
     sac: SACConfig = field(default_factory=SACConfig)
 
     def to_dict(self) -> dict[str, Any]:
