@@ -108,13 +108,19 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
     return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
 
 
-def episode_step_limit(name: str, kind: str, net: Path | None, route: tuple[str, ...]) -> int:
+def episode_step_limit(
+    name: str,
+    kind: str,
+    net: Path | None,
+    route: tuple[str, ...],
+    vclass: str = DEFAULT_VCLASS,
+) -> int:
     """The episode step limit of a scenario [steps] (the cap of an episode budget)."""
     if kind == "pendulum":
         return PENDULUM_EPISODE_STEPS
     from hfbench.scenarios.driving_spec import load_spec, spec_from_net
 
-    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None)
+    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None, vclass)
     return spec.max_steps
 
 
@@ -141,7 +147,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     episodes = args.episodes or (None if args.steps else preset.episodes)
     steps = args.steps or preset.steps
     if episodes is not None:
-        steps = episodes * episode_step_limit(name, kind, args.net, _route(args))
+        steps = episodes * episode_step_limit(name, kind, args.net, _route(args), args.vclass)
     base = RunConfig(
         scenario=name,
         condition="sac",
