@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -84,3 +85,38 @@ def test_collides_box_test() -> None:
     assert collides(0.0, 0.0, 0.0, others[:1], 4.5, 1.8)
     assert not collides(0.0, 0.0, 0.0, others[1:], 4.5, 1.8)
     assert not collides(0.0, 0.0, 0.0, np.zeros((0, 4)), 4.5, 1.8)
+
+
+def test_one_simulation_rule_is_a_user_error() -> None:
+    from hfbench.scenarios.errors import UserError
+
+    assert issubclass(TrafficSimBusy, UserError) and issubclass(TrafficSimBusy, RuntimeError)
+
+
+def test_a_traffic_run_trains_and_evaluates_in_one_process(tmp_path, capsys) -> None:
+    """Training and evaluation envs share the run's process: the first must free libsumo."""
+    from hfbench.cli import main
+
+    argv = [
+        "run",
+        "--scenario",
+        "highway_traffic",
+        "--obs",
+        "truth",
+        "--conditions",
+        "sac",
+        "--seeds",
+        "1",
+        "--steps",
+        "150",
+        "--eval-episodes",
+        "1",
+        "--workers",
+        "1",
+        "--quiet",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) == 0, capsys.readouterr().err
+    (run_file,) = (tmp_path / "runs").glob("*.json")
+    assert len(json.loads(run_file.read_text())["eval_returns"]) == 1
