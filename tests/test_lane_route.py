@@ -170,7 +170,9 @@ def test_vclass_selects_the_lanes_of_that_class(build) -> None:
     assert all(net.getLane(i).allows("bus") for i in road.lane_ids if not i.startswith(":"))
 
 
-def test_circuit_for_one_class_needs_vclass(tmp_path: Path) -> None:
+@pytest.fixture
+def circuit(tmp_path: Path) -> Path:
+    """A circuit whose lanes allow one vehicle class only (``custom1``)."""
     net = tmp_path / "circuit.net.xml"
     subprocess.run(
         [
@@ -188,6 +190,11 @@ def test_circuit_for_one_class_needs_vclass(tmp_path: Path) -> None:
         check=True,
         capture_output=True,
     )
+    return net
+
+
+def test_circuit_for_one_class_needs_vclass(circuit: Path) -> None:
+    net = circuit
     with pytest.raises(InvalidNetwork, match=r"no lane allows vehicle class 'passenger'.*custom1"):
         spec_from_net(net)
     spec = spec_from_net(net, vclass="custom1")
@@ -218,3 +225,27 @@ def test_route_and_vclass_apply_to_net_only(capsys) -> None:
             assert main([*command, "--scenario", "curvy_loop", *flag]) == 2
             err = capsys.readouterr().err
             assert err.count("\n") == 1 and "apply to --net only" in err
+
+
+def test_no_drivable_route_is_one_line_naming_the_check(circuit: Path, tmp_path, capsys) -> None:
+    runs = [
+        "run",
+        "--net",
+        str(circuit),
+        "--obs",
+        "truth",
+        "--conditions",
+        "sac",
+        "--seeds",
+        "1",
+        "--steps",
+        "10",
+        "--out",
+        str(tmp_path / "out"),
+    ]
+    for argv in (runs, ["drive", "--net", str(circuit)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "no lane allows vehicle class 'passenger'" in err
+        assert "custom1" in err and "--vclass" in err
+    assert not (tmp_path / "out").exists()
