@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from hfbench.scenarios import lane_route
+from hfbench.scenarios.corner_rounding import limit_curvature
 from hfbench.scenarios.errors import InvalidNetwork
 from hfbench.scenarios.lane_route import DEFAULT_VCLASS
 
@@ -153,7 +154,7 @@ class Road:
             raise InvalidNetwork(f"{net_file}: empty route")
         plan = lane_route.plan_lanes(net_file, edges, vclass, lane_index)
         points, ids = lane_route.route_polyline(net, plan)
-        points = lane_route.limit_curvature(points, plan.closed)
+        points = limit_curvature(points, plan.closed)
         left, right = lane_route.road_bounds(plan, vclass)
         width = float(np.median([ln.getWidth() for ln in plan.entries]))
         offset = net.getLocationOffset()

@@ -14,6 +14,7 @@ import pytest
 from hfbench.cli import main
 from hfbench.drive import drive_spec, run_drive
 from hfbench.scenarios import lane_route
+from hfbench.scenarios.corner_rounding import MIN_TURN_RADIUS
 from hfbench.scenarios.driving_spec import spec_from_net
 from hfbench.scenarios.errors import InvalidNetwork, UserError
 from hfbench.scenarios.network import sumo_binary
@@ -138,7 +139,7 @@ def test_multi_lane_routes_change_lanes_smoothly(build) -> None:
     plan = lane_route.plan_lanes(spec.user_net, [net.getEdge(e) for e in spec.route])
     assert plan.closed and plan.lane_changes > 0  # one lane index cannot make the loop
     road = spec.road()
-    assert np.abs(road._curv_grid).max() <= 1.0 / lane_route.MIN_TURN_RADIUS + 0.02
+    assert np.abs(road._curv_grid).max() <= 1.0 / MIN_TURN_RADIUS + 0.02
     step = np.hypot(*np.diff(road.points, axis=0).T)
     assert step.max() < 30.0  # no jump between lanes
 
