@@ -36,17 +36,21 @@ GENERATORS = {
 }
 # One of each kind, and every lane count, in the default run; the rest with -m slow.
 DEFAULT = {("grid", 2), ("spider", 3), ("random", 1)}
-MATRIX = [
-    pytest.param(
-        kind,
-        lanes,
-        id=f"{kind}-{lanes}",
-        marks=[] if (kind, lanes) in DEFAULT else [pytest.mark.slow],
-    )
-    for kind in GENERATORS
-    for lanes in (1, 2, 3)
-]
-NETWORKS = [*MATRIX, pytest.param("osm", 0, id="osm")]
+KINDS_AND_LANES = [(kind, lanes) for kind in GENERATORS for lanes in (1, 2, 3)]
+
+
+def _matrix(default: set[tuple[str, int]]) -> list:
+    """The netgenerate matrix as params, ``slow`` but for ``default``; then the OSM network."""
+    params = [
+        pytest.param(
+            kind,
+            lanes,
+            id=f"{kind}-{lanes}",
+            marks=() if (kind, lanes) in default else (pytest.mark.slow,),
+        )
+        for kind, lanes in KINDS_AND_LANES
+    ]
+    return [*params, pytest.param("osm", 0, id="osm")]
 
 
 def _env() -> dict[str, str]:
@@ -89,11 +93,7 @@ def build(tmp_path_factory):
     return get
 
 
-# Training is the slow part: the OSM-style network in the default run, the rest with -m slow.
-RUN_NETWORKS = [pytest.param(*p.values, id=p.id, marks=[pytest.mark.slow]) for p in MATRIX]
-
-
-@pytest.mark.parametrize(("kind", "lanes"), [*RUN_NETWORKS, pytest.param("osm", 0, id="osm")])
+@pytest.mark.parametrize(("kind", "lanes"), _matrix(DEFAULT))
 def test_expert_drives_a_lap_without_leaving_the_road(build, kind, lanes, capsys) -> None:
     net = build(kind, lanes)
     assert main(["drive", "--net", str(net), "--laps", "1", "--json"]) == 0
@@ -103,10 +103,7 @@ def test_expert_drives_a_lap_without_leaving_the_road(build, kind, lanes, capsys
 
 
 # Training is the slow part: the OSM-style network in the default run, the rest with -m slow.
-RUN_NETWORKS = [pytest.param(*p.values, id=p.id, marks=[pytest.mark.slow]) for p in MATRIX]
-
-
-@pytest.mark.parametrize(("kind", "lanes"), [*RUN_NETWORKS, pytest.param("osm", 0, id="osm")])
+@pytest.mark.parametrize(("kind", "lanes"), _matrix(set()))
 def test_run_trains_on_the_network(build, kind, lanes, tmp_path, capsys) -> None:
     net = build(kind, lanes)
     argv = [
