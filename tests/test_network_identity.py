@@ -9,7 +9,7 @@ import pytest
 
 from hfbench.cli import build_parser, main
 from hfbench.cmd_run import build_configs
-from hfbench.driving_setup import spec_for
+from hfbench.run_setup import spec_for
 from hfbench.scenarios.errors import InvalidNetwork
 from hfbench.scenarios.network import network_digest, sumo_binary
 
