@@ -68,6 +68,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument(
+        "--human",
+        help="a person gives the feedback, in real time: keyboard, gamepad, wheel (steer-*), "
+        "opentrack[:PORT] (head-*), or simulated (the simulated human as a device)",
+    )
+    p.add_argument("--human-profile", help="device profile of --human: shipped name or TOML")
+    p.add_argument(
+        "--realtime-factor", type=float, default=1.0, help="--human: speed-up over real time"
+    )
+    p.add_argument(
+        "--channel-profile", type=Path, help="a simulated twin (hfbench human calibrate)"
+    )
     p.set_defaults(handler=main)
 
 
@@ -131,6 +143,10 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
             config = RunConfig(**{**base.__dict__, "condition": condition, "seed": seed})
             validate(config)
             configs.append(config)
+    if getattr(args, "channel_profile", None) is not None:
+        from hfbench.human_runs import apply_channel_profile
+
+        configs = apply_channel_profile(configs, args.channel_profile)
     return configs
 
 
@@ -165,6 +181,10 @@ def main(args: argparse.Namespace) -> int:
     if args.tensorboard is not None:
         _require_tensorboard()
         ensure_writable(args.tensorboard)
+    if args.human is not None:  # sessions here, one by one; run_sweep then finds them done
+        from hfbench.human_runs import run_from_args
+
+        run_from_args(args, configs, out)
     reporter = make_reporter(args.quiet)
     try:
         run_sweep(

@@ -57,6 +57,9 @@ class RunConfig:
         head_oracle: Oracle behind the head channel (driving).
         net: Path of a user ``.net.xml`` (driving on any network), or None.
         route: Edge ids of the route on ``net``; empty = picked automatically.
+        channel_params: (name, value) constants of the condition's channel (a person's
+            simulated twin, ``--channel-profile``): ``SteerChannelConfig`` or
+            ``HeadChannelConfig`` fields; empty = the default simulated human.
         sac: SAC hyper-parameters.
     """
 
@@ -73,11 +76,16 @@ class RunConfig:
     head_oracle: str = "pure_pursuit"
     net: str | None = None
     route: tuple[str, ...] = ()
+    channel_params: tuple[tuple[str, float], ...] = ()
     sac: SACConfig = field(default_factory=SACConfig)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (tuples become lists)."""
-        return json.loads(json.dumps(asdict(self)))
+        """JSON-ready dict (tuples become lists); ``channel_params`` only when set, so the
+        run ids of runs without it stay as they were."""
+        data = json.loads(json.dumps(asdict(self)))
+        if not self.channel_params:
+            del data["channel_params"]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunConfig:
@@ -86,6 +94,9 @@ class RunConfig:
         known = {f.name for f in fields(cls)}
         values = {k: v for k, v in data.items() if k in known and k != "sac"}
         values["route"] = tuple(values.get("route", ()))
+        values["channel_params"] = tuple(
+            (str(k), float(v)) for k, v in values.get("channel_params", ())
+        )
         return cls(**values, sac=sac)
 
     def run_id(self) -> str:

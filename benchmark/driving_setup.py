@@ -33,10 +33,23 @@ def make_driving_env_for(config: RunConfig) -> gym.Env:
 
 def make_driving_expert_for(config: RunConfig, env: gym.Env) -> Expert:
     """The simulated human of the run's condition (``steer-*`` or ``head-*``)."""
-    from hfbench.oracles.driving_expert import expert_for_condition
+    from hfbench.oracles.channels import HeadChannelConfig, SteerChannelConfig
+    from hfbench.oracles.driving_expert import CONDITIONS, expert_for_condition
 
+    steer_config = head_config = None
+    if config.channel_params:  # a person's twin (--channel-profile) for this channel
+        params = dict(config.channel_params)
+        if CONDITIONS[config.condition][0] == "steer":
+            steer_config = SteerChannelConfig(**params)
+        else:
+            head_config = HeadChannelConfig(**params)
     return expert_for_condition(
-        config.condition, config.steer_oracle, config.head_oracle, config.bins
+        config.condition,
+        config.steer_oracle,
+        config.head_oracle,
+        config.bins,
+        steer_config=steer_config,
+        head_config=head_config,
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -17,6 +17,9 @@ from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.provenance import git_commit, machine, package_versions
 from hfbench.trainer import EpisodeLog, EpisodeRecorder, FeedbackSAC
+
+if TYPE_CHECKING:
+    from hfbench.human.session import HumanSession
 
 RUN_SCHEMA_VERSION = 1
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
@@ -34,6 +37,7 @@ def train(
     progress: Callable[[int], None] | None = None,
     record_expert_actions: bool = False,
     tensorboard_dir: str | None = None,
+    human: HumanSession | None = None,
 ) -> tuple[FeedbackSAC, EpisodeLog, float]:
     """Train one run.
 
@@ -43,6 +47,8 @@ def train(
         record_expert_actions: Keep (step, action) of every expert step in
             ``model.expert_log`` (for tests).
         tensorboard_dir: Write TensorBoard logs through SB3's logger there, or None.
+        human: A person gives the feedback through this session instead of the simulated
+            human: the env runs at real time and every step is recorded.
 
     Returns:
         The trained model, its episode log and the training wall time [s].
@@ -53,6 +59,8 @@ def train(
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
     expert = make_expert(config, env)
+    if human is not None:
+        env, expert = human.attach(env)
     schedule = FeedbackSchedule(window=config.feedback_steps, period=config.period)
     sac = config.sac
     buffer_size = min(sac.buffer_size, config.steps)
@@ -126,13 +134,17 @@ def execute(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
+    human: HumanSession | None = None,
 ) -> dict[str, Any]:
-    """Train and evaluate one run; the JSON record of the run file (see run.schema.json)."""
-    model, log, train_seconds = train(config, progress, tensorboard_dir=tensorboard_dir)
+    """Train and evaluate one run; the JSON record of the run file (see run.schema.json).
+    With ``human``, the record gets a ``"human"`` entry (``HumanSession.summary()``)."""
+    model, log, train_seconds = train(
+        config, progress, tensorboard_dir=tensorboard_dir, human=human
+    )
     eval_returns = evaluate(model, config)
     summary = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps
-    return {
+    record = {
         "schema_version": RUN_SCHEMA_VERSION,
         "run_id": config.run_id(),
         "protocol_id": config.protocol_id(),
@@ -163,3 +175,6 @@ def execute(
         "wall_seconds": train_seconds,
         "steps_per_second": config.steps / train_seconds if train_seconds > 0 else None,
     }
+    if human is not None:
+        record["human"] = human.summary()
+    return record

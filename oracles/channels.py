@@ -45,10 +45,15 @@ class SteerChannelConfig:
         delay: Reaction delay [s], ≥ 0, rounded to whole steps of the env's dt.
         noise_std: Standard deviation of the motor noise on the command [-], ≥ 0
             (in steering-command units, 1 = full lock).
+        gain: The wheel's command per unit of the oracle's command [-] (1: steers as
+            much as the oracle; a fitted person may steer less or more).
+        bias: Constant offset added to the command [-] (a person's steering bias).
     """
 
     delay: float = 0.2
     noise_std: float = 0.01
+    gain: float = 1.0
+    bias: float = 0.0
 
     def __post_init__(self) -> None:
         if self.delay < 0.0 or self.noise_std < 0.0:
@@ -83,6 +88,8 @@ class SteerChannel:
             self._fifo.extend([command] * self.delay_steps)
         self._fifo.append(command)
         out = self._fifo.popleft()
+        if self.config.gain != 1.0 or self.config.bias != 0.0:
+            out = self.config.gain * out + self.config.bias
         if self.config.noise_std > 0.0:
             out += self.config.noise_std * float(self._rng.standard_normal())
         return _clip1(out)

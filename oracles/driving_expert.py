@@ -150,7 +150,12 @@ def make_steer_oracle(oracle: str) -> LateralLQR | PurePursuit:
 
 
 def make_driving_expert(
-    channel: str, encoding: str, oracle: str, bins: int = DEFAULT_BINS
+    channel: str,
+    encoding: str,
+    oracle: str,
+    bins: int = DEFAULT_BINS,
+    steer_config: SteerChannelConfig | None = None,
+    head_config: HeadChannelConfig | None = None,
 ) -> DrivingExpert:
     """The simulated human for a channel, encoding and oracle, with default constants.
 
@@ -160,17 +165,32 @@ def make_driving_expert(
         oracle: ``"lqr"`` or ``"pure_pursuit"``; for the head channel it only decides
             where the driver looks, and both look at the same point (module docstring).
         bins: Equal bins over [-1, 1] of the discrete encoding, ≥ 1.
+        steer_config: Wheel constants (e.g. a person's fitted twin); None = defaults.
+        head_config: Head constants; None = defaults.
 
     Raises:
         ValueError: Unknown channel, encoding or oracle, or bins < 1.
     """
     steer_oracle = make_steer_oracle(oracle)
     gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
-    return DrivingExpert(channel, encoding, steer_oracle, gaze, Quantizer(-1.0, 1.0, bins))
+    return DrivingExpert(
+        channel,
+        encoding,
+        steer_oracle,
+        gaze,
+        Quantizer(-1.0, 1.0, bins),
+        steer_config=steer_config,
+        head_config=head_config,
+    )
 
 
 def expert_for_condition(
-    condition: str, steer_oracle: str, head_oracle: str, bins: int
+    condition: str,
+    steer_oracle: str,
+    head_oracle: str,
+    bins: int,
+    steer_config: SteerChannelConfig | None = None,
+    head_config: HeadChannelConfig | None = None,
 ) -> DrivingExpert:
     """The expert of a driving condition (``steer-continuous``, ..., ``head-discrete``).
 
@@ -179,6 +199,8 @@ def expert_for_condition(
         steer_oracle: Oracle behind the steer channel.
         head_oracle: Oracle behind the head channel.
         bins: Bins of the discrete encoding (the head's reading too).
+        steer_config: Wheel constants; None = defaults.
+        head_config: Head constants; None = defaults.
 
     Raises:
         ValueError: Unknown condition or oracle.
@@ -188,4 +210,4 @@ def expert_for_condition(
         raise ValueError(f"unknown driving condition {condition!r} (choose from: {known})")
     channel, encoding = CONDITIONS[condition]
     oracle = steer_oracle if channel == "steer" else head_oracle
-    return make_driving_expert(channel, encoding, oracle, bins)
+    return make_driving_expert(channel, encoding, oracle, bins, steer_config, head_config)

@@ -1,0 +1,219 @@
+"""Runs with a person in the loop: each (condition, seed) is one real-time session, run in
+this process one after the other (the window, the device and the clock are here), with
+the sb3 ``FeedbackSAC`` trainer. The run file gets a ``"human"`` entry and the session's
+recording lies next to it: ``DIR/runs/<run file stem>.session.parquet``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hfbench.config import RunConfig
+from hfbench.human.axes import load_profile
+from hfbench.human.recording import SESSION_SUFFIX
+from hfbench.human.session import HumanSession
+from hfbench.human.sources import (
+    DeviceSpec,
+    JoystickSource,
+    KeyboardSource,
+    OpenTrackSource,
+    SimulatedSource,
+    Source,
+    device_channel,
+    parse_device,
+)
+from hfbench.oracles.channels import HeadChannelConfig, SteerChannelConfig
+from hfbench.oracles.driving_expert import CONDITIONS, make_steer_oracle
+from hfbench.oracles.pure_pursuit import PurePursuit
+from hfbench.progress import describe_run
+from hfbench.runfile import load_run, write_json_atomic
+from hfbench.runner import SweepResult, run_path
+from hfbench.scenarios.errors import UserError
+
+DEFAULT_PROFILE = {"keyboard": "keyboard", "gamepad": "gamepad", "wheel": "logitech_wheel"}
+INTERRUPTED_SUFFIX = ".interrupted" + SESSION_SUFFIX
+
+
+def session_path(run_file: Path) -> Path:
+    """Where the session recording of a run file goes."""
+    return run_file.with_name(run_file.name.removesuffix(".json") + SESSION_SUFFIX)
+
+
+def check_pairing(configs: list[RunConfig], device: DeviceSpec) -> None:
+    """Every condition must have the channel the device feeds.
+
+    Raises:
+        UserError: A condition without a human channel (``sac``, the pendulum's) or of the
+            other channel.
+    """
+    for config in configs:
+        if config.condition not in CONDITIONS:
+            raise UserError(
+                f"--human {device} gives feedback through a channel; condition "
+                f"{config.condition!r} has none (choose steer-* or head-* conditions)"
+            )
+        channel = CONDITIONS[config.condition][0]
+        if device_channel(device, channel) != channel:
+            fits = "steer-*" if device_channel(device, channel) == "steer" else "head-*"
+            raise UserError(
+                f"--human {device} gives {device_channel(device, channel)} feedback; "
+                f"condition {config.condition!r} needs {channel} feedback (use {fits} conditions)"
+            )
+
+
+def make_source(config: RunConfig, device: DeviceSpec, profile: str | None) -> Source:
+    """The device of a session.
+
+    Raises:
+        UserError: Bad profile, no joystick, or the opentrack port cannot be bound.
+    """
+    channel = CONDITIONS[config.condition][0]
+    if device.kind == "keyboard":
+        return KeyboardSource(load_profile(profile or "keyboard"))
+    if device.kind in ("gamepad", "wheel"):
+        return JoystickSource(load_profile(profile or DEFAULT_PROFILE[device.kind]))
+    if device.kind == "opentrack":
+        return OpenTrackSource(load_profile(profile or "opentrack"), device.host, device.port)
+    params = dict(config.channel_params)
+    oracle = config.steer_oracle if channel == "steer" else config.head_oracle
+    steer_oracle = make_steer_oracle(oracle)
+    gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
+    return SimulatedSource(
+        channel,
+        steer_oracle,
+        gaze,
+        steer_config=SteerChannelConfig(**params) if channel == "steer" else None,
+        head_config=HeadChannelConfig(**params) if channel == "head" else None,
+    )
+
+
+def make_session(
+    config: RunConfig,
+    device: DeviceSpec,
+    profile: str | None = None,
+    realtime_factor: float = 1.0,
+    source: Source | None = None,
+) -> HumanSession:
+    """The session of one run (the device opened, the window not yet).
+
+    Args:
+        config: The run (a ``steer-*`` or ``head-*`` condition).
+        device: What ``--human`` named.
+        profile: A device profile (shipped name or TOML path); None = the device's default.
+        realtime_factor: Speed-up over real time, > 0.
+        source: Use this device instead of opening one (tests).
+    """
+    channel, encoding = CONDITIONS[config.condition]
+    head = HeadChannelConfig(**dict(config.channel_params)) if channel == "head" else None
+    steer_oracle = make_steer_oracle(config.steer_oracle)
+    return HumanSession(
+        source if source is not None else make_source(config, device, profile),
+        channel=channel,
+        encoding=encoding,
+        bins=config.bins,
+        head_gain=(head or HeadChannelConfig()).gain,
+        window_steps=config.feedback_steps,
+        period=config.period,
+        realtime_factor=realtime_factor,
+        steer_oracle=steer_oracle,
+        gaze=steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit(),
+        seed=config.seed,
+        meta={
+            "device": str(device),
+            "scenario": config.scenario,
+            "condition": config.condition,
+            "seed": config.seed,
+            "run_id": config.run_id(),
+            "config": config.to_dict(),
+        },
+    )
+
+
+def run_human_sweep(
+    configs: list[RunConfig],
+    out: Path,
+    device: DeviceSpec,
+    profile: str | None = None,
+    realtime_factor: float = 1.0,
+    quiet: bool = False,
+) -> SweepResult:
+    """Run each config not yet complete in ``out`` as a session, one after the other.
+
+    A session stopped by the person (Esc, closing the window, Ctrl-C) leaves its recording
+    as ``<stem>.interrupted.session.parquet`` and no run file.
+
+    Raises:
+        UserError: A bad pairing of device and condition, or the device cannot be opened.
+        KeyboardInterrupt: The person stopped a session.
+    """
+    from hfbench.run import execute
+
+    check_pairing(configs, device)
+    result = SweepResult()
+    for config in configs:
+        path = run_path(out, config)
+        if load_run(path) is not None:
+            result.skipped.append(path)
+            continue
+        session = make_session(config, device, profile, realtime_factor)
+        try:
+            document = execute(config, human=session)
+        except KeyboardInterrupt:
+            interrupted = path.with_name(path.name.removesuffix(".json") + INTERRUPTED_SUFFIX)
+            session.write(interrupted)
+            raise
+        finally:
+            session.close()
+        recording = session_path(path)
+        session.write(recording)
+        document["human"] = {
+            "device": str(device),
+            "session_file": str(recording.relative_to(out)),
+            **document["human"],
+        }
+        write_json_atomic(path, document)
+        result.completed.append(path)
+        if not quiet:
+            print(f"session {recording}: {describe_run(document)}", flush=True)
+    return result
+
+
+def run_from_args(args: argparse.Namespace, configs: list[RunConfig], out: Path) -> SweepResult:
+    """``hfbench run --human ...``: check the flags, then run the sessions.
+
+    Raises:
+        UserError: A bad device, pairing or flag combination.
+    """
+    device = parse_device(args.human)
+    if getattr(args, "trainer", "sb3") != "sb3":  # --trainer batched (another branch)
+        raise UserError("--human runs train with the sb3 trainer only: use --trainer sb3")
+    if args.backend != "local":
+        raise UserError("--human sessions run in this process: use --backend local")
+    return run_human_sweep(
+        configs, out, device, args.human_profile, args.realtime_factor, quiet=args.quiet
+    )
+
+
+def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfig]:
+    """Give the conditions of the profile's channel the twin's constants.
+
+    Raises:
+        UserError: A bad profile, or no condition of its channel among ``configs``.
+    """
+    from dataclasses import replace
+
+    from hfbench.human.calibrate import load_channel_profile
+
+    channel, params = load_channel_profile(path)
+    pairs = tuple(sorted(params.items()))
+    out, matched = [], False
+    for config in configs:
+        if CONDITIONS.get(config.condition, ("",))[0] == channel:
+            config, matched = replace(config, channel_params=pairs), True
+        out.append(config)
+    if not matched:
+        raise UserError(
+            f"channel profile {path} is for the {channel} channel; no condition uses it"
+        )
+    return out
