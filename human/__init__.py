@@ -5,3 +5,8 @@ Layering: this package reads ``hfbench.scenarios`` (the env, roads) and ``hfbenc
 (channels, encodings, oracles), never the benchmark layer; the benchmark layer plugs a
 ``HumanSession`` into a run.
 """
+
+import os
+
+# pygame greets on stdout at import; the CLI's stdout is for its own output.
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")

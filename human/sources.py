@@ -41,6 +41,7 @@ DEVICE_CHANNEL = {"keyboard": "steer", "gamepad": "steer", "wheel": "steer", "op
 DEFAULT_OPENTRACK_PORT = 4242  # opentrack's default UDP output port
 OPENTRACK_PACKET = struct.Struct("<6d")  # x, y, z [cm], yaw, pitch, roll [deg]
 OPENTRACK_NAMES = ("x", "y", "z", "yaw", "pitch", "roll")
+UNOPENED_AXES = 6  # axes recorded for events without an opened device (SDL pads have <= 6)
 PAUSE = "pause"  # what ``handle`` returns for a pause request
 
 
@@ -197,7 +198,7 @@ class JoystickSource:
         self.profile = profile
         self.name = profile.name
         self._device = None
-        n_axes = profile.axis + 1
+        n_axes = max(profile.axis + 1, UNOPENED_AXES)
         if open_device:
             pygame.joystick.init()
             if pygame.joystick.get_count() == 0:
