@@ -20,6 +20,7 @@ from hfbench.scenarios.registry import get_scenario
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 LEADERBOARD_FILE = "leaderboard.json"
+HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
 
 
 def positive_int(text: str) -> int:
@@ -75,7 +76,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--human-profile", help="device profile of --human: shipped name or TOML")
     p.add_argument(
-        "--realtime-factor", type=float, default=1.0, help="--human: speed-up over real time"
+        "--realtime-factor", type=float, help="--human: speed-up over real time (default 1)"
     )
     p.add_argument(
         "--channel-profile", type=Path, help="a simulated twin (hfbench human calibrate)"
@@ -143,10 +144,10 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
             config = RunConfig(**{**base.__dict__, "condition": condition, "seed": seed})
             validate(config)
             configs.append(config)
-    if getattr(args, "channel_profile", None) is not None:
-        from hfbench.human_runs import apply_channel_profile
+    if any(getattr(args, k, None) is not None for k in HUMAN_FLAGS):
+        from hfbench.human_runs import human_configs
 
-        configs = apply_channel_profile(configs, args.channel_profile)
+        configs = human_configs(configs, args)
     return configs
 
 

@@ -8,6 +8,8 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 CONFIG_VERSION = 1
+# Fields added after version 1 and their defaults (left out of ``to_dict`` at the default).
+LATER_FIELDS: dict[str, Any] = {"channel_params": (), "human": None}
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,8 @@ class RunConfig:
         channel_params: (name, value) constants of the condition's channel (a person's
             simulated twin, ``--channel-profile``): ``SteerChannelConfig`` or
             ``HeadChannelConfig`` fields; empty = the default simulated human.
+        human: The device through which a person gives the feedback (``--human``: e.g.
+            ``"wheel"``, ``"opentrack"``), or None for the simulated human.
         sac: SAC hyper-parameters.
     """
 
@@ -77,14 +81,16 @@ class RunConfig:
     net: str | None = None
     route: tuple[str, ...] = ()
     channel_params: tuple[tuple[str, float], ...] = ()
+    human: str | None = None
     sac: SACConfig = field(default_factory=SACConfig)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (tuples become lists); ``channel_params`` only when set, so the
-        run ids of runs without it stay as they were."""
+        """JSON-ready dict (tuples become lists); the fields of ``LATER_FIELDS`` only when
+        set, so the run ids of runs without them stay as they were."""
         data = json.loads(json.dumps(asdict(self)))
-        if not self.channel_params:
-            del data["channel_params"]
+        for name, default in LATER_FIELDS.items():
+            if getattr(self, name) == default:
+                del data[name]
         return data
 
     @classmethod

@@ -179,20 +179,38 @@ def run_human_sweep(
     return result
 
 
-def run_from_args(args: argparse.Namespace, configs: list[RunConfig], out: Path) -> SweepResult:
-    """``hfbench run --human ...``: check the flags, then run the sessions.
+def human_configs(configs: list[RunConfig], args: argparse.Namespace) -> list[RunConfig]:
+    """The runs of ``hfbench run`` with ``--channel-profile`` and ``--human`` applied: the
+    twin's constants on the conditions of its channel, the device named in every config
+    (so a person's runs never share a run id or protocol with the simulated human's).
 
     Raises:
-        UserError: A bad device, pairing or flag combination.
+        UserError: A bad profile, device, pairing or flag combination.
     """
+    from dataclasses import replace
+
+    if getattr(args, "channel_profile", None) is not None:
+        configs = apply_channel_profile(configs, args.channel_profile)
+    if getattr(args, "human", None) is None:
+        if args.human_profile is not None or args.realtime_factor is not None:
+            raise UserError("--human-profile and --realtime-factor need --human")
+        return configs
     device = parse_device(args.human)
+    check_pairing(configs, device)
     if getattr(args, "trainer", "sb3") != "sb3":  # --trainer batched (another branch)
         raise UserError("--human runs train with the sb3 trainer only: use --trainer sb3")
     if args.backend != "local":
         raise UserError("--human sessions run in this process: use --backend local")
-    return run_human_sweep(
-        configs, out, device, args.human_profile, args.realtime_factor, quiet=args.quiet
-    )
+    if args.realtime_factor is not None and not args.realtime_factor > 0:
+        raise UserError(f"--realtime-factor must be > 0, got {args.realtime_factor}")
+    return [replace(c, human=device.kind) for c in configs]
+
+
+def run_from_args(args: argparse.Namespace, configs: list[RunConfig], out: Path) -> SweepResult:
+    """``hfbench run --human ...`` (configs from ``human_configs``): run the sessions."""
+    device = parse_device(args.human)
+    factor = 1.0 if args.realtime_factor is None else args.realtime_factor
+    return run_human_sweep(configs, out, device, args.human_profile, factor, quiet=args.quiet)
 
 
 def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfig]:

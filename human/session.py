@@ -346,6 +346,7 @@ class HumanSession:
         idle, below 0: slower than real time), at the median and the 95th percentile step.
         """
         compute = np.array([r["compute"] + r["frame"] for r in self.rows[1:]], dtype=np.float64)
+        compute = compute[np.isfinite(compute)]  # a step cut short has no frame time
         period = self.step_period
         out: dict[str, Any] = {
             "device_name": self.source.name,

@@ -163,6 +163,7 @@ def test_simulated_human_session_is_recorded_next_to_the_run_file(tmp_path):
     table, meta = read_session(session)
     assert table.num_rows == 40 and meta["run_id"] == run["run_id"]
     assert run["human"]["realtime_factor"] is None
+    assert run["config"]["human"] == "simulated"
     # Run again: complete runs are skipped, the recording stays as it was.
     before = session.stat().st_mtime_ns
     assert (
@@ -181,3 +182,24 @@ def test_simulated_human_session_is_recorded_next_to_the_run_file(tmp_path):
         == 0
     )
     assert session.stat().st_mtime_ns == before
+
+
+def test_human_flags_without_human_are_one_line_exit_2(tmp_path, capsys):
+    argv = ["run", *TINY, "--conditions", "steer-discrete", "--out", str(tmp_path)]
+    assert main([*argv, "--realtime-factor", "10"]) == 2
+    assert "need --human" in capsys.readouterr().err
+    assert main([*argv, "--human", "keyboard", "--realtime-factor", "0"]) == 2
+    assert "--realtime-factor must be > 0" in capsys.readouterr().err
+
+
+def test_a_persons_runs_never_share_run_id_or_protocol_with_the_simulated_human():
+    from hfbench.cli import build_parser
+    from hfbench.cmd_run import build_configs
+
+    argv = ["run", *TINY, "--conditions", "steer-discrete"]
+    (simulated,) = build_configs(build_parser().parse_args(argv))
+    (person,) = build_configs(build_parser().parse_args([*argv, "--human", "wheel"]))
+    assert person.human == "wheel" and simulated.human is None
+    assert "human" not in simulated.to_dict()  # existing run ids unchanged
+    assert person.run_id() != simulated.run_id()
+    assert person.protocol_id() != simulated.protocol_id()
