@@ -36,7 +36,8 @@ class SessionDisplay:
     def __init__(self, road: Road, camera: bool = True, window: bool = True) -> None:
         import pygame
 
-        self._pg = pygame
+        self.pg = pygame
+        """The pygame module (callers poll its events)."""
         pygame.font.init()
         if window:
             pygame.display.init()
@@ -83,7 +84,7 @@ class SessionDisplay:
     ) -> None:
         """Draw the car at a pose [m, m, rad], the other vehicles ((n, >=3): x, y, heading)
         and the HUD's lines, then show the frame."""
-        pg = self._pg
+        pg = self.pg
         surf = self.surface
         surf.fill(HUD_BG)
         view = surf.subsurface((0, 0, VIEW, VIEW))
@@ -127,11 +128,11 @@ class SessionDisplay:
                 [cx - c * length / 2 - s * width / 2, cy - s * length / 2 + c * width / 2],
             ]
         )
-        self._pg.draw.polygon(view, colour, self._to_screen(corners, x, y, heading))
+        self.pg.draw.polygon(view, colour, self._to_screen(corners, x, y, heading))
 
     def frame(self) -> np.ndarray:
         """The last drawn frame, RGB (HEIGHT, WIDTH, 3) uint8."""
-        return np.ascontiguousarray(self._pg.surfarray.array3d(self.surface).transpose(1, 0, 2))
+        return np.ascontiguousarray(self.pg.surfarray.array3d(self.surface).transpose(1, 0, 2))
 
     def close(self) -> None:
         """Release the camera renderer and the window."""
@@ -139,4 +140,4 @@ class SessionDisplay:
             self._camera.close()
             self._camera = None
         if self.window:
-            self._pg.display.quit()
+            self.pg.display.quit()

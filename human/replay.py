@@ -39,6 +39,13 @@ def hud_lines(row: dict[str, Any], episode_return: float, meta: dict[str, Any]) 
     ]
 
 
+def _stop_requested(display: SessionDisplay) -> bool:
+    pg = display.pg
+    return any(
+        e.type == pg.QUIT or (e.type == pg.KEYDOWN and e.key == pg.K_ESCAPE) for e in pg.event.get()
+    )
+
+
 def replay(
     session: Path, video: Path | None = None, camera: bool = True, speed: float = 1.0
 ) -> int:
@@ -48,7 +55,7 @@ def replay(
         session: The ``*.session.parquet`` file.
         video: Write an mp4 there (no window); None shows a window at ``speed`` x real time.
         camera: Draw the camera frame too.
-        speed: Speed-up of the window replay, > 0.
+        speed: Speed-up of the window replay, > 0 (``Esc`` or closing the window stops it).
 
     Raises:
         UserError: Not a session, its road cannot be built, or the video cannot be written.
@@ -85,6 +92,8 @@ def replay(
                 writer.write(display.frame()[:, :, ::-1])
             else:
                 time.sleep(dt / speed)
+                if _stop_requested(display):
+                    break
     finally:
         if writer is not None:
             writer.release()

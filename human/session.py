@@ -210,7 +210,7 @@ class HumanSession:
     def _pump(self) -> None:
         if self._display is None:
             return
-        pg = self._display._pg
+        pg = self._display.pg
         for event in pg.event.get():
             if event.type == pg.QUIT or (event.type == pg.KEYDOWN and event.key == pg.K_ESCAPE):
                 raise KeyboardInterrupt
