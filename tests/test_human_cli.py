@@ -4,6 +4,7 @@ session recording; bad pairings are one line and exit 2."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import socket
@@ -203,3 +204,29 @@ def test_a_persons_runs_never_share_run_id_or_protocol_with_the_simulated_human(
     assert "human" not in simulated.to_dict()  # existing run ids unchanged
     assert person.run_id() != simulated.run_id()
     assert person.protocol_id() != simulated.protocol_id()
+
+
+def test_esc_stops_a_session_keeping_its_recording_and_no_run_file(tmp_path, capsys):
+    import pygame
+
+    stop = threading.Event()
+
+    def press_esc() -> None:  # until the session's window is up to receive it
+        while not stop.wait(0.05):
+            with contextlib.suppress(pygame.error):  # no window yet
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
+
+    presser = threading.Thread(target=press_esc, daemon=True)
+    presser.start()
+    out = tmp_path / "D"
+    argv = ["run", *TINY[:-1], "1000", "--conditions", "steer-discrete", "--human", "keyboard"]
+    try:
+        code = main([*argv, "--eval-episodes", "0", "--quiet", "--out", str(out)])
+    finally:
+        stop.set()
+        presser.join()
+    assert code == 130
+    assert not list(out.glob("runs/*.json"))
+    (recording,) = out.glob("runs/*.interrupted.session.parquet")
+    table, _ = read_session(recording)
+    assert table.num_rows < 1000
