@@ -114,7 +114,6 @@ def make_session(
         bins=config.bins,
         head_gain=(head or HeadChannelConfig()).gain,
         window_steps=config.feedback_steps,
-        period=config.period,
         realtime_factor=realtime_factor,
         steer_oracle=steer_oracle,
         gaze=steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit(),

@@ -59,9 +59,9 @@ def train(
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
     expert = make_expert(config, env)
-    if human is not None:
-        env, expert = human.attach(env)
     schedule = FeedbackSchedule(window=config.feedback_steps, period=config.period)
+    if human is not None:
+        env, expert = human.attach(env, schedule.expert_acts)
     sac = config.sac
     buffer_size = min(sac.buffer_size, config.steps)
     if config.obs == "camera":

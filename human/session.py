@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -107,8 +108,8 @@ class HumanSession:
         encoding: ``"continuous"`` or ``"discrete"``.
         bins: Bins of the discrete encoding (the head's reading too), >= 1.
         head_gain: Steering command per radian of head yaw [1/rad].
-        window_steps: The feedback window [env steps], >= 0.
-        period: The expert acts every ``period``-th step of the window, >= 1.
+        window_steps: The feedback window [env steps], >= 0 (``attach`` takes the schedule
+            within it).
         realtime_factor: Speed-up over real time, > 0 (``math.inf``: no pacing).
         steer_oracle: Oracle whose command on the same state is recorded (calibration).
         gaze: Gives the look-ahead point whose yaw is recorded (calibration).
@@ -126,7 +127,6 @@ class HumanSession:
         bins: int,
         head_gain: float,
         window_steps: int,
-        period: int,
         realtime_factor: float = 1.0,
         steer_oracle: LateralLQR | PurePursuit | None = None,
         gaze: PurePursuit | None = None,
@@ -145,7 +145,8 @@ class HumanSession:
         self.quantizer = Quantizer(-1.0, 1.0, bins)
         self.head_gain = float(head_gain)
         self.window_steps = int(window_steps)
-        self.period = int(period)
+        self.expert_acts: Callable[[int], bool] = lambda step: True
+        """Whether the expert acts at a step of the run (set by ``attach``)."""
         self.realtime_factor = float(realtime_factor)
         self.steer_oracle = steer_oracle or LateralLQR()
         self.gaze = gaze or PurePursuit()
@@ -174,12 +175,21 @@ class HumanSession:
 
     # ------------------------------------------------------------------ wiring
 
-    def attach(self, env: gym.Env) -> tuple[RealtimeEnv, HumanExpert]:
+    def attach(
+        self, env: gym.Env, expert_acts: Callable[[int], bool] | None = None
+    ) -> tuple[RealtimeEnv, HumanExpert]:
         """The env wrapped for real time and the expert to give the trainer.
+
+        Args:
+            env: The training env (a driving env, possibly wrapped).
+            expert_acts: The trainer's schedule: whether the expert acts at a step of the
+                run; None = every step of the window.
 
         Raises:
             UserError: No display for the window.
         """
+        if expert_acts is not None:
+            self.expert_acts = expert_acts
         unwrapped = env.unwrapped
         self._dt = float(unwrapped.privileged_state().dt)
         if self.show:
@@ -203,7 +213,7 @@ class HumanSession:
         after the window."""
         if step >= self.window_steps:
             return "free"
-        return "expert" if step % self.period == 0 else "policy"
+        return "expert" if self.expert_acts(step) else "policy"
 
     # ------------------------------------------------------------------ events and time
 
@@ -384,7 +394,6 @@ class HumanSession:
             "head_gain": self.head_gain,
             "dt": self._dt,
             "window_steps": self.window_steps,
-            "period": self.period,
             "realtime_factor": None if math.isinf(self.realtime_factor) else self.realtime_factor,
             "summary": self.summary(),
         }

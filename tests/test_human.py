@@ -62,7 +62,6 @@ def drive(source, channel: str, encoding: str, steps: int, show: bool, events=No
         bins=50,
         head_gain=1.5,
         window_steps=steps,
-        period=1,
         realtime_factor=math.inf,
         show=show,
         camera=False,
