@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hfbench.conditions import get_condition
 from hfbench.config import RunConfig
 from hfbench.human.axes import load_profile
 from hfbench.human.recording import SESSION_SUFFIX
@@ -24,7 +25,7 @@ from hfbench.human.sources import (
     parse_device,
 )
 from hfbench.oracles.channels import HeadChannelConfig, SteerChannelConfig
-from hfbench.oracles.driving_expert import CONDITIONS, make_steer_oracle
+from hfbench.oracles.driving_expert import make_steer_oracle
 from hfbench.oracles.pure_pursuit import PurePursuit
 from hfbench.progress import describe_run
 from hfbench.runfile import load_run, write_json_atomic
@@ -48,12 +49,12 @@ def check_pairing(configs: list[RunConfig], device: DeviceSpec) -> None:
             other channel.
     """
     for config in configs:
-        if config.condition not in CONDITIONS:
+        channel = _channel(config)
+        if channel is None:
             raise UserError(
                 f"--human {device} gives feedback through a channel; condition "
                 f"{config.condition!r} has none (choose steer-* or head-* conditions)"
             )
-        channel = CONDITIONS[config.condition][0]
         if device_channel(device, channel) != channel:
             fits = "steer-*" if device_channel(device, channel) == "steer" else "head-*"
             raise UserError(
@@ -62,13 +63,19 @@ def check_pairing(configs: list[RunConfig], device: DeviceSpec) -> None:
             )
 
 
+def _channel(config: RunConfig) -> str | None:
+    """The human channel of the config's condition (``"steer"``/``"head"``), or None."""
+    condition = get_condition(config.condition)
+    return condition.channel if condition.channel in ("steer", "head") else None
+
+
 def make_source(config: RunConfig, device: DeviceSpec, profile: str | None) -> Source:
     """The device of a session.
 
     Raises:
         UserError: Bad profile, no joystick, or the opentrack port cannot be bound.
     """
-    channel = CONDITIONS[config.condition][0]
+    channel = _channel(config)
     if device.kind == "keyboard":
         return KeyboardSource(load_profile(profile or "keyboard"))
     if device.kind in ("gamepad", "wheel"):
@@ -104,7 +111,7 @@ def make_session(
         realtime_factor: Speed-up over real time, > 0.
         source: Use this device instead of opening one (tests).
     """
-    channel, encoding = CONDITIONS[config.condition]
+    channel, encoding = _channel(config), get_condition(config.condition).encoding
     head = HeadChannelConfig(**dict(config.channel_params)) if channel == "head" else None
     steer_oracle = make_steer_oracle(config.steer_oracle)
     return HumanSession(
@@ -157,7 +164,7 @@ def run_human_sweep(
             continue
         session = make_session(config, device, profile, realtime_factor)
         try:
-            document = execute(config, human=session)
+            record = execute(config, human=session)
         except KeyboardInterrupt:
             interrupted = path.with_name(path.name.removesuffix(".json") + INTERRUPTED_SUFFIX)
             session.write(interrupted)
@@ -166,11 +173,12 @@ def run_human_sweep(
             session.close()
         recording = session_path(path)
         session.write(recording)
-        document["human"] = {
+        record.extras["human"] = {
             "device": str(device),
             "session_file": str(recording.relative_to(out)),
-            **document["human"],
+            **record.extras["human"],
         }
+        document = record.to_dict()
         write_json_atomic(path, document)
         result.completed.append(path)
         if not quiet:
@@ -226,7 +234,7 @@ def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfi
     pairs = tuple(sorted(params.items()))
     out, matched = [], False
     for config in configs:
-        if CONDITIONS.get(config.condition, ("",))[0] == channel:
+        if _channel(config) == channel:
             config, matched = replace(config, channel_params=pairs), True
         out.append(config)
     if not matched:

@@ -38,12 +38,6 @@ from hfbench.oracles.speed_keeper import SpeedKeeper
 from hfbench.scenarios.driving_env import DrivingState
 
 ORACLES = ("lqr", "pure_pursuit")
-CONDITIONS = {
-    "steer-continuous": ("steer", "continuous"),
-    "steer-discrete": ("steer", "discrete"),
-    "head-continuous": ("head", "continuous"),
-    "head-discrete": ("head", "discrete"),
-}
 
 
 def gaze_yaw(state: DrivingState, point: tuple[float, float]) -> float:
@@ -182,32 +176,3 @@ def make_driving_expert(
         steer_config=steer_config,
         head_config=head_config,
     )
-
-
-def expert_for_condition(
-    condition: str,
-    steer_oracle: str,
-    head_oracle: str,
-    bins: int,
-    steer_config: SteerChannelConfig | None = None,
-    head_config: HeadChannelConfig | None = None,
-) -> DrivingExpert:
-    """The expert of a driving condition (``steer-continuous``, ..., ``head-discrete``).
-
-    Args:
-        condition: One of ``CONDITIONS``.
-        steer_oracle: Oracle behind the steer channel.
-        head_oracle: Oracle behind the head channel.
-        bins: Bins of the discrete encoding (the head's reading too).
-        steer_config: Wheel constants; None = defaults.
-        head_config: Head constants; None = defaults.
-
-    Raises:
-        ValueError: Unknown condition or oracle.
-    """
-    if condition not in CONDITIONS:
-        known = ", ".join(CONDITIONS)
-        raise ValueError(f"unknown driving condition {condition!r} (choose from: {known})")
-    channel, encoding = CONDITIONS[condition]
-    oracle = steer_oracle if channel == "steer" else head_oracle
-    return make_driving_expert(channel, encoding, oracle, bins, steer_config, head_config)

@@ -283,7 +283,7 @@ def test_calibrate_recovers_the_simulated_humans_delay_and_noise(tmp_path, capsy
 def test_channel_profile_reaches_the_runs_expert(tmp_path):
     from hfbench.cli import build_parser
     from hfbench.cmd_run import build_configs
-    from hfbench.driving_setup import make_driving_expert_for
+    from hfbench.run_setup import make_expert
 
     profile = tmp_path / "twin.toml"
     profile.write_text('channel = "steer"\n[params]\ndelay = 0.3\nnoise_std = 0.05\n')
@@ -293,7 +293,7 @@ def test_channel_profile_reaches_the_runs_expert(tmp_path):
     assert dict(configs["steer-discrete"].channel_params) == {"delay": 0.3, "noise_std": 0.05}
     assert configs["head-discrete"].channel_params == ()
     assert "channel_params" not in configs["head-discrete"].to_dict()  # run ids unchanged
-    expert = make_driving_expert_for(configs["steer-discrete"], None)
+    expert = make_expert(configs["steer-discrete"], None)
     assert expert.steer_config == SteerChannelConfig(delay=0.3, noise_std=0.05)
 
 
