@@ -142,6 +142,7 @@ def test_human_with_ray_backend_is_one_line_exit_2(tmp_path, capsys):
 def test_simulated_human_session_is_recorded_next_to_the_run_file(tmp_path):
     out = tmp_path / "D"
     argv = ["run", *TINY[:-1], "40", "--conditions", "steer-continuous", "--human", "simulated"]
+    argv += ["--period", "3", "--expert-acts", "2"]  # the session follows the trainer's schedule
     assert (
         main(
             [
@@ -163,6 +164,9 @@ def test_simulated_human_session_is_recorded_next_to_the_run_file(tmp_path):
     assert session.name == run_file.name.removesuffix(".json") + ".session.parquet"
     table, meta = read_session(session)
     assert table.num_rows == 40 and meta["run_id"] == run["run_id"]
+    rows = table.to_pylist()
+    assert [r["turn"] for r in rows] == ["expert" if k % 3 < 2 else "policy" for k in range(40)]
+    assert [r["executed"] for r in rows] == [k % 3 < 2 for k in range(40)]
     assert run["human"]["realtime_factor"] is None
     assert run["config"]["human"] == "simulated"
     # Run again: complete runs are skipped, the recording stays as it was.
