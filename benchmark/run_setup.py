@@ -99,11 +99,21 @@ def _pendulum_expert(condition: Condition, config: RunConfig, env: gym.Env) -> E
 
 
 def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:
+    from hfbench.oracles.channels import HeadChannelConfig, SteerChannelConfig
     from hfbench.oracles.driving_expert import make_driving_expert
 
     assert condition.channel is not None and condition.encoding is not None
     oracle = config.steer_oracle if condition.channel == "steer" else config.head_oracle
-    return make_driving_expert(condition.channel, condition.encoding, oracle, config.bins)
+    steer = head = None
+    if config.channel_params:  # a person's twin (--channel-profile) for this channel
+        params = dict(config.channel_params)
+        if condition.channel == "steer":
+            steer = SteerChannelConfig(**params)
+        else:
+            head = HeadChannelConfig(**params)
+    return make_driving_expert(
+        condition.channel, condition.encoding, oracle, config.bins, steer, head
+    )
 
 
 # The builder of each kind of expert a condition may name (``Condition.expert``).
