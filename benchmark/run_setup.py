@@ -18,7 +18,9 @@ from hfbench.config import RunConfig
 from hfbench.oracles.expert import Expert, OracleExpert
 from hfbench.oracles.pendulum_lqr import PendulumLQR
 from hfbench.oracles.quantizer import Quantizer
-from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.errors import InvalidNetwork, UserError
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.pendulum import make_pendulum_env
 from hfbench.scenarios.registry import get_scenario
 
@@ -71,7 +73,8 @@ def spec_for(config: RunConfig) -> DrivingSpec:
     from hfbench.scenarios.driving_spec import load_spec, spec_from_net
 
     if config.net is not None:
-        return spec_from_net(Path(config.net), list(config.route) or None)
+        check_network_unchanged(Path(config.net), config.net_sha256)
+        return spec_from_net(Path(config.net), list(config.route) or None, config.vclass)
     return load_spec(config.scenario)
 
 
@@ -96,11 +99,21 @@ def _pendulum_expert(condition: Condition, config: RunConfig, env: gym.Env) -> E
 
 
 def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:
+    from hfbench.oracles.channels import HeadChannelConfig, SteerChannelConfig
     from hfbench.oracles.driving_expert import make_driving_expert
 
     assert condition.channel is not None and condition.encoding is not None
     oracle = config.steer_oracle if condition.channel == "steer" else config.head_oracle
-    return make_driving_expert(condition.channel, condition.encoding, oracle, config.bins)
+    steer = head = None
+    if config.channel_params:  # a person's twin (--channel-profile) for this channel
+        params = dict(config.channel_params)
+        if condition.channel == "steer":
+            steer = SteerChannelConfig(**params)
+        else:
+            head = HeadChannelConfig(**params)
+    return make_driving_expert(
+        condition.channel, condition.encoding, oracle, config.bins, steer, head
+    )
 
 
 # The builder of each kind of expert a condition may name (``Condition.expert``).
@@ -122,7 +135,9 @@ def make_expert(config: RunConfig, env: gym.Env) -> Expert | None:
     return EXPERT_BUILDERS[condition.expert](condition, config, env)
 
 
-def check_user_network(path: Path, route: tuple[str, ...]) -> tuple[str, ...]:
+def check_user_network(
+    path: Path, route: tuple[str, ...], vclass: str = DEFAULT_VCLASS
+) -> tuple[str, ...]:
     """Validate a user network and route before any work; returns its observation modes.
 
     Raises:
@@ -130,4 +145,14 @@ def check_user_network(path: Path, route: tuple[str, ...]) -> tuple[str, ...]:
     """
     from hfbench.scenarios.driving_spec import spec_from_net
 
-    return spec_from_net(path, list(route) or None).observations
+    return spec_from_net(path, list(route) or None, vclass).observations
+
+
+def check_network_unchanged(path: Path, sha256: str | None) -> None:
+    """Refuse to train on a network edited since its run ids were made.
+
+    Raises:
+        InvalidNetwork: The file's content no longer has the digest ``sha256``.
+    """
+    if sha256 is not None and network_digest(path) != sha256:
+        raise InvalidNetwork(f"{path} changed since the sweep was planned; run it again")

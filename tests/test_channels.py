@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from hfbench.cmd_drive import drive
 from hfbench.config import RunConfig
+from hfbench.drive import drive
 from hfbench.oracles.channels import (
     HeadChannel,
     HeadChannelConfig,
