@@ -4,47 +4,29 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
+import sys
 from pathlib import Path
 
 from hfbench import leaderboard
-from hfbench.cmd_leaderboard import print_table
+from hfbench.arguments import non_negative_int, positive_int
 from hfbench.conditions import BASELINE
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.progress import make_reporter
 from hfbench.records import load_records
 from hfbench.run_setup import conditions_for, validate
-from hfbench.runfile import write_json_atomic
-from hfbench.runner import SweepInterrupted, run_sweep
+from hfbench.runfile import ensure_writable, write_json_atomic
+from hfbench.runner import run_sweep
 from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.registry import get_scenario
+from hfbench.sweep import EXIT_FAILED, os_error_reason
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = "leaderboard.json"
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
-
-
-def non_negative_int(text: str) -> int:
-    """argparse type: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
+HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -54,6 +36,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--scenario", help="scenario name (hfbench list)")
     where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
     p.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    p.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
     p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
     p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
     budget = p.add_mutually_exclusive_group()
@@ -85,6 +68,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument(
+        "--human",
+        help="a person gives the feedback, in real time: keyboard, gamepad, wheel (steer-*), "
+        "opentrack[:PORT] (head-*), or simulated (the simulated human as a device)",
+    )
+    p.add_argument("--human-profile", help="device profile of --human: shipped name or TOML")
+    p.add_argument(
+        "--realtime-factor", type=float, help="--human: speed-up over real time (default 1)"
+    )
+    p.add_argument(
+        "--channel-profile", type=Path, help="a simulated twin (hfbench human calibrate)"
+    )
     p.set_defaults(handler=main)
 
 
@@ -95,28 +90,53 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
         UserError: Unknown scenario, or a ``--net`` that is missing or unusable.
     """
     if args.net is None:
+        if args.route or args.vclass != DEFAULT_VCLASS:
+            raise UserError("--route and --vclass apply to --net only")
         scenario = get_scenario(args.scenario)
         return scenario.name, scenario.kind, scenario.observations
     if not args.net.is_file():
         raise UserError(f"no such network file: {args.net}")
     from hfbench.run_setup import check_user_network
 
-    observations = check_user_network(args.net, _route(args))
+    observations = check_user_network(args.net, _route(args), args.vclass)
     return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
 
 
-def episode_step_limit(name: str, kind: str, net: Path | None, route: tuple[str, ...]) -> int:
+def episode_step_limit(
+    name: str,
+    kind: str,
+    net: Path | None,
+    route: tuple[str, ...],
+    vclass: str = DEFAULT_VCLASS,
+) -> int:
     """The episode step limit of a scenario [steps] (the cap of an episode budget)."""
     if kind == "pendulum":
         return PENDULUM_EPISODE_STEPS
     from hfbench.scenarios.driving_spec import load_spec, spec_from_net
 
-    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None)
+    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None, vclass)
     return spec.max_steps
 
 
 def _route(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(e for e in (args.route or "").split(",") if e)
+
+
+def parse_conditions(text: str) -> list[str]:
+    """The ``--conditions`` list, in the order given.
+
+    Raises:
+        UserError: Empty, or a condition named twice (it would train the same runs twice).
+    """
+    conditions = [c.strip() for c in text.split(",")]
+    if not any(conditions):
+        raise UserError("--conditions is empty; name at least one (hfbench list shows them)")
+    if "" in conditions:
+        raise UserError(f"--conditions {text!r} has an empty name")
+    twice = sorted({c for c in conditions if conditions.count(c) > 1})
+    if twice:
+        raise UserError(f"--conditions names {', '.join(twice)} more than once")
+    return conditions
 
 
 def build_configs(args: argparse.Namespace) -> list[RunConfig]:
@@ -138,7 +158,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     episodes = args.episodes or (None if args.steps else preset.episodes)
     steps = args.steps or preset.steps
     if episodes is not None:
-        steps = episodes * episode_step_limit(name, kind, args.net, _route(args))
+        steps = episodes * episode_step_limit(name, kind, args.net, _route(args), args.vclass)
     base = RunConfig(
         scenario=name,
         condition=BASELINE.name,
@@ -159,9 +179,11 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         head_oracle=args.head_oracle,
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
+        vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,
+        net_sha256=network_digest(args.net) if args.net is not None else None,
     )
-    if args.conditions:
-        conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    if args.conditions is not None:
+        conditions = parse_conditions(args.conditions)
     else:
         conditions = [c.name for c in conditions_for(base)]
     if args.obs is not None and args.obs not in observations:
@@ -174,21 +196,11 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
             config = RunConfig(**{**base.__dict__, "condition": condition, "seed": seed})
             validate(config)
             configs.append(config)
+    if any(getattr(args, k, None) is not None for k in HUMAN_FLAGS):
+        from hfbench.human_runs import human_configs
+
+        configs = human_configs(configs, args)
     return configs
-
-
-def ensure_writable(folder: Path) -> None:
-    """Create ``folder`` if needed and check a file can be written there.
-
-    Raises:
-        UserError: It cannot be created or written.
-    """
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
-            pass
-    except OSError as error:
-        raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
 
 
 def _require_tensorboard() -> None:
@@ -208,22 +220,36 @@ def main(args: argparse.Namespace) -> int:
     if args.tensorboard is not None:
         _require_tensorboard()
         ensure_writable(args.tensorboard)
+    if args.human is not None:  # sessions here, one by one; run_sweep then finds them done
+        from hfbench.human_runs import run_from_args
+
+        run_from_args(args, configs, out)
     reporter = make_reporter(args.quiet)
-    try:
-        run_sweep(
-            configs,
-            out,
-            workers=args.workers or os.cpu_count(),
-            reporter=reporter,
-            backend=args.backend,
-            address=args.address,
-            tensorboard_dir=args.tensorboard,
+    result = run_sweep(  # SweepInterrupted goes to the CLI: one line, exit 130/143/1
+        configs,
+        out,
+        workers=args.workers or os.cpu_count(),
+        reporter=reporter,
+        backend=args.backend,
+        address=args.address,
+        tensorboard_dir=args.tensorboard,
+    )
+    runs = load_records([out], skip_invalid=True, warn=sys.stderr)
+    if runs:
+        document = leaderboard.build(runs)
+        try:
+            write_json_atomic(out / LEADERBOARD_FILE, document)
+        except OSError as error:  # the disk filled up during the sweep, say
+            print(f"hfbench: error: {os_error_reason(error)}", file=sys.stderr)
+            return EXIT_FAILED
+        if not args.quiet:
+            leaderboard.print_table(document)
+            print(f"leaderboard: {out / LEADERBOARD_FILE}")
+    if result.failed:
+        print(
+            f"hfbench: error: {len(result.failed)} of {len(configs)} runs failed (named "
+            "above); run the same command again to retry them",
+            file=sys.stderr,
         )
-    except SweepInterrupted as error:
-        raise UserError(str(error)) from None
-    document = leaderboard.build(load_records([out]))
-    write_json_atomic(out / LEADERBOARD_FILE, document)
-    if not args.quiet:
-        print_table(document)
-        print(f"leaderboard: {out / LEADERBOARD_FILE}")
+        return EXIT_FAILED
     return 0

@@ -8,6 +8,8 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 CONFIG_VERSION = 1
+# Fields added after version 1 and their defaults (left out of ``to_dict`` at the default).
+LATER_FIELDS: dict[str, Any] = {"channel_params": (), "human": None}
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,9 @@ class RunConfig:
         head_oracle: Oracle behind the head channel (driving).
         net: Path of a user ``.net.xml`` (driving on any network), or None.
         route: Edge ids of the route on ``net``; empty = picked automatically.
+        vclass: SUMO vehicle class whose lanes the car may use on ``net``.
+        net_sha256: SHA-256 of the ``net`` file's content (hex), so that an edited network
+            gets new run ids; ``None`` for catalogue scenarios.
         episodes: Training budget [episodes], >= 1, or None for a step budget: training
             ends when that many training episodes have ended (paper: 90 for driving).
         encoder: Autoencoder weights of the ``latent`` observation (a name in the
@@ -67,6 +72,11 @@ class RunConfig:
             ``""`` where the observation uses no encoder.
         encoder_sha256: SHA-256 (hex) of the encoder's weights file, ``""`` with no
             encoder: runs with different weights never share an id.
+        channel_params: (name, value) constants of the condition's channel (a person's
+            simulated twin, ``--channel-profile``): ``SteerChannelConfig`` or
+            ``HeadChannelConfig`` fields; empty = the default simulated human.
+        human: The device through which a person gives the feedback (``--human``: e.g.
+            ``"wheel"``, ``"opentrack"``), or None for the simulated human.
         sac: SAC hyper-parameters.
     """
 
@@ -84,14 +94,23 @@ class RunConfig:
     head_oracle: str = "pure_pursuit"
     net: str | None = None
     route: tuple[str, ...] = ()
+    vclass: str = "passenger"
+    net_sha256: str | None = None
     episodes: int | None = None
     encoder: str = ""
     encoder_sha256: str = ""
+    channel_params: tuple[tuple[str, float], ...] = ()
+    human: str | None = None
     sac: SACConfig = field(default_factory=SACConfig)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (tuples become lists)."""
-        return json.loads(json.dumps(asdict(self)))
+        """JSON-ready dict (tuples become lists); the fields of ``LATER_FIELDS`` only when
+        set, so the run ids of runs without them stay as they were."""
+        data = json.loads(json.dumps(asdict(self)))
+        for name, default in LATER_FIELDS.items():
+            if getattr(self, name) == default:
+                del data[name]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunConfig:
@@ -100,6 +119,9 @@ class RunConfig:
         known = {f.name for f in fields(cls)}
         values = {k: v for k, v in data.items() if k in known and k != "sac"}
         values["route"] = tuple(values.get("route", ()))
+        values["channel_params"] = tuple(
+            (str(k), float(v)) for k, v in values.get("channel_params", ())
+        )
         return cls(**values, sac=sac)
 
     def run_id(self) -> str:

@@ -145,7 +145,12 @@ def make_steer_oracle(oracle: str) -> LateralLQR | PurePursuit:
 
 
 def make_driving_expert(
-    channel: str, encoding: str, oracle: str, bins: int = DEFAULT_BINS
+    channel: str,
+    encoding: str,
+    oracle: str,
+    bins: int = DEFAULT_BINS,
+    steer_config: SteerChannelConfig | None = None,
+    head_config: HeadChannelConfig | None = None,
 ) -> DrivingExpert:
     """The simulated human for a channel, encoding and oracle, with default constants.
 
@@ -155,10 +160,20 @@ def make_driving_expert(
         oracle: ``"lqr"`` or ``"pure_pursuit"``; for the head channel it only decides
             where the driver looks, and both look at the same point (module docstring).
         bins: Equal bins over [-1, 1] of the discrete encoding, ≥ 1.
+        steer_config: Wheel constants (e.g. a person's fitted twin); None = defaults.
+        head_config: Head constants; None = defaults.
 
     Raises:
         ValueError: Unknown channel, encoding or oracle, or bins < 1.
     """
     steer_oracle = make_steer_oracle(oracle)
     gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
-    return DrivingExpert(channel, encoding, steer_oracle, gaze, Quantizer(-1.0, 1.0, bins))
+    return DrivingExpert(
+        channel,
+        encoding,
+        steer_oracle,
+        gaze,
+        Quantizer(-1.0, 1.0, bins),
+        steer_config=steer_config,
+        head_config=head_config,
+    )

@@ -19,7 +19,7 @@ class Scenario:
         name: CLI name and JSON key, e.g. ``"curvy_loop"``.
         kind: The track: ``"pendulum"`` (MuJoCo) or ``"driving"`` (SUMO road network); the
             conditions that apply are the track's (``hfbench.conditions.conditions_of``).
-        env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v0"``.
+        env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v1"``.
         description: One line for ``hfbench list``.
         observations: Observation modes the scenario offers, the default first.
     """

@@ -17,16 +17,15 @@ PACKAGES = {
     "hfbench.scenarios": ROOT / "scenarios",
     "hfbench.oracles": ROOT / "oracles",
     "hfbench.encoders": ROOT / "encoders",
+    "hfbench.human": ROOT / "human",
 }
 # What each layer must never import (``hfbench`` alone is the benchmark layer).
 FORBIDDEN = {
-    "hfbench.scenarios": ("hfbench", "hfbench.oracles", "hfbench.encoders"),
-    "hfbench.oracles": ("hfbench",),
-    "hfbench.encoders": ("hfbench",),
+    "hfbench.scenarios": ("hfbench", "hfbench.oracles", "hfbench.encoders", "hfbench.human"),
+    "hfbench.oracles": ("hfbench", "hfbench.human"),
+    "hfbench.encoders": ("hfbench", "hfbench.human"),
+    "hfbench.human": ("hfbench",),
 }
-# Import edges of a cycle that is being removed on another branch (issue 15, branch
-# "errors": SweepInterrupted and run_path move to a module both backends import).
-KNOWN_CYCLE_EDGES = (("hfbench.ray_backend", "hfbench.runner"),)
 # Where condition names may be written as strings.
 CONDITION_LITERALS_ALLOWED = ("conditions.py", "cli.py", "cmd_*.py")
 # (file, string) pairs that spell a condition name but mean something else.
@@ -126,13 +125,7 @@ def test_the_cycle_check_finds_a_cycle():
 
 
 def test_no_import_cycles():
-    graph = dict(GRAPH)
-    for importer, imported in KNOWN_CYCLE_EDGES:
-        assert imported in graph[importer], (
-            f"{importer} no longer imports {imported}: remove it from KNOWN_CYCLE_EDGES"
-        )
-        graph[importer] = graph[importer] - {imported}
-    cycle = _cycle(graph)
+    cycle = _cycle(GRAPH)
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
 
 
