@@ -12,7 +12,7 @@ from hfbench.cmd_leaderboard import print_table
 from hfbench.conditions import conditions_for, validate
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
-from hfbench.progress import make_reporter
+from hfbench.progress import Reporter, make_reporter
 from hfbench.runfile import load_runs, write_json_atomic
 from hfbench.runner import SweepInterrupted, run_sweep
 from hfbench.scenarios.errors import UserError
@@ -68,6 +68,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument(
+        "--trainer",
+        choices=("batched", "sb3"),
+        default="batched",
+        help="batched: all runs of a sweep in one batched SAC (default); sb3: one SB3 SAC each",
+    )
+    p.add_argument("--precision", choices=("auto", "fp32", "bf16"), default="auto")
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto")
+    p.add_argument(
+        "--checkpoint-every", type=positive_int, help="batched: checkpoint every STEPS env steps"
+    )
     p.set_defaults(handler=main)
 
 
@@ -116,6 +127,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         head_oracle=args.head_oracle,
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
+        **_trainer_fields(args),
     )
     if args.conditions:
         conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
@@ -132,6 +144,19 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
             validate(config)
             configs.append(config)
     return configs
+
+
+def _trainer_fields(args: argparse.Namespace) -> dict[str, str]:
+    trainer = getattr(args, "trainer", "sb3")
+    if trainer == "sb3":
+        return {"trainer": "sb3", "precision": "fp32"}
+    from hfbench.batched_sac import resolve_device, resolve_precision
+
+    try:
+        device = resolve_device(args.device)
+        return {"trainer": trainer, "precision": resolve_precision(args.precision, device)}
+    except ValueError as error:
+        raise UserError(str(error)) from None
 
 
 def ensure_writable(folder: Path) -> None:
@@ -166,6 +191,8 @@ def main(args: argparse.Namespace) -> int:
         _require_tensorboard()
         ensure_writable(args.tensorboard)
     reporter = make_reporter(args.quiet)
+    if configs[0].trainer == "batched":
+        return _main_batched(args, configs, out, reporter)
     try:
         run_sweep(
             configs,
@@ -178,9 +205,39 @@ def main(args: argparse.Namespace) -> int:
         )
     except SweepInterrupted as error:
         raise UserError(str(error)) from None
+    _write_leaderboard(args, out)
+    return 0
+
+
+def _write_leaderboard(args: argparse.Namespace, out: Path) -> None:
     document = leaderboard.build(load_runs([out]))
     write_json_atomic(out / LEADERBOARD_FILE, document)
     if not args.quiet:
         print_table(document)
         print(f"leaderboard: {out / LEADERBOARD_FILE}")
-    return 0
+
+
+def _main_batched(
+    args: argparse.Namespace, configs: list[RunConfig], out: Path, reporter: Reporter
+) -> int:
+    from hfbench.batched_runner import check_batchable, run_batched_sweep
+    from hfbench.batched_sac import resolve_device
+    from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY
+
+    check_batchable(configs)
+    try:
+        result = run_batched_sweep(
+            configs,
+            out,
+            workers=args.workers or 1,
+            reporter=reporter,
+            device=resolve_device(args.device).type,
+            checkpoint_every=args.checkpoint_every or DEFAULT_CHECKPOINT_EVERY,
+            backend=args.backend,
+            address=args.address,
+            save_policies=not getattr(args, "no_save_policy", False),
+        )
+    except SweepInterrupted as error:
+        raise UserError(str(error)) from None
+    _write_leaderboard(args, out)
+    return 1 if result.failed else 0

@@ -58,6 +58,10 @@ class RunConfig:
         net: Path of a user ``.net.xml`` (driving on any network), or None.
         route: Edge ids of the route on ``net``; empty = picked automatically.
         sac: SAC hyper-parameters.
+        trainer: ``"sb3"`` (one SB3 SAC per process) or ``"batched"`` (``hfbench.batched_sac``;
+            runs of a sweep trained together). Part of the protocol: trainers never mix.
+        precision: Matrix-product precision of the trainer: ``"fp32"`` or ``"bf16"``
+            (batched only; sb3 is always fp32).
     """
 
     scenario: str
@@ -74,6 +78,8 @@ class RunConfig:
     net: str | None = None
     route: tuple[str, ...] = ()
     sac: SACConfig = field(default_factory=SACConfig)
+    trainer: str = "sb3"
+    precision: str = "fp32"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (tuples become lists)."""
@@ -90,7 +96,11 @@ class RunConfig:
 
     def run_id(self) -> str:
         """Content hash of the full config (16 hex digits): equal configs share an id."""
-        text = json.dumps({"v": CONFIG_VERSION, **self.to_dict()}, sort_keys=True)
+        data = self.to_dict()
+        if (self.trainer, self.precision) == ("sb3", "fp32"):
+            # sb3 runs keep the ids they had before the trainer was part of the config.
+            del data["trainer"], data["precision"]
+        text = json.dumps({"v": CONFIG_VERSION, **data}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def protocol_id(self) -> str:
