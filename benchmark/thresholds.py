@@ -148,6 +148,8 @@ def measure(out_root: Path, workers: int | None = None) -> str:
         f"# min_return = mean - {STANDARD_ERRORS:g} * std / sqrt(test_seeds) of the per-seed mean",
         f"# training return over {MEASURE_SEEDS} seeds (seeds 0..{MEASURE_SEEDS - 1});",
         "# random_return = uniform-random policy, same env. Regenerate, never edit by hand.",
+        '# Calibrated with the sb3 trainer (RunConfig.trainer = "sb3"), which the regression '
+        "tests use.",
         "",
     ]
     for budget in BUDGETS:

@@ -24,6 +24,8 @@ TINY_PENDULUM = [
     "--workers",
     "2",
     "--quiet",
+    "--trainer",
+    "sb3",
 ]
 
 

@@ -10,6 +10,7 @@ from hfbench.runfile import validate
 from .test_user_network import netgenerate
 
 TINY = ["--seeds", "1", "--steps", "300", "--feedback-steps", "200", "--eval-episodes", "1"]
+TINY += ["--trainer", "sb3"]
 
 
 def test_run_on_a_netgenerate_random_network(tmp_path):

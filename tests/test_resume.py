@@ -24,6 +24,8 @@ SWEEP = [
     "--eval-episodes",
     "1",
     "--quiet",
+    "--trainer",
+    "sb3",
 ]
 TIMING_FIELDS = ("steps_per_second",)
 
