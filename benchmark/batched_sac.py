@@ -134,7 +134,7 @@ def mlp(x: Tensor, weights: list[Tensor], biases: list[Tensor]) -> Tensor:
     """
     last = len(weights) - 1
     for k, (w, b) in enumerate(zip(weights, biases, strict=True)):
-        x = torch.baddbmm(b, x, w)
+        x = torch.bmm(x, w) + b  # in bf16 on CPU, bmm + add beats the fused baddbmm
         if k < last:
             x = torch.relu(x)
     return x
@@ -208,8 +208,8 @@ class BatchedSAC:
         ).requires_grad_()
         lr = sac.learning_rate
         # SB3's SACPolicy passes no optimizer_kwargs: torch's Adam defaults (eps 1e-8).
-        self.actor_optimizer = torch.optim.Adam(self.actor_params(), lr=lr)
-        self.critic_optimizer = torch.optim.Adam(self.critic_params(), lr=lr)
+        self.actor_optimizer = torch.optim.Adam(self.actor_params(), lr=lr, foreach=True)
+        self.critic_optimizer = torch.optim.Adam(self.critic_params(), lr=lr, foreach=True)
         self.ent_coef_optimizer = torch.optim.Adam([self.log_ent_coef], lr=lr)
         shape = (self.n, buffer_size)
         self.buf_obs = torch.zeros((*shape, obs_dim), device=dev)

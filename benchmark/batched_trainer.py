@@ -196,6 +196,14 @@ class BatchTrainer:
         self.steps = first.steps
         self.sac = first.sac
         self.runs = [self._make_run(c) for c in configs]
+        self.latent = None
+        if first.obs == "latent":
+            from hfbench.batched_latent import BatchedLatent
+
+            self.latent = BatchedLatent([r.env for r in self.runs], device)
+            codes = self.latent.encode([self.latent.frame(i) for i in range(len(self.runs))])
+            for run, code in zip(self.runs, codes, strict=True):
+                run.obs = code
         env = self.runs[0].env
         space = env.action_space
         spaces = AgentSpaces(
@@ -253,6 +261,9 @@ class BatchTrainer:
         buffer_actions = np.zeros((n, self.agents.spaces.act_dim), dtype=np.float32)
         rewards = np.zeros(n, dtype=np.float32)
         terminated = np.zeros(n, dtype=bool)
+        latent = None if replay else self.latent
+        frames: list[tuple[np.ndarray, float]] = []
+        slots: list[tuple[int, bool]] = []  # per frame: (run, whether after a reset)
         for i, run in enumerate(self.runs):
             if run.error is not None:
                 continue
@@ -284,12 +295,24 @@ class BatchTrainer:
             new_obs, reward, term, trunc, info = run.env.step(executed)
             next_obs[i] = np.asarray(new_obs).reshape(-1)  # the final observation at an end
             rewards[i], terminated[i] = reward, term
+            if latent is not None:
+                frames.append(latent.frame(i))
+                slots.append((i, False))
             if term or trunc:
                 new_obs, _ = run.env.reset()
+                if latent is not None:
+                    frames.append(latent.frame(i))
+                    slots.append((i, True))
             run.obs = np.asarray(new_obs)
             run.record(step, float(reward), bool(term or trunc), info)
         if replay:
             return None
+        if latent is not None and frames:
+            codes = latent.encode(frames)  # one forward for every run's frames of this step
+            for (i, after_reset), code in zip(slots, codes, strict=True):
+                if not after_reset:
+                    next_obs[i] = code
+                self.runs[i].obs = code  # the reset's frame comes after the step's
         return obs, buffer_actions, rewards, next_obs, terminated
 
     def train_step(self) -> None:
@@ -368,7 +391,9 @@ class BatchTrainer:
         for step in range(steps):
             self._env_step(step, replay=True)
         for r, saved, obs in zip(self.runs, state["runs"], state["obs"], strict=True):
-            if r.error is None and not np.array_equal(
+            if self.latent is not None:
+                r.obs = obs.numpy()  # the replay renders no frames: the saved encodings
+            elif r.error is None and not np.array_equal(
                 np.asarray(r.obs, dtype=np.float32), obs.numpy()
             ):
                 raise CheckpointMismatch(

@@ -1,0 +1,184 @@
+"""The batched trainer: FeedbackSAC's feedback semantics per run, determinism, a run that
+fails alone, resume after kill -9 with identical run files, SB3-loadable policies."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from stable_baselines3 import SAC
+
+from hfbench.batched_runner import execute_batch, run_batched_sweep
+from hfbench.batched_trainer import BatchTrainer
+from hfbench.cli import main
+from hfbench.config import RunConfig, SACConfig
+from hfbench.oracles.pendulum_lqr import PendulumLQR
+from hfbench.oracles.quantizer import Quantizer
+from hfbench.runfile import load_run
+from hfbench.scenarios.pendulum import make_pendulum_env
+
+SMALL = SACConfig(learning_starts=50, batch_size=32, net_arch=(32, 32))
+TIMING_FIELDS = ("wall_seconds", "steps_per_second")
+
+
+def small_runs(conditions=("sac", "oracle-discrete"), seeds=(0, 1), steps=300, window=200):
+    return [
+        RunConfig(
+            scenario="pendulum",
+            condition=c,
+            seed=s,
+            steps=steps,
+            feedback_steps=window,
+            eval_episodes=1,
+            sac=SMALL,
+            trainer="batched",
+            precision="fp32",
+        )
+        for c in conditions
+        for s in seeds
+    ]
+
+
+def comparable(folder: Path) -> dict[str, dict]:
+    """Every run file of a sweep folder without its wall-clock fields."""
+    documents = {}
+    for path in sorted((folder / "runs").glob("*.json")):
+        document = json.loads(path.read_text())
+        for name in TIMING_FIELDS:
+            document.pop(name)
+        documents[path.name] = document
+    return documents
+
+
+def test_buffer_holds_the_expert_actions_and_counters_add_up():
+    configs = small_runs(("oracle-discrete", "oracle-continuous", "sac"), seeds=(3,))
+    trainer = BatchTrainer(configs)
+    trainer.train()
+    oracle = PendulumLQR(make_pendulum_env())
+    quantizer = Quantizer(-3.0, 3.0, configs[0].bins)
+    agents = trainer.agents
+    for i, run in enumerate(trainer.runs):
+        window = run.config.feedback_steps
+        expected_expert = 0 if run.config.condition == "sac" else window // run.config.period
+        assert run.expert_steps == expected_expert
+        assert run.policy_steps == run.config.steps - expected_expert
+        assert sum(run.log.lengths) <= run.config.steps
+        if run.config.condition == "sac":
+            continue
+        for t in range(0, window, run.config.period):
+            expected = oracle.act_on_state(agents.buf_obs[i, t].numpy())
+            if run.config.condition == "oracle-discrete":
+                expected = quantizer(expected)
+            stored = agents.unscale_action(agents.buf_actions[i, t]).numpy()
+            assert stored == pytest.approx(expected, abs=1e-5)
+        # The policy's steps of the window are not the expert's.
+        odd = agents.unscale_action(agents.buf_actions[i, 1:window:2]).numpy()[:, 0]
+        if run.config.condition == "oracle-discrete":
+            assert not np.isin(odd, quantizer.centres.astype(np.float32)).all()
+    trainer.close()
+
+
+def test_same_seeds_give_identical_run_files(tmp_path):
+    configs = small_runs(steps=200, window=100)
+    for name in ("a", "b"):
+        execute_batch([c.to_dict() for c in configs], str(tmp_path / name), save_policies=False)
+    first, second = comparable(tmp_path / "a"), comparable(tmp_path / "b")
+    assert len(first) == 4 and first == second
+    returns = {name: d["episodes"]["returns"] for name, d in first.items()}
+    assert len({json.dumps(r) for r in returns.values()}) == 4, "seeds and conditions differ"
+
+
+def test_a_non_finite_policy_stops_only_its_run(tmp_path, capsys):
+    configs = small_runs(steps=120, window=100)
+    trainer = BatchTrainer(configs)
+    with np.errstate(all="ignore"):
+        trainer.agents.actor_b[-1].data[1] = float("nan")  # agent 1's actor head
+    trainer.train()
+    assert trainer.runs[1].error is not None
+    assert all(r.error is None for i, r in enumerate(trainer.runs) if i != 1)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and configs[1].file_name() in err[0] and "not finite" in err[0]
+    trainer.close()
+
+
+def _sweep_script(out: Path, checkpoint_every: int) -> str:
+    return (
+        "from pathlib import Path\n"
+        "from tests.test_batched_trainer import small_runs\n"
+        "from hfbench.batched_runner import run_batched_sweep\n"
+        f"run_batched_sweep(small_runs(steps=600, window=400), Path({str(out)!r}),\n"
+        f"    checkpoint_every={checkpoint_every}, save_policies=False)\n"
+    )
+
+
+def test_kill_9_then_rerun_resumes_from_the_checkpoint_with_identical_files(tmp_path, monkeypatch):
+    killed, reference = tmp_path / "killed", tmp_path / "reference"
+    script = _sweep_script(killed, 100)
+    process = subprocess.Popen(
+        [sys.executable, "-c", script], start_new_session=True, cwd=Path(__file__).parent.parent
+    )
+    deadline = time.monotonic() + 300
+    checkpoints = killed / "checkpoints"
+    while time.monotonic() < deadline and not list(checkpoints.glob("*.pt")):
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    assert list(checkpoints.glob("*.pt")), "no checkpoint before the kill"
+    assert not list((killed / "runs").glob("*.json")), "the batch must be killed part-way"
+
+    loaded = []
+    original = BatchTrainer.load_checkpoint
+    monkeypatch.setattr(
+        BatchTrainer,
+        "load_checkpoint",
+        lambda self, path: (loaded.append(path), original(self, path)),
+    )
+    configs = small_runs(steps=600, window=400)
+    result = run_batched_sweep(configs, killed, checkpoint_every=100, save_policies=False)
+    assert len(loaded) == 1 and len(result.completed) == 4
+    assert not list(checkpoints.glob("*.pt")), "a finished batch leaves no checkpoint"
+    monkeypatch.setattr(BatchTrainer, "load_checkpoint", original)
+    run_batched_sweep(configs, reference, checkpoint_every=10_000, save_policies=False)
+    assert comparable(killed) == comparable(reference)
+
+
+def test_saved_policy_loads_in_sb3_and_runs_an_episode(tmp_path):
+    configs = small_runs(("oracle-discrete",), seeds=(0,), steps=120, window=100)
+    result = run_batched_sweep(configs, tmp_path)
+    (path,) = result.completed
+    record = load_run(path)
+    assert record is not None and record["config"]["trainer"] == "batched"
+    policy = tmp_path / record["policy_file"]
+    assert policy.name == path.name.removesuffix(".json") + ".zip"
+
+    model = SAC.load(policy)
+    env = make_pendulum_env()
+    obs, _ = env.reset(seed=0)
+    done, total = False, 0.0
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        total, done = total + reward, terminated or truncated
+    assert total >= 1
+    # The policy is the trained agent's: its deterministic evaluation return is the record's.
+    eval_env = make_pendulum_env()
+    eval_env.reset(seed=configs[0].seed + 1_000_003)
+    obs, _ = eval_env.reset()
+    done, total = False, 0.0
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, _ = eval_env.step(action)
+        total, done = total + reward, terminated or truncated
+    assert total == pytest.approx(record["eval_returns"][0])
+
+
+def test_traffic_scenarios_are_refused_in_one_line(tmp_path, capsys):
+    argv = ["run", "--scenario", "highway_traffic", "--obs", "truth", "--steps", "10"]
+    assert main([*argv, "--trainer", "batched", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "traffic" in err[0]
