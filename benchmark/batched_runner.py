@@ -24,6 +24,7 @@ import numpy as np
 from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY, BatchTrainer, RunState, batch_id
 from hfbench.config import RunConfig
 from hfbench.progress import QuietReporter, Reporter
+from hfbench.records import RunRecord, RunSummary
 from hfbench.runfile import load_run, remove_partial_files, write_json_atomic
 
 CHECKPOINTS_FOLDER = "checkpoints"
@@ -127,9 +128,14 @@ def sb3_model(trainer: BatchTrainer, index: int) -> Any:
         device="cpu",
         verbose=0,
     )
-    model.policy.load_state_dict(trainer.agents.sb3_state(index))
+    if run.final is not None:  # stopped by its episode budget: the weights of that moment
+        state, log_ent_coef = run.final
+    else:
+        state = trainer.agents.sb3_state(index)
+        log_ent_coef = float(trainer.agents.log_ent_coef[index].detach())
+    model.policy.load_state_dict(state)
     with torch.no_grad():
-        model.log_ent_coef.copy_(trainer.agents.log_ent_coef[index].detach().cpu())
+        model.log_ent_coef.fill_(log_ent_coef)
     return model
 
 
@@ -145,48 +151,42 @@ def save_policy(model: Any, path: Path) -> None:
         raise
 
 
-def build_record(
-    run: RunState, eval_returns: list[float], train_seconds: float, policy_file: str | None
-) -> dict[str, Any]:
-    """The run file of a finished batched run, field for field as ``run.execute`` writes it."""
+def build_record(run: RunState, eval_returns: list[float], policy_file: str | None) -> RunRecord:
+    """The record of a finished batched run, field for field as ``run.execute`` builds it,
+    with ``policy_file`` (relative to the sweep folder, or None) among its extras."""
     from hfbench.provenance import git_commit, machine, package_versions
-    from hfbench.run import RUN_SCHEMA_VERSION, summarize_episodes
+    from hfbench.run import summarize_episodes
 
     config, log = run.config, run.log
-    summary = summarize_episodes(log, config.feedback_steps)
+    train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
     expert_steps = run.expert_steps
-    return {
-        "schema_version": RUN_SCHEMA_VERSION,
-        "run_id": config.run_id(),
-        "protocol_id": config.protocol_id(),
-        "scenario": config.scenario,
-        "condition": config.condition,
-        "seed": config.seed,
-        "config": config.to_dict(),
-        "versions": package_versions(),
-        "machine": machine(),
-        "git_commit": git_commit(),
-        "episodes": {
-            "returns": log.returns,
-            "lengths": log.lengths,
-            "start_steps": log.start_steps,
-            "expert_steps": log.expert_steps,
-            "successes": log.successes,
-            "trajectories": log.trajectories,
-        },
-        "summary": {
-            **summary,
-            "episodes": len(log.returns),
-            "eval_mean_return": float(np.mean(eval_returns)) if eval_returns else None,
-            "expert_steps": expert_steps,
-            "policy_steps": run.policy_steps,
-            "expert_policy_gap": run.expert_policy_gap / expert_steps if expert_steps else None,
-        },
-        "eval_returns": eval_returns,
-        "wall_seconds": train_seconds,
-        "steps_per_second": config.steps / train_seconds if train_seconds > 0 else None,
-        "policy_file": policy_file,
-    }
+    seconds = run.train_seconds
+    record = RunRecord(
+        run_id=config.run_id(),
+        protocol_id=config.protocol_id(),
+        scenario=config.scenario,
+        condition=config.condition,
+        seed=config.seed,
+        config=config,
+        versions=package_versions(),
+        machine=machine(),
+        git_commit=git_commit(),
+        episodes=log,
+        summary=RunSummary(
+            train_mean_return=train_mean,
+            post_window_mean_return=post_window_mean,
+            episodes=len(log.returns),
+            eval_mean_return=float(np.mean(eval_returns)) if eval_returns else None,
+            expert_steps=expert_steps,
+            policy_steps=run.policy_steps,
+            expert_policy_gap=run.expert_policy_gap / expert_steps if expert_steps else None,
+        ),
+        eval_returns=eval_returns,
+        wall_seconds=seconds,
+        steps_per_second=run.steps_done / seconds if seconds > 0 else None,
+    )
+    record.extras["policy_file"] = policy_file
+    return record
 
 
 def execute_batch(
@@ -240,7 +240,7 @@ def execute_batch(
                 path = policy_path(folder, run.config)
                 save_policy(model, path)
                 policy_file = str(path.relative_to(folder))
-            document = build_record(run, eval_returns, trainer.train_seconds, policy_file)
+            document = build_record(run, eval_returns, policy_file).to_dict()
             path = folder / "runs" / run.config.file_name()
             write_json_atomic(path, document)
             written.append((str(path), document))

@@ -30,11 +30,12 @@ import numpy as np
 import torch
 
 from hfbench.batched_sac import AgentSpaces, BatchedSAC
-from hfbench.conditions import make_env, make_expert
 from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.oracles.expert import Expert
-from hfbench.trainer import TRAJECTORY_STRIDE, EpisodeLog
+from hfbench.records import EpisodeLog
+from hfbench.run_setup import make_env, make_expert
+from hfbench.trainer import TRAJECTORY_STRIDE
 
 CHECKPOINT_VERSION = 1
 DEFAULT_CHECKPOINT_EVERY = 10_000  # env steps per run between checkpoints (minutes of work)
@@ -66,6 +67,9 @@ class RunState:
         policy_steps: Steps on which the policy's (or warm-up random) action was executed.
         expert_policy_gap: Sum over expert steps of |expert - policy| in action dimension 0.
         error: Why the run stopped early, or None while it trains.
+        done_at: Env steps the run took when its episode budget ran out, or None.
+        final: The agent's SB3 policy state and log entropy coefficient at ``done_at``.
+        train_seconds: Training wall time of the run so far [s].
     """
 
     config: RunConfig
@@ -79,6 +83,9 @@ class RunState:
     policy_steps: int = 0
     expert_policy_gap: float = 0.0
     error: str | None = None
+    done_at: int | None = None
+    final: tuple[dict[str, Any], float] | None = None
+    train_seconds: float = 0.0
     episode_return: float = 0.0
     episode_length: int = 0
     episode_start: int = 0
@@ -92,6 +99,9 @@ class RunState:
             "policy_steps",
             "expert_policy_gap",
             "error",
+            "done_at",
+            "final",
+            "train_seconds",
             "episode_return",
             "episode_length",
             "episode_start",
@@ -106,6 +116,16 @@ class RunState:
         for name, value in saved.items():
             if name != "log":
                 setattr(self, name, value)
+
+    @property
+    def stopped(self) -> bool:
+        """The run takes no more steps: it failed or its episode budget ran out."""
+        return self.error is not None or self.done_at is not None
+
+    @property
+    def steps_done(self) -> int:
+        """Env steps the run took (its budget, or fewer with an episode budget)."""
+        return self.config.steps if self.done_at is None else self.done_at
 
     def choose(self, step: int, action: np.ndarray, scaled: np.ndarray) -> tuple:
         """The executed action and the buffer's (scaled) action of env step ``step``.
@@ -233,7 +253,9 @@ class BatchTrainer:
         rng = np.random.default_rng([config.seed, 7])
         if expert is not None:
             expert.reset(rng)
-        schedule = FeedbackSchedule(window=config.feedback_steps, period=config.period)
+        schedule = FeedbackSchedule(
+            window=config.feedback_steps, period=config.period, acts=config.expert_acts
+        )
         return RunState(config, env, expert, schedule, rng, obs=np.asarray(obs))
 
     # ------------------------------------------------------------------ stepping
@@ -265,7 +287,7 @@ class BatchTrainer:
         frames: list[tuple[np.ndarray, float]] = []
         slots: list[tuple[int, bool]] = []  # per frame: (run, whether after a reset)
         for i, run in enumerate(self.runs):
-            if run.error is not None:
+            if run.stopped:
                 continue
             if replay:
                 action = self.executed[i, step]
@@ -305,6 +327,11 @@ class BatchTrainer:
                     slots.append((i, True))
             run.obs = np.asarray(new_obs)
             run.record(step, float(reward), bool(term or trunc), info)
+            budget = run.config.episodes
+            if budget is not None and len(run.log.returns) >= budget and not replay:
+                # As EpisodeRecorder's False: SB3 stops before storing this step or updating.
+                run.done_at = step + 1
+                run.final = (self.agents.sb3_state(i), float(self.agents.log_ent_coef[i].detach()))
         if replay:
             return None
         if latent is not None and frames:
@@ -340,9 +367,12 @@ class BatchTrainer:
         if checkpoint is not None and checkpoint.exists():
             self.load_checkpoint(checkpoint)
         start = time.perf_counter() - self.train_seconds
-        while self.step < self.steps:
+        while self.step < self.steps and not all(r.stopped for r in self.runs):
             self.train_step()
             self.train_seconds = time.perf_counter() - start
+            for run in self.runs:
+                if not run.stopped or run.done_at == self.step:
+                    run.train_seconds = self.train_seconds
             if progress is not None and self.step % PROGRESS_EVERY == 0:
                 progress(self.step)
             due = self.step % checkpoint_every == 0 and self.step < self.steps
@@ -387,13 +417,14 @@ class BatchTrainer:
         steps = state["step"]
         self.executed[:, :steps] = state["executed"].numpy()
         for r, saved in zip(self.runs, state["runs"], strict=True):
-            r.error = saved["error"]  # stopped runs stay stopped from their step on
+            # Stopped runs need no replay: nothing of their env is used again.
+            r.error, r.done_at = saved["error"], saved["done_at"]
         for step in range(steps):
             self._env_step(step, replay=True)
         for r, saved, obs in zip(self.runs, state["runs"], state["obs"], strict=True):
             if self.latent is not None:
                 r.obs = obs.numpy()  # the replay renders no frames: the saved encodings
-            elif r.error is None and not np.array_equal(
+            elif not r.stopped and not np.array_equal(
                 np.asarray(r.obs, dtype=np.float32), obs.numpy()
             ):
                 raise CheckpointMismatch(

@@ -8,6 +8,13 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 CONFIG_VERSION = 1
+# Fields added after version 1 and their defaults (left out of ``to_dict`` at the default).
+LATER_FIELDS: dict[str, Any] = {
+    "channel_params": (),
+    "human": None,
+    "trainer": "sb3",
+    "precision": "fp32",
+}
 
 
 @dataclass(frozen=True)
@@ -44,11 +51,14 @@ class RunConfig:
         scenario: Scenario name (``hfbench list``), or ``"net:<file stem>"`` for a user network.
         condition: Feedback condition, e.g. ``"sac"``, ``"oracle-discrete"``, ``"steer-discrete"``.
         seed: Seeds env, oracle noise, SAC and torch, >= 0.
-        steps: Training budget [env steps], >= 1.
+        steps: Training budget [env steps], >= 1; with ``episodes`` set, the cap on env
+            steps (``episodes`` x the episode step limit, never reached).
         feedback_steps: The expert acts only on steps t < feedback_steps [env steps], >= 0
             (paper: 5000).
-        period: Within the window the expert acts on steps with t % period == 0, >= 1
-            (paper: 2, i.e. alternate steps).
+        period: Within the window the expert acts on steps with t % period < expert_acts,
+            >= 1 (paper: 2, i.e. alternate steps).
+        expert_acts: Steps of every ``period`` the expert takes, 1 <= expert_acts <= period
+            (paper: 1); e.g. period 3 and expert_acts 2 give the expert 2 of 3 steps.
         bins: Number of equal bins of the discrete encoding over the action range, >= 1
             (paper: 50).
         obs: Observation mode: ``"truth"``, ``"camera"`` or ``"latent"``.
@@ -57,6 +67,21 @@ class RunConfig:
         head_oracle: Oracle behind the head channel (driving).
         net: Path of a user ``.net.xml`` (driving on any network), or None.
         route: Edge ids of the route on ``net``; empty = picked automatically.
+        vclass: SUMO vehicle class whose lanes the car may use on ``net``.
+        net_sha256: SHA-256 of the ``net`` file's content (hex), so that an edited network
+            gets new run ids; ``None`` for catalogue scenarios.
+        episodes: Training budget [episodes], >= 1, or None for a step budget: training
+            ends when that many training episodes have ended (paper: 90 for driving).
+        encoder: Autoencoder weights of the ``latent`` observation (a name in the
+            package's weights folder, e.g. ``"plain"`` or ``"readout"``, or a ``.pt`` path);
+            ``""`` where the observation uses no encoder.
+        encoder_sha256: SHA-256 (hex) of the encoder's weights file, ``""`` with no
+            encoder: runs with different weights never share an id.
+        channel_params: (name, value) constants of the condition's channel (a person's
+            simulated twin, ``--channel-profile``): ``SteerChannelConfig`` or
+            ``HeadChannelConfig`` fields; empty = the default simulated human.
+        human: The device through which a person gives the feedback (``--human``: e.g.
+            ``"wheel"``, ``"opentrack"``), or None for the simulated human.
         sac: SAC hyper-parameters.
         trainer: ``"sb3"`` (one SB3 SAC per process) or ``"batched"`` (``hfbench.batched_sac``;
             runs of a sweep trained together). Part of the protocol: trainers never mix.
@@ -70,6 +95,7 @@ class RunConfig:
     steps: int
     feedback_steps: int = 5000
     period: int = 2
+    expert_acts: int = 1
     bins: int = 50
     obs: str = "truth"
     eval_episodes: int = 5
@@ -77,13 +103,25 @@ class RunConfig:
     head_oracle: str = "pure_pursuit"
     net: str | None = None
     route: tuple[str, ...] = ()
+    vclass: str = "passenger"
+    net_sha256: str | None = None
+    episodes: int | None = None
+    encoder: str = ""
+    encoder_sha256: str = ""
+    channel_params: tuple[tuple[str, float], ...] = ()
+    human: str | None = None
     sac: SACConfig = field(default_factory=SACConfig)
     trainer: str = "sb3"
     precision: str = "fp32"
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (tuples become lists)."""
-        return json.loads(json.dumps(asdict(self)))
+        """JSON-ready dict (tuples become lists); the fields of ``LATER_FIELDS`` only when
+        set, so the run ids of runs without them stay as they were."""
+        data = json.loads(json.dumps(asdict(self)))
+        for name, default in LATER_FIELDS.items():
+            if getattr(self, name) == default:
+                del data[name]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunConfig:
@@ -92,15 +130,14 @@ class RunConfig:
         known = {f.name for f in fields(cls)}
         values = {k: v for k, v in data.items() if k in known and k != "sac"}
         values["route"] = tuple(values.get("route", ()))
+        values["channel_params"] = tuple(
+            (str(k), float(v)) for k, v in values.get("channel_params", ())
+        )
         return cls(**values, sac=sac)
 
     def run_id(self) -> str:
         """Content hash of the full config (16 hex digits): equal configs share an id."""
-        data = self.to_dict()
-        if (self.trainer, self.precision) == ("sb3", "fp32"):
-            # sb3 runs keep the ids they had before the trainer was part of the config.
-            del data["trainer"], data["precision"]
-        text = json.dumps({"v": CONFIG_VERSION, **data}, sort_keys=True)
+        text = json.dumps({"v": CONFIG_VERSION, **self.to_dict()}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def protocol_id(self) -> str:

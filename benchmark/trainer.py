@@ -5,7 +5,6 @@ buffer as it was executed (paper, section 4)."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -14,6 +13,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from hfbench.feedback import FeedbackSchedule
 from hfbench.oracles.expert import Expert
+from hfbench.records import EpisodeLog
 
 TRAJECTORY_STRIDE = 5  # keep every 5th ego pose of an episode [steps]
 
@@ -86,27 +86,6 @@ class FeedbackSAC(SAC):
         return executed, self.policy.scale_action(executed)
 
 
-@dataclass
-class EpisodeLog:
-    """Per-episode records of one run, in the order the episodes ended.
-
-    Attributes:
-        returns: Undiscounted episode returns.
-        lengths: Episode lengths [steps].
-        start_steps: Global env step at which each episode started.
-        expert_steps: Expert steps within each episode.
-        successes: Whether the episode ended with its goal reached (a lap for driving).
-        trajectories: Subsampled ego (x, y) [m] per episode (driving only; empty otherwise).
-    """
-
-    returns: list[float] = field(default_factory=list)
-    lengths: list[int] = field(default_factory=list)
-    start_steps: list[int] = field(default_factory=list)
-    expert_steps: list[int] = field(default_factory=list)
-    successes: list[bool] = field(default_factory=list)
-    trajectories: list[list[list[float]]] = field(default_factory=list)
-
-
 class EpisodeRecorder(BaseCallback):
     """Records every finished training episode, resets the expert at episode starts and
     reports progress.
@@ -115,6 +94,8 @@ class EpisodeRecorder(BaseCallback):
         log: Where the episodes go.
         progress: Called as ``progress(steps_done)`` every ``report_every`` steps, or None.
         report_every: Steps between progress reports, >= 1.
+        max_episodes: Stop training once this many episodes have ended (an episode
+            budget), or None to train for the step budget.
     """
 
     def __init__(
@@ -122,9 +103,11 @@ class EpisodeRecorder(BaseCallback):
         log: EpisodeLog,
         progress: Callable[[int], None] | None = None,
         report_every: int = 200,
+        max_episodes: int | None = None,
     ) -> None:
         super().__init__()
         self.log = log
+        self.max_episodes = max_episodes
         self.progress = progress
         self.report_every = report_every
         self._return = 0.0
@@ -156,4 +139,5 @@ class EpisodeRecorder(BaseCallback):
             model.reset_expert()
         if self.progress is not None and self.num_timesteps % self.report_every == 0:
             self.progress(self.num_timesteps)
-        return True
+        # Returning False ends SB3's learn() (BaseCallback.on_step contract).
+        return self.max_episodes is None or len(self.log.returns) < self.max_episodes
