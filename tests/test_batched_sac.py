@@ -72,7 +72,7 @@ def test_one_update_matches_sb3_for_every_agent():
         for name, value in expected.items():
             torch.testing.assert_close(got[name], value, rtol=1e-5, atol=1e-6, msg=name)
         assert float(batched.log_ent_coef[i, 0].detach()) == pytest.approx(
-            float(model.log_ent_coef), abs=1e-7
+            float(model.log_ent_coef.detach()), abs=1e-7
         )
 
 

@@ -99,6 +99,8 @@ def test_a_traffic_run_trains_and_evaluates_in_one_process(tmp_path, capsys) -> 
 
     argv = [
         "run",
+        "--trainer",
+        "sb3",
         "--scenario",
         "highway_traffic",
         "--obs",
