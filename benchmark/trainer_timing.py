@@ -26,19 +26,18 @@ from typing import Any
 from hfbench.provenance import git_commit, machine
 from hfbench.runfile import validate, write_json_atomic
 
-SWEEP = ["--scenario", "pendulum", "--conditions", "sac,oracle-discrete", "--seeds", "4"]
-SWEEP += ["--steps", "3000", "--quiet"]
+SCENARIO = ["--scenario", "pendulum", "--conditions", "sac,oracle-discrete"]
 TRAINERS = {"batched": [], "sb3": ["--trainer", "sb3", "--workers", "2"]}
 
 
-def time_sweep(out: Path, extra: list[str]) -> float:
+def time_sweep(out: Path, sweep: list[str], extra: list[str]) -> float:
     """Run one sweep into a fresh ``out``; its wall time [s].
 
     Raises:
         RuntimeError: The sweep failed.
     """
     shutil.rmtree(out, ignore_errors=True)
-    command = [sys.executable, "-m", "hfbench.cli", "run", *SWEEP, *extra, "--out", str(out)]
+    command = [sys.executable, "-m", "hfbench.cli", "run", *sweep, *extra, "--out", str(out)]
     start = time.perf_counter()
     code = subprocess.run(command, check=False).returncode
     seconds = time.perf_counter() - start
@@ -48,11 +47,18 @@ def time_sweep(out: Path, extra: list[str]) -> float:
     return seconds
 
 
-def measure(out: Path) -> dict[str, Any]:
-    """Both sweeps, batched first; the JSON document of the figures."""
-    seconds = {name: time_sweep(out / name, extra) for name, extra in TRAINERS.items()}
+def measure(out: Path, seeds: int = 4, steps: int = 3000) -> dict[str, Any]:
+    """Both sweeps, batched first; the JSON document of the figures.
+
+    Args:
+        out: Folder of the two sweeps (emptied first).
+        seeds: Seeds per condition, >= 1 (the must-show figure: 4).
+        steps: Env steps per run, >= 1 (the must-show figure: 3000).
+    """
+    sweep = [*SCENARIO, "--seeds", str(seeds), "--steps", str(steps), "--quiet"]
+    seconds = {name: time_sweep(out / name, sweep, extra) for name, extra in TRAINERS.items()}
     return {
-        "command": f"hfbench run {' '.join(SWEEP)}",
+        "command": f"hfbench run {' '.join(sweep)}",
         "trainers": {
             name: " ".join(extra) or "--trainer batched" for name, extra in TRAINERS.items()
         },
@@ -69,8 +75,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results/runs/trainer-timing"))
     parser.add_argument("--json", type=Path, default=Path("results/trainer_timing.json"))
+    parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--steps", type=int, default=3000)
     args = parser.parse_args(argv)
-    document = measure(args.out)
+    document = measure(args.out, args.seeds, args.steps)
     for name, seconds in document["wall_seconds"].items():
         print(f"{name:8s} {seconds:8.1f} s   ({document['trainers'][name]})")
     print(f"batched is {document['speedup_batched_over_sb3']:.2f}x faster than sb3 --workers 2")
