@@ -363,7 +363,8 @@ def _run_in_pool(
     checkpoint_every: int,
     save_policies: bool,
 ) -> None:
-    from hfbench.runner import SweepInterrupted, _ignore_sigint, _terminate
+    from hfbench.runner import _ignore_sigint, _terminate
+    from hfbench.sweep import SweepInterrupted, interrupted
 
     context = multiprocessing.get_context("spawn")
     manager = context.Manager()
@@ -406,13 +407,11 @@ def _run_in_pool(
                 if key not in finished:
                     steps_by_batch[key] = steps * sizes[key]
             reporter.advance(finished_steps + sum(steps_by_batch.values()))
-    except KeyboardInterrupt:
-        _terminate(executor)
-        raise SweepInterrupted(
-            "interrupted: run the same command again to resume from the last checkpoint"
-        ) from None
+    except KeyboardInterrupt as error:  # Ctrl-C (130) or SIGTERM (143)
+        _terminate(executor, set(pending))
+        raise interrupted(error, len(result.completed) + len(result.skipped)) from None
     except BrokenProcessPool:
-        _terminate(executor)
+        _terminate(executor, set(pending))
         raise SweepInterrupted(
             "a worker process died: run the same command again to resume from the last checkpoint"
         ) from None

@@ -4,50 +4,30 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
+import sys
 from pathlib import Path
+from typing import Any
 
 from hfbench import leaderboard
-from hfbench.cmd_leaderboard import print_table
+from hfbench.arguments import non_negative_int, positive_int
 from hfbench.conditions import BASELINE
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.progress import Reporter, make_reporter
 from hfbench.records import load_records
 from hfbench.run_setup import conditions_for, validate
-from hfbench.runfile import write_json_atomic
-from hfbench.runner import SweepInterrupted, run_sweep
+from hfbench.runfile import ensure_writable, write_json_atomic
+from hfbench.runner import run_sweep
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.registry import get_scenario
+from hfbench.sweep import EXIT_FAILED, os_error_reason
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = "leaderboard.json"
 HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
-
-
-def non_negative_int(text: str) -> int:
-    """argparse type: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -154,6 +134,23 @@ def _route(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(e for e in (args.route or "").split(",") if e)
 
 
+def parse_conditions(text: str) -> list[str]:
+    """The ``--conditions`` list, in the order given.
+
+    Raises:
+        UserError: Empty, or a condition named twice (it would train the same runs twice).
+    """
+    conditions = [c.strip() for c in text.split(",")]
+    if not any(conditions):
+        raise UserError("--conditions is empty; name at least one (hfbench list shows them)")
+    if "" in conditions:
+        raise UserError(f"--conditions {text!r} has an empty name")
+    twice = sorted({c for c in conditions if conditions.count(c) > 1})
+    if twice:
+        raise UserError(f"--conditions names {', '.join(twice)} more than once")
+    return conditions
+
+
 def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     """Every run of the sweep the arguments describe, validated.
 
@@ -198,8 +195,8 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         net_sha256=network_digest(args.net) if args.net is not None else None,
         **_trainer_fields(args),
     )
-    if args.conditions:
-        conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    if args.conditions is not None:
+        conditions = parse_conditions(args.conditions)
     else:
         conditions = [c.name for c in conditions_for(base)]
     if args.obs is not None and args.obs not in observations:
@@ -232,18 +229,25 @@ def _trainer_fields(args: argparse.Namespace) -> dict[str, str]:
         raise UserError(str(error)) from None
 
 
-def ensure_writable(folder: Path) -> None:
-    """Create ``folder`` if needed and check a file can be written there.
+def _run_batched(
+    args: argparse.Namespace, configs: list[RunConfig], out: Path, reporter: Reporter
+) -> Any:
+    from hfbench.batched_runner import check_batchable, run_batched_sweep
+    from hfbench.batched_sac import resolve_device
+    from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY
 
-    Raises:
-        UserError: It cannot be created or written.
-    """
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
-            pass
-    except OSError as error:
-        raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
+    check_batchable(configs)
+    return run_batched_sweep(
+        configs,
+        out,
+        workers=args.workers or 1,
+        reporter=reporter,
+        device=resolve_device(args.device).type,
+        checkpoint_every=args.checkpoint_every or DEFAULT_CHECKPOINT_EVERY,
+        backend=args.backend,
+        address=args.address,
+        save_policies=not getattr(args, "no_save_policy", False),
+    )
 
 
 def _require_tensorboard() -> None:
@@ -269,9 +273,9 @@ def main(args: argparse.Namespace) -> int:
         run_from_args(args, configs, out)
     reporter = make_reporter(args.quiet)
     if configs[0].trainer == "batched":
-        return _main_batched(args, configs, out, reporter)
-    try:
-        run_sweep(
+        result = _run_batched(args, configs, out, reporter)
+    else:
+        result = run_sweep(  # SweepInterrupted goes to the CLI: one line, exit 130/143/1
             configs,
             out,
             workers=args.workers or os.cpu_count(),
@@ -280,41 +284,22 @@ def main(args: argparse.Namespace) -> int:
             address=args.address,
             tensorboard_dir=args.tensorboard,
         )
-    except SweepInterrupted as error:
-        raise UserError(str(error)) from None
-    _write_leaderboard(args, out)
-    return 0
-
-
-def _write_leaderboard(args: argparse.Namespace, out: Path) -> None:
-    document = leaderboard.build(load_records([out]))
-    write_json_atomic(out / LEADERBOARD_FILE, document)
-    if not args.quiet:
-        print_table(document)
-        print(f"leaderboard: {out / LEADERBOARD_FILE}")
-
-
-def _main_batched(
-    args: argparse.Namespace, configs: list[RunConfig], out: Path, reporter: Reporter
-) -> int:
-    from hfbench.batched_runner import check_batchable, run_batched_sweep
-    from hfbench.batched_sac import resolve_device
-    from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY
-
-    check_batchable(configs)
-    try:
-        result = run_batched_sweep(
-            configs,
-            out,
-            workers=args.workers or 1,
-            reporter=reporter,
-            device=resolve_device(args.device).type,
-            checkpoint_every=args.checkpoint_every or DEFAULT_CHECKPOINT_EVERY,
-            backend=args.backend,
-            address=args.address,
-            save_policies=not getattr(args, "no_save_policy", False),
+    runs = load_records([out], skip_invalid=True, warn=sys.stderr)
+    if runs:
+        document = leaderboard.build(runs)
+        try:
+            write_json_atomic(out / LEADERBOARD_FILE, document)
+        except OSError as error:  # the disk filled up during the sweep, say
+            print(f"hfbench: error: {os_error_reason(error)}", file=sys.stderr)
+            return EXIT_FAILED
+        if not args.quiet:
+            leaderboard.print_table(document)
+            print(f"leaderboard: {out / LEADERBOARD_FILE}")
+    if result.failed:
+        print(
+            f"hfbench: error: {len(result.failed)} of {len(configs)} runs failed (named "
+            "above); run the same command again to retry them",
+            file=sys.stderr,
         )
-    except SweepInterrupted as error:
-        raise UserError(str(error)) from None
-    _write_leaderboard(args, out)
-    return 1 if result.failed else 0
+        return EXIT_FAILED
+    return 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from hfbench.config import RunConfig
 from hfbench.runfile import load_runs, validate
@@ -178,6 +178,17 @@ class RunRecord:
         )
 
 
-def load_records(folders: list[Path]) -> list[RunRecord]:
-    """Every valid run file under ``FOLDER/runs/`` of each folder, sorted by file name."""
-    return [RunRecord.from_dict(document) for document in load_runs(folders)]
+def load_records(
+    folders: list[Path], skip_invalid: bool = True, warn: TextIO | None = None
+) -> list[RunRecord]:
+    """Every valid run file under ``FOLDER/runs/`` of each folder, sorted by file name.
+
+    Args:
+        folders: Sweep folders.
+        skip_invalid: Go on without invalid files; otherwise raise once all are reported.
+        warn: Where each invalid file is reported, one line naming it (None: nowhere).
+
+    Raises:
+        InvalidRunFiles: Some file is invalid and ``skip_invalid`` is False.
+    """
+    return [RunRecord.from_dict(d) for d in load_runs(folders, skip_invalid, warn)]

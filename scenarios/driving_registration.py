@@ -19,8 +19,7 @@ DRIVING_ENV_IDS = {
     "highway_traffic": "hfbench/HighwayTraffic-v1",
     "urban_grid": "hfbench/UrbanGrid-v1",
 }
-# The entry point loads the camera and latent observation modes before building the env.
-ENTRY_POINT = "hfbench.envs:make_env"
+ENTRY_POINT = "hfbench.scenarios.driving_env:DrivingEnv"
 
 
 def register_driving_envs() -> list[str]:
