@@ -46,13 +46,13 @@ def validate(config: RunConfig) -> None:
         raise UserError("--feedback-steps must be >= 0")
 
 
-def make_env(config: RunConfig) -> gym.Env:
-    """The training env of a run (a new one per call)."""
+def make_env(config: RunConfig, render_mode: str | None = None) -> gym.Env:
+    """The training env of a run (a new one per call); ``render_mode`` as Gymnasium's."""
     if config.net is None and get_scenario(config.scenario).kind == "pendulum":
-        return make_pendulum_env()
+        return make_pendulum_env(render_mode=render_mode)
     from hfbench.driving_setup import make_driving_env_for
 
-    return make_driving_env_for(config)
+    return make_driving_env_for(config, render_mode)
 
 
 def make_expert(config: RunConfig, env: gym.Env) -> Expert | None:

@@ -25,10 +25,12 @@ def driving_config_for(config: RunConfig) -> DrivingConfig:
     return DrivingConfig(obs=config.obs)
 
 
-def make_driving_env_for(config: RunConfig) -> gym.Env:
-    """The driving env of a run."""
+def make_driving_env_for(config: RunConfig, render_mode: str | None = None) -> gym.Env:
+    """The driving env of a run; ``render_mode`` ``"rgb_array"`` or ``"human"`` to watch it."""
     load_observation_plugins()
-    return DrivingEnv(spec=spec_for(config), config=driving_config_for(config))
+    return DrivingEnv(
+        spec=spec_for(config), config=driving_config_for(config), render_mode=render_mode
+    )
 
 
 def make_driving_expert_for(config: RunConfig, env: gym.Env) -> Expert:

@@ -177,10 +177,13 @@ class DrivingEnv(gym.Env):
     Args:
         spec: A ``DrivingSpec`` or a catalogue scenario name.
         config: Environment configuration; defaults to ``DrivingConfig()``.
-        render_mode: Unused until the camera module adds rendering.
+        render_mode: ``None``, ``"rgb_array"`` (``render()`` returns the chase view,
+            ``hfbench.scenarios.chase_view``) or ``"human"`` (a pygame window, drawn at
+            every reset and step).
     """
 
-    metadata = {"render_modes": []}  # noqa: RUF012 - Gymnasium's class attribute
+    # One frame per step of dt = 0.1 s: videos play in real time.
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(
         self,
@@ -195,7 +198,11 @@ class DrivingEnv(gym.Env):
             raise ValueError(f"observation mode {self.config.obs!r} not available (have: {known})")
         if self.config.laps < 1:
             raise ValueError(f"laps must be >= 1, got {self.config.laps}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None, rgb_array or human, got {render_mode!r}")
         self.render_mode = render_mode
+        self._viewer: Any = None
+        self._window: Any = None
         self.road = _cached_road(self.scenario)
         self.car = self.config.car
         self.max_steps = self.config.max_steps or self.scenario.max_steps
@@ -261,6 +268,8 @@ class DrivingEnv(gym.Env):
                     self.car.width,
                 )
             self._vehicles = self._sim.reset(sumo_seed, self._x, self._y, self._heading, speed)
+        if self.render_mode == "human":
+            self.render()
         return self._obs_model.observe(self), self._info(False)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -297,10 +306,34 @@ class DrivingEnv(gym.Env):
         else:
             reward, terminated = v * self._reward_scale, done
         truncated = not terminated and self._steps >= self.max_steps
+        if self.render_mode == "human":
+            self.render()
         return self._obs_model.observe(self), reward, terminated, truncated, self._info(done)
 
+    def render(self) -> np.ndarray | None:
+        """The chase view (``rgb_array``: RGB (320, 480, 3) uint8) or a window (``human``)."""
+        if self.render_mode is None:
+            return None
+        if self._viewer is None:
+            from hfbench.scenarios.chase_view import ChaseView
+
+            self._viewer = ChaseView(self)
+        frame = self._viewer.draw(self._steps * self.car.dt, self._laps)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            from hfbench.scenarios.chase_view import ChaseWindow
+
+            self._window = ChaseWindow(f"hfbench {self.scenario.name}", self.metadata["render_fps"])
+        self._window.show(frame)
+        return None
+
     def close(self) -> None:
-        """Close the SUMO simulation (frees libsumo) and the observation model."""
+        """Close the SUMO simulation (frees libsumo), the observation model and the viewer."""
+        for viewer in (self._viewer, self._window):
+            if viewer is not None:
+                viewer.close()
+        self._viewer = self._window = None
         if self._sim is not None:
             self._sim.close()
             self._sim = None
