@@ -68,6 +68,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument(
+        "--no-save-policy",
+        action="store_true",
+        help="do not save the runs' final policies to DIR/policies/ (saved by default)",
+    )
     p.set_defaults(handler=main)
 
 
@@ -175,6 +180,7 @@ def main(args: argparse.Namespace) -> int:
             backend=args.backend,
             address=args.address,
             tensorboard_dir=args.tensorboard,
+            save_policy=not args.no_save_policy,
         )
     except SweepInterrupted as error:
         raise UserError(str(error)) from None

@@ -126,9 +126,19 @@ def execute(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
+    keep_policy: Callable[[FeedbackSAC], str] | None = None,
 ) -> dict[str, Any]:
-    """Train and evaluate one run; the JSON record of the run file (see run.schema.json)."""
+    """Train and evaluate one run; the JSON record of the run file (see run.schema.json).
+
+    Args:
+        config: The run.
+        progress: Called with the env steps done so far.
+        tensorboard_dir: TensorBoard log folder, or None.
+        keep_policy: Saves the trained model and returns its ``"policy_file"``
+            (``hfbench.policies``); None keeps no policy (``"policy_file": null``).
+    """
     model, log, train_seconds = train(config, progress, tensorboard_dir=tensorboard_dir)
+    policy = keep_policy(model) if keep_policy is not None else None
     eval_returns = evaluate(model, config)
     summary = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps
@@ -160,6 +170,7 @@ def execute(
             "expert_policy_gap": model.expert_policy_gap / expert_steps if expert_steps else None,
         },
         "eval_returns": eval_returns,
+        "policy_file": policy,
         "wall_seconds": train_seconds,
         "steps_per_second": config.steps / train_seconds if train_seconds > 0 else None,
     }

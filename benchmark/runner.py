@@ -53,6 +53,7 @@ def execute_to_file(
     out: str,
     progress_queue: Any = None,
     tensorboard_dir: str | None = None,
+    save_policy: bool = True,
 ) -> tuple[str, dict[str, Any]]:
     """Worker entry point: train one run and write its file atomically.
 
@@ -61,10 +62,12 @@ def execute_to_file(
         out: Sweep folder.
         progress_queue: Where ``(run_id, steps_done)`` go, or None.
         tensorboard_dir: TensorBoard log folder, or None.
+        save_policy: Save the final policy to ``out/policies/`` (``hfbench.policies``).
 
     Returns:
         Path of the written run file and its content.
     """
+    from hfbench.policies import save_policy as save
     from hfbench.run import execute
 
     run_config = RunConfig.from_dict(config)
@@ -74,7 +77,8 @@ def execute_to_file(
         if progress_queue is not None:
             progress_queue.put((run_id, steps))
 
-    document = execute(run_config, report, tensorboard_dir)
+    keep = (lambda model: save(model, Path(out), run_config)) if save_policy else None
+    document = execute(run_config, report, tensorboard_dir, keep)
     path = run_path(Path(out), run_config)
     write_json_atomic(path, document)
     return str(path), document
@@ -101,6 +105,7 @@ def run_sweep(
     backend: str = "local",
     address: str | None = None,
     tensorboard_dir: Path | None = None,
+    save_policy: bool = True,
 ) -> SweepResult:
     """Run every config not yet complete in ``out``.
 
@@ -112,6 +117,7 @@ def run_sweep(
         backend: ``"local"`` (a process pool here) or ``"ray"`` (Ray tasks).
         address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
         tensorboard_dir: TensorBoard logs of every run go there (local backend), or None.
+        save_policy: Save each run's final policy to ``out/policies/``.
 
     Returns:
         The files written and skipped.
@@ -134,10 +140,10 @@ def run_sweep(
         if todo and backend == "ray":
             from hfbench.ray_backend import run_on_ray
 
-            for path in run_on_ray(todo, out, address, reporter):
+            for path in run_on_ray(todo, out, address, reporter, save_policy):
                 result.completed.append(path)
         elif todo:
-            _run_local(todo, out, workers, reporter, result, tensorboard_dir)
+            _run_local(todo, out, workers, reporter, result, tensorboard_dir, save_policy)
     finally:
         reporter.close()
     return result
@@ -150,6 +156,7 @@ def _run_local(
     reporter: Reporter,
     result: SweepResult,
     tensorboard_dir: Path | None,
+    save_policy: bool = True,
 ) -> None:
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     context = multiprocessing.get_context("spawn")
@@ -168,6 +175,7 @@ def _run_local(
                 str(out),
                 progress_queue,
                 str(tensorboard_dir) if tensorboard_dir else None,
+                save_policy,
             )
             for c in todo
         }

@@ -57,6 +57,11 @@ class FeedbackSAC(SAC):
         if self.expert is not None:
             self.expert.reset(self.expert_rng)
 
+    # Overrides BaseAlgorithm._excluded_save_params (SB3 2.9): a saved FeedbackSAC is a plain
+    # SAC zip (``SAC.load`` needs no hfbench expert objects to unpickle).
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "expert", "schedule", "expert_rng", "expert_log"]
+
     def reset_expert(self) -> None:
         """Called at each episode start: clears the expert's delays and filters."""
         if self.expert is not None:

@@ -15,3 +15,5 @@ def test_ray_backend_matches_local_backend(tiny_sweep, tmp_path):
         ray.shutdown()
     assert episode_returns(tmp_path) == episode_returns(tiny_sweep)
     assert (tmp_path / "leaderboard.json").exists()
+    local = sorted(p.name for p in (tiny_sweep / "policies").glob("*.zip"))
+    assert sorted(p.name for p in (tmp_path / "policies").glob("*.zip")) == local

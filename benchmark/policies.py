@@ -1,0 +1,87 @@
+"""Saved agents: every run's final policy, in Stable-Baselines3's zip format.
+
+The convention every trainer of the suite follows: the policy of the run whose file is
+``DIR/runs/<stem>.json`` lives at ``DIR/policies/<stem>.zip`` and loads with
+``stable_baselines3.SAC.load``; the run file's ``"policy_file"`` holds that path relative
+to ``DIR`` (``"policies/<stem>.zip"``), or ``null`` when the sweep ran with
+``--no-save-policy``. The zip is written before the run file and atomically (temp file,
+then rename), so a complete run file never names a half-written policy.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from hfbench.scenarios.errors import UserError
+
+if TYPE_CHECKING:
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    from hfbench.config import RunConfig
+
+POLICIES_FOLDER = "policies"
+POLICY_SUFFIX = ".zip"
+
+
+def policy_file(config: RunConfig) -> str:
+    """The run record's ``"policy_file"``: ``policies/<run file stem>.zip`` (relative to DIR)."""
+    stem = config.file_name().removesuffix(".json")
+    return f"{POLICIES_FOLDER}/{stem}{POLICY_SUFFIX}"
+
+
+def policy_bytes(model: BaseAlgorithm) -> bytes:
+    """The model in SB3's zip format (``model.save``), as bytes (to write or send)."""
+    buffer = io.BytesIO()
+    model.save(buffer)
+    return buffer.getvalue()
+
+
+def write_policy(out: Path, config: RunConfig, data: bytes) -> str:
+    """Write a policy zip atomically to ``out/policies/``; returns its ``policy_file``.
+
+    Args:
+        out: Sweep folder (``DIR``).
+        config: The run.
+        data: ``policy_bytes`` of the trained model.
+    """
+    relative = policy_file(config)
+    path = out / relative
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".partial")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temp, path)
+    except BaseException:
+        Path(temp).unlink(missing_ok=True)
+        raise
+    return relative
+
+
+def save_policy(model: BaseAlgorithm, out: Path, config: RunConfig) -> str:
+    """``write_policy(out, config, policy_bytes(model))``."""
+    return write_policy(out, config, policy_bytes(model))
+
+
+def load_policy(path: Path) -> SAC:
+    """Load a saved policy on the CPU.
+
+    Raises:
+        UserError: The file is missing or not a loadable SB3 SAC zip.
+    """
+    from stable_baselines3 import SAC
+
+    if not path.is_file():
+        raise UserError(f"policy file not found: {path}")
+    try:
+        return SAC.load(path, device="cpu")
+    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, RuntimeError, OSError) as error:
+        raise UserError(f"{path}: not a loadable SAC policy ({type(error).__name__})") from None
