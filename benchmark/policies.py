@@ -29,6 +29,13 @@ POLICIES_FOLDER = "policies"
 POLICY_SUFFIX = ".zip"
 
 
+def default_file_mode() -> int:
+    """Permission bits of a new file under the process's umask (``mkstemp`` makes 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
 def policy_file(config: RunConfig) -> str:
     """The run record's ``"policy_file"``: ``policies/<run file stem>.zip`` (relative to DIR)."""
     stem = config.file_name().removesuffix(".json")
@@ -59,6 +66,7 @@ def write_policy(out: Path, config: RunConfig, data: bytes) -> str:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(temp, default_file_mode())
         os.replace(temp, path)
     except BaseException:
         Path(temp).unlink(missing_ok=True)
