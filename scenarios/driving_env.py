@@ -46,7 +46,9 @@ class DrivingConfig:
 
     Attributes:
         obs: Observation mode: ``"truth"`` (road-relative state); ``"camera"`` and
-            ``"latent"`` once their modules register them.
+            ``"latent"`` once their modules register them. The Gymnasium ids and
+            ``hfbench run`` default to ``"latent"`` (the paper's); this class to the cheap
+            ``"truth"``, which needs no renderer or encoder.
         throttle_offset: Added to every executed throttle, then clipped to [0, 1]
             (paper: +0.2 on the policy's throttle) [-].
         max_steps: Episode step limit [steps]; ``None`` takes the scenario's.

@@ -1,7 +1,10 @@
 """Gymnasium ids of the driving scenarios: ``hfbench/CurvyLoop-v0`` and friends.
 
-Each id's default kwargs hold the scenario name and a default ``DrivingConfig``; override
-with ``gymnasium.make(id, config=DrivingConfig(...))``. Bump the version (``-v1``) when
+Each id's default kwargs hold the scenario name and ``DrivingConfig(obs="latent")``: the
+ids observe what ``hfbench run`` trains on by default, the paper's camera image through the
+autoencoder (``DrivingConfig()`` itself, the plain ``DrivingEnv``, defaults to the cheap
+``truth`` state, which needs no renderer or encoder). Override with
+``gymnasium.make(id, config=DrivingConfig(...))``. Bump the version (``-v1``) when
 dynamics, reward or observation of a scenario change.
 """
 
@@ -18,6 +21,7 @@ DRIVING_ENV_IDS = {
     "highway_traffic": "hfbench/HighwayTraffic-v0",
     "urban_grid": "hfbench/UrbanGrid-v0",
 }
+DEFAULT_OBSERVATION = "latent"  # as `hfbench run` (the catalogue's first observation mode)
 # The entry point loads the camera and latent observation modes before building the env.
 ENTRY_POINT = "hfbench.envs:make_env"
 
@@ -31,6 +35,6 @@ def register_driving_envs() -> list[str]:
         gym.register(
             id=env_id,
             entry_point=ENTRY_POINT,
-            kwargs={"spec": name, "config": DrivingConfig()},
+            kwargs={"spec": name, "config": DrivingConfig(obs=DEFAULT_OBSERVATION)},
         )
     return list(DRIVING_ENV_IDS.values())

@@ -113,7 +113,8 @@ def test_check_env(env_id: str) -> None:
 
 @pytest.mark.parametrize("env_id", NO_TRAFFIC_IDS)
 def test_two_envs_in_lockstep_are_identical(env_id: str) -> None:
-    a, b = gym.make(env_id), gym.make(env_id)
+    truth = DrivingConfig(obs="truth")  # the ids default to latent; truth keeps this fast
+    a, b = gym.make(env_id, config=truth), gym.make(env_id, config=truth)
     oa, _ = a.reset(seed=42)
     ob, _ = b.reset(seed=42)
     a.action_space.seed(7)
