@@ -27,8 +27,8 @@ def _remote_execute(config: dict, save_policy: bool) -> tuple[dict, bytes | None
         kept.append(policy_bytes(model))  # sent back: workers need no shared disk
         return policy_file(run_config)
 
-    document = execute(run_config, keep_policy=keep if save_policy else None)
-    return document, (kept[0] if kept else None)
+    record = execute(run_config, keep_policy=keep if save_policy else None)
+    return record.to_dict(), (kept[0] if kept else None)
 
 
 def run_on_ray(

@@ -78,7 +78,7 @@ def execute_to_file(
             progress_queue.put((run_id, steps))
 
     keep = (lambda model: save(model, Path(out), run_config)) if save_policy else None
-    document = execute(run_config, report, tensorboard_dir, keep)
+    document = execute(run_config, report, tensorboard_dir, keep).to_dict()
     path = run_path(Path(out), run_config)
     write_json_atomic(path, document)
     return str(path), document

@@ -32,17 +32,19 @@ from typing import Any
 import jsonschema
 import numpy as np
 
-from hfbench.conditions import make_env, make_expert
+from hfbench.conditions import ORACLE_CONTINUOUS, STEER_CONTINUOUS, get_condition
 from hfbench.config import RunConfig
 from hfbench.policies import default_file_mode, load_policy
+from hfbench.records import RunRecord
 from hfbench.run import EVAL_SEED_OFFSET
-from hfbench.runfile import RUNS_FOLDER, validate
+from hfbench.run_setup import make_env, make_expert, track_of
+from hfbench.runfile import RUNS_FOLDER
 from hfbench.scenarios.errors import UserError
-from hfbench.scenarios.registry import get_scenario
 
 VIDEO_FPS = 10  # [frames/s] one frame per env step of dt = 0.1 s: real time
 VIDEO_CODEC = "libx264"  # H.264 in yuv420p: plays in browsers (the HTML report embeds it)
-EXPERT_FOR_SAC = {"driving": "steer-continuous", "pendulum": "oracle-continuous"}
+# The expert asked in runs without one (the baseline's): the continuous one of each track.
+EXPERT_FOR_BASELINE = {"driving": STEER_CONTINUOUS.name, "pendulum": ORACLE_CONTINUOUS.name}
 POLICY_COLOUR = (40, 110, 230)
 EXPERT_COLOUR = (255, 140, 0)
 
@@ -53,15 +55,18 @@ class WatchedRun:
 
     Attributes:
         path: The run file.
-        record: Its JSON content.
-        config: The run's config, rebuilt from the record.
+        record: Its content.
         model: The saved policy (an SB3 ``SAC``).
     """
 
     path: Path
-    record: dict[str, Any]
-    config: RunConfig
+    record: RunRecord
     model: Any
+
+    @property
+    def config(self) -> RunConfig:
+        """The run's config (as written in the run file)."""
+        return self.record.config
 
     @property
     def label(self) -> str:
@@ -116,25 +121,16 @@ def load_watched_run(path: Path) -> WatchedRun:
     if not path.is_file():
         raise UserError(f"no such run file: {path}")
     try:
-        record = json.loads(path.read_text())
-        validate(record, "run")
-    except (OSError, ValueError, jsonschema.ValidationError):
+        record = RunRecord.from_dict(json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError, KeyError, jsonschema.ValidationError):
         raise UserError(f"{path}: not a valid hfbench run file") from None
-    if not record.get("policy_file"):
+    if not record.policy_file:
         raise UserError(
             f"{path}: the run has no saved policy (run with --no-save-policy, or before "
             "policies were saved)"
         )
-    try:
-        config = RunConfig.from_dict(record["config"])
-    except (KeyError, TypeError, ValueError) as error:
-        raise UserError(f"{path}: config cannot be rebuilt ({error})") from None
-    model = load_policy(run_folder(path) / record["policy_file"])
-    return WatchedRun(path=path, record=record, config=config, model=model)
-
-
-def _kind(config: RunConfig) -> str:
-    return "driving" if config.net is not None else get_scenario(config.scenario).kind
+    model = load_policy(run_folder(path) / record.policy_file)
+    return WatchedRun(path=path, record=record, model=model)
 
 
 def _end_reason(kind: str, terminated: bool, info: dict[str, Any], closed: bool) -> str:
@@ -152,7 +148,7 @@ class _Replay:
 
     def __init__(self, run: WatchedRun, render: bool, with_expert: bool, seed: int) -> None:
         self.run = run
-        self.kind = _kind(run.config)
+        self.kind = track_of(run.config)
         self.env = make_env(run.config, render_mode="rgb_array" if render else None)
         if run.model.observation_space != self.env.observation_space:
             self.env.close()
@@ -164,8 +160,8 @@ class _Replay:
         self.expert = None
         if with_expert:
             config = run.config
-            if config.condition == "sac":
-                config = replace(config, condition=EXPERT_FOR_SAC[self.kind])
+            if get_condition(config.condition).is_baseline:
+                config = replace(config, condition=EXPERT_FOR_BASELINE[self.kind])
             self.expert = make_expert(config, self.env)
         self.expert_rng = np.random.default_rng([run.config.seed, 7])  # as the trainer's
         self.scale = float(np.max(np.abs(self.env.action_space.high[:1])))
@@ -222,7 +218,7 @@ class _Replay:
         return _end_reason(self.kind, self.terminated, self.info, closed)
 
     def summary(self, episode: int) -> EpisodeSummary:
-        evals = self.run.record.get("eval_returns", [])
+        evals = self.run.record.eval_returns
         own_spawns = self.run.config.seed + EVAL_SEED_OFFSET == self.seed_used
         laps = None
         if self.kind == "driving":
