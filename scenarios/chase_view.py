@@ -8,14 +8,14 @@ speed, lateral offset, laps) and, in the ``camera`` and ``latent`` modes, an ins
 the front camera frame the policy sees.
 
 Why a 2-D drawing with OpenCV rather than a second pybullet camera behind the car: the
-pybullet TinyRenderer costs about 1/380 s for an 84 × 84 frame (FACTS.md, "Environments
-and rendering") and grows with the pixel count, so a 480 × 320 frame would cost tens of
-milliseconds; the top-down drawing is a few polylines and polygons (about a millisecond),
-needs no display or GPU, and shows what a reader of a lane-keeping video wants to see
-(where the car is in its lane, the road and traffic ahead) without perspective hiding
-it. The inset comes from a ``RoadRenderer`` of the env's own ``CameraConfig`` (its own
-pybullet client, built on the first frame), so it is pixel for pixel the frame the
-policy's camera renders at that pose.
+pybullet TinyRenderer's cost grows with the pixel count, and a 480 × 320 frame of
+``curvy_loop`` took 17–20 times as long as this drawing of it, measured side by side in
+one process on a 2-core CPU (350–400 ms against 20 ms per frame, on a loaded machine);
+the drawing is a few filled polygons and polylines, needs no display or GPU, and shows
+what a reader of a lane-keeping video wants to see (where the car is in its lane, the
+road and traffic ahead) without perspective hiding it. The inset comes from a
+``RoadRenderer`` of the env's own ``CameraConfig`` (its own pybullet client, built on the
+first frame), so it is pixel for pixel the frame the policy's camera renders at that pose.
 
 ``ChaseWindow`` shows frames in a pygame window (``render_mode="human"``); with
 ``SDL_VIDEODRIVER=dummy`` it runs without a display.

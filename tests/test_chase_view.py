@@ -129,11 +129,12 @@ def test_record_video_writes_a_readable_episode(tmp_path: Path) -> None:
         render_mode="rgb_array",
         config=DrivingConfig(obs="camera", max_steps=steps_max),
     )
-    env = gym.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda e: e == 0)
+    folder = tmp_path / "videos"  # RecordVideo warns about a folder that exists
+    env = gym.wrappers.RecordVideo(env, str(folder), episode_trigger=lambda e: e == 0)
     env.reset(seed=1)
     steps, _ = _drive(env, steps_max + 5)
     env.close()
-    videos = sorted(tmp_path.glob("*.mp4"))
+    videos = sorted(folder.glob("*.mp4"))
     assert len(videos) == 1
     capture = cv2.VideoCapture(str(videos[0]))
     frames = []
