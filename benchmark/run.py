@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -17,6 +18,9 @@ from hfbench.provenance import git_commit, machine, package_versions
 from hfbench.records import EpisodeLog, RunRecord, RunSummary
 from hfbench.run_setup import make_env, make_expert
 from hfbench.trainer import EpisodeRecorder, FeedbackSAC
+
+if TYPE_CHECKING:
+    from hfbench.human.session import HumanSession
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
 
@@ -33,6 +37,7 @@ def train(
     progress: Callable[[int], None] | None = None,
     record_expert_actions: bool = False,
     tensorboard_dir: str | None = None,
+    human: HumanSession | None = None,
 ) -> tuple[FeedbackSAC, EpisodeLog, float]:
     """Train one run.
 
@@ -42,6 +47,8 @@ def train(
         record_expert_actions: Keep (step, action) of every expert step in
             ``model.expert_log`` (for tests).
         tensorboard_dir: Write TensorBoard logs through SB3's logger there, or None.
+        human: A person gives the feedback through this session instead of the simulated
+            human: the env runs at real time and every step is recorded.
 
     Returns:
         The trained model, its episode log and the training wall time [s].
@@ -55,6 +62,8 @@ def train(
     schedule = FeedbackSchedule(
         window=config.feedback_steps, period=config.period, acts=config.expert_acts
     )
+    if human is not None:
+        env, expert = human.attach(env, schedule.expert_acts)
     sac = config.sac
     buffer_size = min(sac.buffer_size, config.steps)
     if config.obs == "camera":
@@ -94,6 +103,9 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
     """Returns of ``config.eval_episodes`` episodes of the deterministic policy."""
     if config.eval_episodes == 0:
         return []
+    if model.get_env() is not None:
+        # libsumo holds one simulation per process: the training env's SUMO must go first.
+        model.get_env().close()
     env = Monitor(make_env(config))
     env.reset(seed=config.seed + EVAL_SEED_OFFSET)
     returns, _ = evaluate_policy(
@@ -126,6 +138,7 @@ def execute(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
+    human: HumanSession | None = None,
     keep_policy: Callable[[FeedbackSAC], str] | None = None,
 ) -> RunRecord:
     """Train and evaluate one run; the record of its run file.
@@ -134,15 +147,19 @@ def execute(
         config: The run.
         progress: Called with the env steps done so far.
         tensorboard_dir: TensorBoard log folder, or None.
+        human: A person's session (the record gets a ``"human"`` entry,
+            ``HumanSession.summary()``), or None.
         keep_policy: Saves the trained model and returns its ``policy_file``
             (``hfbench.policies``); None keeps no policy (``"policy_file": null``).
     """
-    model, log, train_seconds = train(config, progress, tensorboard_dir=tensorboard_dir)
+    model, log, train_seconds = train(
+        config, progress, tensorboard_dir=tensorboard_dir, human=human
+    )
     policy = keep_policy(model) if keep_policy is not None else None
     eval_returns = evaluate(model, config)
     train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps
-    return RunRecord(
+    record = RunRecord(
         run_id=config.run_id(),
         protocol_id=config.protocol_id(),
         scenario=config.scenario,
@@ -167,3 +184,6 @@ def execute(
         wall_seconds=train_seconds,
         steps_per_second=model.num_timesteps / train_seconds if train_seconds > 0 else None,
     )
+    if human is not None:
+        record.extras["human"] = human.summary()
+    return record

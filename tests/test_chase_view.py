@@ -17,6 +17,7 @@ from hfbench.oracles.pure_pursuit import PurePursuit
 from hfbench.oracles.speed_keeper import SpeedKeeper
 from hfbench.scenarios import chase_view
 from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
+from hfbench.scenarios.driving_registration import DRIVING_ENV_IDS
 
 W, H = chase_view.VIEW_WIDTH, chase_view.VIEW_HEIGHT
 CAR_U, CAR_V = round(chase_view.CAR_ANCHOR[0] * W), round(chase_view.CAR_ANCHOR[1] * H)
@@ -125,7 +126,7 @@ def test_record_video_writes_a_readable_episode(tmp_path: Path) -> None:
     load_observation_plugins()
     steps_max = 25
     env = gym.make(
-        "hfbench/CurvyLoop-v0",
+        DRIVING_ENV_IDS["curvy_loop"],
         render_mode="rgb_array",
         config=DrivingConfig(obs="camera", max_steps=steps_max),
     )

@@ -22,7 +22,7 @@ def test_env_id_and_run_default_to_the_same_observation(name: str) -> None:
 
 
 def test_env_id_builds_the_latent_observation() -> None:
-    env = gym.make("hfbench/CurvyLoop-v0")
+    env = gym.make(DRIVING_ENV_IDS["curvy_loop"])
     try:
         obs, _ = env.reset(seed=0)
         assert env.unwrapped.config.obs == "latent"
