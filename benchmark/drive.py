@@ -24,9 +24,10 @@ import numpy as np
 
 from hfbench.oracles.driving_expert import DrivingExpert, make_driving_expert
 from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
-from hfbench.scenarios.driving_spec import DrivingSpec, load_spec, make_driving_env, spec_from_net
+from hfbench.scenarios.driving_spec import DrivingSpec, load_spec, spec_from_net
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.seeds import expert_rng
 
 StepHook = Callable[[DrivingEnv], None]
 """Called with the env after the reset and after every step (e.g. a video recorder)."""
@@ -92,15 +93,15 @@ def drive(
         step [m], speed per step [m/s])``.
     """
     base = config if config is not None else DrivingConfig()
-    probe = make_driving_env(spec, base)
+    probe = DrivingEnv(spec, base)
     closed = probe.road.closed
     probe.close()
     per_episode = laps if closed else 1
     cfg = replace(
         base, laps=per_episode, max_steps=(base.max_steps or spec.max_steps) * per_episode
     )
-    env = make_driving_env(spec, cfg)
-    rng = np.random.default_rng([seed, 7])  # as the trainer's expert generator (run.py)
+    env = DrivingEnv(spec, cfg)
+    rng = expert_rng(seed)  # the trainer's expert generator
     completed = off_road = collisions = truncations = 0
     lateral: list[float] = []
     speed: list[float] = []

@@ -82,10 +82,8 @@ def make_env(config: RunConfig, render_mode: str | None = None) -> gym.Env:
     """The training env of a run (a new one per call); ``render_mode`` as Gymnasium's."""
     if track_of(config) == "pendulum":
         return make_pendulum_env(render_mode=render_mode)
-    from hfbench.envs import load_observation_plugins
     from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
-    load_observation_plugins()
     driving = DrivingConfig(obs=config.obs, encoder=config.encoder) if config.encoder else None
     return DrivingEnv(
         spec=spec_for(config),

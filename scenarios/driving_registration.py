@@ -24,8 +24,7 @@ DRIVING_ENV_IDS = {
     "urban_grid": "hfbench/UrbanGrid-v1",
 }
 DEFAULT_OBSERVATION = "latent"  # as `hfbench run` (the catalogue's first observation mode)
-# The entry point loads the camera and latent observation modes before building the env.
-ENTRY_POINT = "hfbench.envs:make_env"
+ENTRY_POINT = "hfbench.scenarios.driving_env:DrivingEnv"
 
 
 def register_driving_envs() -> list[str]:

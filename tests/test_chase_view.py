@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 import hfbench  # noqa: F401 - registers the env ids
-from hfbench.envs import load_observation_plugins
 from hfbench.oracles.pure_pursuit import PurePursuit
 from hfbench.oracles.speed_keeper import SpeedKeeper
 from hfbench.scenarios import chase_view
@@ -85,7 +84,6 @@ def test_background_vehicle_appears_where_it_is() -> None:
 
 
 def test_camera_inset_is_the_policy_frame_pixel_for_pixel() -> None:
-    load_observation_plugins()
     truth = DrivingEnv("hairpin", DrivingConfig(obs="truth"), render_mode="rgb_array")
     camera = DrivingEnv("hairpin", DrivingConfig(obs="camera"), render_mode="rgb_array")
     try:
@@ -123,7 +121,6 @@ def test_human_mode_runs_headless(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_record_video_writes_a_readable_episode(tmp_path: Path) -> None:
-    load_observation_plugins()
     steps_max = 25
     env = gym.make(
         DRIVING_ENV_IDS["curvy_loop"],
