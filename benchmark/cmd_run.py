@@ -81,6 +81,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--checkpoint-every", type=positive_int, help="batched: checkpoint every STEPS env steps"
     )
     p.add_argument(
+        "--no-save-policy",
+        action="store_true",
+        help="do not save the runs' final policies to DIR/policies/ (saved by default)",
+    )
+    p.add_argument(
         "--human",
         help="a person gives the feedback, in real time: keyboard, gamepad, wheel (steer-*), "
         "opentrack[:PORT] (head-*), or simulated (the simulated human as a device)",
@@ -283,6 +288,7 @@ def main(args: argparse.Namespace) -> int:
             backend=args.backend,
             address=args.address,
             tensorboard_dir=args.tensorboard,
+            save_policy=not args.no_save_policy,
         )
     runs = load_records([out], skip_invalid=True, warn=sys.stderr)
     if runs:

@@ -101,6 +101,9 @@ class RunRecord:
         eval_returns: Returns of the evaluation episodes, shape ``(eval_episodes,)``.
         wall_seconds: Training wall time [s], >= 0.
         steps_per_second: Training rate [env steps / s], or None for a zero wall time.
+        policy_file: The saved final policy, ``policies/<run file stem>.zip`` relative to the
+            sweep folder (``hfbench.policies``), or None (``--no-save-policy``, or a run file
+            written before policies were saved).
         extras: Top-level keys of the run file this version does not know, kept as read.
         schema_version: Version of ``run.schema.json`` the record follows.
     """
@@ -119,6 +122,7 @@ class RunRecord:
     eval_returns: list[float]
     wall_seconds: float
     steps_per_second: float | None
+    policy_file: str | None = None
     extras: dict[str, Any] = field(default_factory=dict)
     schema_version: int = RUN_SCHEMA_VERSION
 
@@ -142,6 +146,7 @@ class RunRecord:
             "episodes": asdict(self.episodes),
             "summary": asdict(self.summary),
             "eval_returns": list(self.eval_returns),
+            "policy_file": self.policy_file,
             "wall_seconds": self.wall_seconds,
             "steps_per_second": self.steps_per_second,
             **self.extras,
@@ -173,6 +178,7 @@ class RunRecord:
             eval_returns=list(document["eval_returns"]),
             wall_seconds=document["wall_seconds"],
             steps_per_second=document["steps_per_second"],
+            policy_file=document.get("policy_file"),
             extras={k: v for k, v in document.items() if k not in known},
             schema_version=document["schema_version"],
         )

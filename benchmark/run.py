@@ -131,12 +131,23 @@ def execute(
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
     human: HumanSession | None = None,
+    keep_policy: Callable[[FeedbackSAC], str] | None = None,
 ) -> RunRecord:
-    """Train and evaluate one run; the record of its run file. With ``human``, the record
-    gets a ``"human"`` entry (``HumanSession.summary()``)."""
+    """Train and evaluate one run; the record of its run file.
+
+    Args:
+        config: The run.
+        progress: Called with the env steps done so far.
+        tensorboard_dir: TensorBoard log folder, or None.
+        human: A person's session (the record gets a ``"human"`` entry,
+            ``HumanSession.summary()``), or None.
+        keep_policy: Saves the trained model and returns its ``policy_file``
+            (``hfbench.policies``); None keeps no policy (``"policy_file": null``).
+    """
     model, log, train_seconds = train(
         config, progress, tensorboard_dir=tensorboard_dir, human=human
     )
+    policy = keep_policy(model) if keep_policy is not None else None
     eval_returns = evaluate(model, config)
     train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps
@@ -161,6 +172,7 @@ def execute(
             expert_policy_gap=model.expert_policy_gap / expert_steps if expert_steps else None,
         ),
         eval_returns=eval_returns,
+        policy_file=policy,
         wall_seconds=train_seconds,
         steps_per_second=model.num_timesteps / train_seconds if train_seconds > 0 else None,
     )
