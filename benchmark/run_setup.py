@@ -78,14 +78,18 @@ def spec_for(config: RunConfig) -> DrivingSpec:
     return load_spec(config.scenario)
 
 
-def make_env(config: RunConfig) -> gym.Env:
-    """The training env of a run (a new one per call)."""
+def make_env(config: RunConfig, render_mode: str | None = None) -> gym.Env:
+    """The training env of a run (a new one per call); ``render_mode`` as Gymnasium's."""
     if track_of(config) == "pendulum":
-        return make_pendulum_env()
+        return make_pendulum_env(render_mode=render_mode)
     from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv
 
     driving = DrivingConfig(obs=config.obs, encoder=config.encoder) if config.encoder else None
-    return DrivingEnv(spec=spec_for(config), config=driving or DrivingConfig(obs=config.obs))
+    return DrivingEnv(
+        spec=spec_for(config),
+        config=driving or DrivingConfig(obs=config.obs),
+        render_mode=render_mode,
+    )
 
 
 def _pendulum_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:
