@@ -62,7 +62,10 @@ def replay(
     """
     table, meta = read_session(session)
     rows = table.to_pylist()
-    display = SessionDisplay(road_of(meta), camera=camera, window=video is None)
+    try:
+        display = SessionDisplay(road_of(meta), camera=camera, window=video is None)
+    except RuntimeError as error:
+        raise UserError(f"cannot open a window ({error}); --video writes an mp4 instead") from None
     dt = float(meta["dt"])
     writer = None
     if video is not None:
