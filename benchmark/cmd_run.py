@@ -18,6 +18,8 @@ from hfbench.run_setup import conditions_for, validate
 from hfbench.runfile import write_json_atomic
 from hfbench.runner import SweepInterrupted, run_sweep
 from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.registry import get_scenario
 
 DEFAULT_OUT_ROOT = Path("results/runs")
@@ -55,6 +57,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--scenario", help="scenario name (hfbench list)")
     where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
     p.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    p.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
     p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
     p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
     budget = p.add_mutually_exclusive_group()
@@ -108,23 +111,31 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
         UserError: Unknown scenario, or a ``--net`` that is missing or unusable.
     """
     if args.net is None:
+        if args.route or args.vclass != DEFAULT_VCLASS:
+            raise UserError("--route and --vclass apply to --net only")
         scenario = get_scenario(args.scenario)
         return scenario.name, scenario.kind, scenario.observations
     if not args.net.is_file():
         raise UserError(f"no such network file: {args.net}")
     from hfbench.run_setup import check_user_network
 
-    observations = check_user_network(args.net, _route(args))
+    observations = check_user_network(args.net, _route(args), args.vclass)
     return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
 
 
-def episode_step_limit(name: str, kind: str, net: Path | None, route: tuple[str, ...]) -> int:
+def episode_step_limit(
+    name: str,
+    kind: str,
+    net: Path | None,
+    route: tuple[str, ...],
+    vclass: str = DEFAULT_VCLASS,
+) -> int:
     """The episode step limit of a scenario [steps] (the cap of an episode budget)."""
     if kind == "pendulum":
         return PENDULUM_EPISODE_STEPS
     from hfbench.scenarios.driving_spec import load_spec, spec_from_net
 
-    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None)
+    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None, vclass)
     return spec.max_steps
 
 
@@ -151,7 +162,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     episodes = args.episodes or (None if args.steps else preset.episodes)
     steps = args.steps or preset.steps
     if episodes is not None:
-        steps = episodes * episode_step_limit(name, kind, args.net, _route(args))
+        steps = episodes * episode_step_limit(name, kind, args.net, _route(args), args.vclass)
     base = RunConfig(
         scenario=name,
         condition=BASELINE.name,
@@ -172,6 +183,8 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         head_oracle=args.head_oracle,
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
+        vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,
+        net_sha256=network_digest(args.net) if args.net is not None else None,
     )
     if args.conditions:
         conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]

@@ -62,6 +62,9 @@ class RunConfig:
         head_oracle: Oracle behind the head channel (driving).
         net: Path of a user ``.net.xml`` (driving on any network), or None.
         route: Edge ids of the route on ``net``; empty = picked automatically.
+        vclass: SUMO vehicle class whose lanes the car may use on ``net``.
+        net_sha256: SHA-256 of the ``net`` file's content (hex), so that an edited network
+            gets new run ids; ``None`` for catalogue scenarios.
         episodes: Training budget [episodes], >= 1, or None for a step budget: training
             ends when that many training episodes have ended (paper: 90 for driving).
         encoder: Autoencoder weights of the ``latent`` observation (a name in the
@@ -91,6 +94,8 @@ class RunConfig:
     head_oracle: str = "pure_pursuit"
     net: str | None = None
     route: tuple[str, ...] = ()
+    vclass: str = "passenger"
+    net_sha256: str | None = None
     episodes: int | None = None
     encoder: str = ""
     encoder_sha256: str = ""

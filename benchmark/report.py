@@ -198,6 +198,8 @@ def regenerate_command(runs: list[RunRecord], folder: Path) -> str:
         words += ["--net", config.net]
         if config.route:
             words += ["--route", ",".join(config.route)]
+        if config.vclass != "passenger":
+            words += ["--vclass", config.vclass]
     else:
         words += ["--scenario", config.scenario]
     words += [

@@ -18,7 +18,9 @@ from hfbench.config import RunConfig
 from hfbench.oracles.expert import Expert, OracleExpert
 from hfbench.oracles.pendulum_lqr import PendulumLQR
 from hfbench.oracles.quantizer import Quantizer
-from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.errors import InvalidNetwork, UserError
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.pendulum import make_pendulum_env
 from hfbench.scenarios.registry import get_scenario
 
@@ -71,7 +73,8 @@ def spec_for(config: RunConfig) -> DrivingSpec:
     from hfbench.scenarios.driving_spec import load_spec, spec_from_net
 
     if config.net is not None:
-        return spec_from_net(Path(config.net), list(config.route) or None)
+        check_network_unchanged(Path(config.net), config.net_sha256)
+        return spec_from_net(Path(config.net), list(config.route) or None, config.vclass)
     return load_spec(config.scenario)
 
 
@@ -132,7 +135,9 @@ def make_expert(config: RunConfig, env: gym.Env) -> Expert | None:
     return EXPERT_BUILDERS[condition.expert](condition, config, env)
 
 
-def check_user_network(path: Path, route: tuple[str, ...]) -> tuple[str, ...]:
+def check_user_network(
+    path: Path, route: tuple[str, ...], vclass: str = DEFAULT_VCLASS
+) -> tuple[str, ...]:
     """Validate a user network and route before any work; returns its observation modes.
 
     Raises:
@@ -140,4 +145,14 @@ def check_user_network(path: Path, route: tuple[str, ...]) -> tuple[str, ...]:
     """
     from hfbench.scenarios.driving_spec import spec_from_net
 
-    return spec_from_net(path, list(route) or None).observations
+    return spec_from_net(path, list(route) or None, vclass).observations
+
+
+def check_network_unchanged(path: Path, sha256: str | None) -> None:
+    """Refuse to train on a network edited since its run ids were made.
+
+    Raises:
+        InvalidNetwork: The file's content no longer has the digest ``sha256``.
+    """
+    if sha256 is not None and network_digest(path) != sha256:
+        raise InvalidNetwork(f"{path} changed since the sweep was planned; run it again")
