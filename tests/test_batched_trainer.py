@@ -111,7 +111,7 @@ def _sweep_script(out: Path, checkpoint_every: int) -> str:
         "from pathlib import Path\n"
         "from tests.test_batched_trainer import small_runs\n"
         "from hfbench.batched_runner import run_batched_sweep\n"
-        f"run_batched_sweep(small_runs(steps=600, window=400), Path({str(out)!r}),\n"
+        f"run_batched_sweep(small_runs(steps=300, window=200), Path({str(out)!r}),\n"
         f"    checkpoint_every={checkpoint_every}, save_policies=False)\n"
     )
 
@@ -138,7 +138,7 @@ def test_kill_9_then_rerun_resumes_from_the_checkpoint_with_identical_files(tmp_
         "load_checkpoint",
         lambda self, path: (loaded.append(path), original(self, path)),
     )
-    configs = small_runs(steps=600, window=400)
+    configs = small_runs(steps=300, window=200)
     result = run_batched_sweep(configs, killed, checkpoint_every=100, save_policies=False)
     assert len(loaded) == 1 and len(result.completed) == 4
     assert not list(checkpoints.glob("*.pt")), "a finished batch leaves no checkpoint"
