@@ -63,6 +63,7 @@ def execute_to_file(
     out: str,
     progress_queue: Any = None,
     tensorboard_dir: str | None = None,
+    save_policy: bool = True,
 ) -> tuple[str, dict[str, Any]]:
     """Worker entry point: train one run and write its file atomically.
 
@@ -71,6 +72,7 @@ def execute_to_file(
         out: Sweep folder.
         progress_queue: Where ``(run_id, steps_done)`` go, or None.
         tensorboard_dir: TensorBoard log folder, or None.
+        save_policy: Save the final policy to ``out/policies/`` (``hfbench.policies``).
 
     Returns:
         Path of the written run file and its content.
@@ -85,7 +87,9 @@ def execute_to_file(
         if progress_queue is not None:
             progress_queue.put((run_id, steps))
 
-    path, document = train_and_write(run_config, Path(out), report, tensorboard_dir)
+    path, document = train_and_write(
+        run_config, Path(out), report, tensorboard_dir, save_policy=save_policy
+    )
     return str(path), document
 
 
@@ -190,6 +194,7 @@ def run_sweep(
     backend: str = "local",
     address: str | None = None,
     tensorboard_dir: Path | None = None,
+    save_policy: bool = True,
 ) -> SweepResult:
     """Run every config not yet complete in ``out``.
 
@@ -206,6 +211,7 @@ def run_sweep(
         backend: ``"local"`` (a process pool here) or ``"ray"`` (Ray tasks).
         address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
         tensorboard_dir: TensorBoard logs of every run go there, or None.
+        save_policy: Save each run's final policy to ``out/policies/``.
 
     Returns:
         The files written and skipped, and the runs that failed.
@@ -234,13 +240,14 @@ def run_sweep(
     try:
         with _sigterm_stops_sweep():
             if todo and backend == "ray":
-                for outcome in run_on_ray(todo, out, address, reporter, tensorboard_dir):
+                runs = run_on_ray(todo, out, address, reporter, tensorboard_dir, save_policy)
+                for outcome in runs:
                     if isinstance(outcome, RunFailed):
                         _run_failed(result, outcome)
                     else:
                         result.completed.append(outcome)
             elif todo:
-                _run_local(todo, out, workers, reporter, result, tensorboard_dir)
+                _run_local(todo, out, workers, reporter, result, tensorboard_dir, save_policy)
     finally:
         reporter.close()
     return result
@@ -253,6 +260,7 @@ def _run_local(
     reporter: Reporter,
     result: SweepResult,
     tensorboard_dir: Path | None,
+    save_policy: bool = True,
 ) -> None:
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     context = multiprocessing.get_context("spawn")
@@ -276,6 +284,7 @@ def _run_local(
                     str(out),
                     progress_queue,
                     str(tensorboard_dir) if tensorboard_dir else None,
+                    save_policy,
                 )
                 for c in todo
             }

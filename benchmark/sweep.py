@@ -102,6 +102,8 @@ def train_and_write(
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
     write: bool = True,
+    save_policy: bool = True,
+    policy_out: list[bytes] | None = None,
 ) -> tuple[Path, dict[str, Any]]:
     """Train one run and (with ``write``) write its file atomically; for both backends.
 
@@ -111,6 +113,10 @@ def train_and_write(
         progress: Called with the env steps done so far, or None.
         tensorboard_dir: TensorBoard log folder, or None.
         write: Write the run file here (False: the caller writes it, as the Ray driver does).
+        save_policy: Keep the final policy (``hfbench.policies``): written to
+            ``out/policies/`` before the run file, or appended to ``policy_out``.
+        policy_out: Where the policy's zip bytes go instead of the disk (the Ray driver
+            writes them), or None.
 
     Returns:
         The run file's path and its content.
@@ -119,12 +125,23 @@ def train_and_write(
         RunFailed: The run met a user error or its file (or TensorBoard log) could not be
             written; the message names the run.
     """
+    from hfbench.policies import policy_bytes, policy_file, write_policy
     from hfbench.run import execute
 
     path = run_path(out, config)
     name = path.name.removesuffix(".json")
+
+    def keep(model: Any) -> str:
+        data = policy_bytes(model)
+        if policy_out is not None:
+            policy_out.append(data)
+            return policy_file(config)
+        return write_policy(out, config, data)
+
     try:
-        document = execute(config, progress, tensorboard_dir).to_dict()
+        keep_policy = keep if save_policy else None
+        record = execute(config, progress, tensorboard_dir, keep_policy=keep_policy)
+        document = record.to_dict()
         if write:
             write_json_atomic(path, document)
     except OSError as error:
