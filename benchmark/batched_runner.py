@@ -152,8 +152,8 @@ def save_policy(model: Any, path: Path) -> None:
 
 
 def build_record(run: RunState, eval_returns: list[float], policy_file: str | None) -> RunRecord:
-    """The record of a finished batched run, field for field as ``run.execute`` builds it,
-    with ``policy_file`` (relative to the sweep folder, or None) among its extras."""
+    """The record of a finished batched run, field for field as ``run.execute`` builds it
+    (``policy_file`` relative to the sweep folder, or None)."""
     from hfbench.provenance import git_commit, machine, package_versions
     from hfbench.run import summarize_episodes
 
@@ -184,8 +184,8 @@ def build_record(run: RunState, eval_returns: list[float], policy_file: str | No
         eval_returns=eval_returns,
         wall_seconds=seconds,
         steps_per_second=run.steps_done / seconds if seconds > 0 else None,
+        policy_file=policy_file,
     )
-    record.extras["policy_file"] = policy_file
     return record
 
 
