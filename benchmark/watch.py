@@ -36,10 +36,10 @@ from hfbench.conditions import ORACLE_CONTINUOUS, STEER_CONTINUOUS, get_conditio
 from hfbench.config import RunConfig
 from hfbench.policies import default_file_mode, load_policy
 from hfbench.records import RunRecord
-from hfbench.run import EVAL_SEED_OFFSET
 from hfbench.run_setup import make_env, make_expert, track_of
 from hfbench.runfile import RUNS_FOLDER
 from hfbench.scenarios.errors import UserError
+from hfbench.seeds import eval_seed, expert_rng
 
 VIDEO_FPS = 10  # [frames/s] one frame per env step of dt = 0.1 s: real time
 VIDEO_CODEC = "libx264"  # H.264 in yuv420p: plays in browsers (the HTML report embeds it)
@@ -163,7 +163,7 @@ class _Replay:
             if get_condition(config.condition).is_baseline:
                 config = replace(config, condition=EXPERT_FOR_BASELINE[self.kind])
             self.expert = make_expert(config, self.env)
-        self.expert_rng = np.random.default_rng([run.config.seed, 7])  # as the trainer's
+        self.expert_rng = expert_rng(run.config.seed)  # as the trainer's
         self.scale = float(np.max(np.abs(self.env.action_space.high[:1])))
         self.render = render
         self.seed_used = seed
@@ -219,7 +219,7 @@ class _Replay:
 
     def summary(self, episode: int) -> EpisodeSummary:
         evals = self.run.record.eval_returns
-        own_spawns = self.run.config.seed + EVAL_SEED_OFFSET == self.seed_used
+        own_spawns = eval_seed(self.run.config.seed) == self.seed_used
         laps = None
         if self.kind == "driving":
             closed = self.env.unwrapped.road.closed
@@ -335,7 +335,7 @@ def watch(
     if len(scenarios) > 1:
         names = ", ".join(sorted({r.config.scenario for r in runs}))
         raise UserError(f"--compare needs runs of one scenario, got: {names}")
-    seed = runs[0].config.seed + EVAL_SEED_OFFSET
+    seed = eval_seed(runs[0].config.seed)
     writer = _VideoWriter(video) if video is not None else None
     replays: list[_Replay] = []
     summaries: list[EpisodeSummary] = []
