@@ -6,13 +6,14 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from hfbench import leaderboard
 from hfbench.arguments import non_negative_int, positive_int
 from hfbench.conditions import BASELINE
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
-from hfbench.progress import make_reporter
+from hfbench.progress import Reporter, make_reporter
 from hfbench.records import load_records
 from hfbench.run_setup import conditions_for, validate
 from hfbench.runfile import ensure_writable, write_json_atomic
@@ -68,6 +69,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument(
+        "--trainer",
+        choices=("batched", "sb3"),
+        default="batched",
+        help="batched: all runs of a sweep in one batched SAC (default); sb3: one SB3 SAC each",
+    )
+    p.add_argument("--precision", choices=("auto", "fp32", "bf16"), default="auto")
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto")
+    p.add_argument(
+        "--checkpoint-every", type=positive_int, help="batched: checkpoint every STEPS env steps"
+    )
     p.add_argument(
         "--no-save-policy",
         action="store_true",
@@ -186,6 +198,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         route=_route(args),
         vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,
         net_sha256=network_digest(args.net) if args.net is not None else None,
+        **_trainer_fields(args),
     )
     if args.conditions is not None:
         conditions = parse_conditions(args.conditions)
@@ -206,6 +219,40 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
 
         configs = human_configs(configs, args)
     return configs
+
+
+def _trainer_fields(args: argparse.Namespace) -> dict[str, str]:
+    trainer = getattr(args, "trainer", "sb3")
+    if trainer == "sb3" or getattr(args, "human", None) is not None:
+        return {"trainer": "sb3", "precision": "fp32"}  # human sessions run FeedbackSAC
+    from hfbench.batched_sac import resolve_device, resolve_precision
+
+    try:
+        device = resolve_device(args.device)
+        return {"trainer": trainer, "precision": resolve_precision(args.precision, device)}
+    except ValueError as error:
+        raise UserError(str(error)) from None
+
+
+def _run_batched(
+    args: argparse.Namespace, configs: list[RunConfig], out: Path, reporter: Reporter
+) -> Any:
+    from hfbench.batched_runner import check_batchable, run_batched_sweep
+    from hfbench.batched_sac import resolve_device
+    from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY
+
+    check_batchable(configs)
+    return run_batched_sweep(
+        configs,
+        out,
+        workers=args.workers or 1,
+        reporter=reporter,
+        device=resolve_device(args.device).type,
+        checkpoint_every=args.checkpoint_every or DEFAULT_CHECKPOINT_EVERY,
+        backend=args.backend,
+        address=args.address,
+        save_policies=not getattr(args, "no_save_policy", False),
+    )
 
 
 def _require_tensorboard() -> None:
@@ -230,16 +277,19 @@ def main(args: argparse.Namespace) -> int:
 
         run_from_args(args, configs, out)
     reporter = make_reporter(args.quiet)
-    result = run_sweep(  # SweepInterrupted goes to the CLI: one line, exit 130/143/1
-        configs,
-        out,
-        workers=args.workers or os.cpu_count(),
-        reporter=reporter,
-        backend=args.backend,
-        address=args.address,
-        tensorboard_dir=args.tensorboard,
-        save_policy=not args.no_save_policy,
-    )
+    if configs[0].trainer == "batched":
+        result = _run_batched(args, configs, out, reporter)
+    else:
+        result = run_sweep(  # SweepInterrupted goes to the CLI: one line, exit 130/143/1
+            configs,
+            out,
+            workers=args.workers or os.cpu_count(),
+            reporter=reporter,
+            backend=args.backend,
+            address=args.address,
+            tensorboard_dir=args.tensorboard,
+            save_policy=not args.no_save_policy,
+        )
     runs = load_records([out], skip_invalid=True, warn=sys.stderr)
     if runs:
         document = leaderboard.build(runs)

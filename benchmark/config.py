@@ -9,7 +9,12 @@ from typing import Any
 
 CONFIG_VERSION = 1
 # Fields added after version 1 and their defaults (left out of ``to_dict`` at the default).
-LATER_FIELDS: dict[str, Any] = {"channel_params": (), "human": None}
+LATER_FIELDS: dict[str, Any] = {
+    "channel_params": (),
+    "human": None,
+    "trainer": "sb3",
+    "precision": "fp32",
+}
 
 
 @dataclass(frozen=True)
@@ -78,6 +83,10 @@ class RunConfig:
         human: The device through which a person gives the feedback (``--human``: e.g.
             ``"wheel"``, ``"opentrack"``), or None for the simulated human.
         sac: SAC hyper-parameters.
+        trainer: ``"sb3"`` (one SB3 SAC per process) or ``"batched"`` (``hfbench.batched_sac``;
+            runs of a sweep trained together). Part of the protocol: trainers never mix.
+        precision: Matrix-product precision of the trainer: ``"fp32"`` or ``"bf16"``
+            (batched only; sb3 is always fp32).
     """
 
     scenario: str
@@ -102,6 +111,8 @@ class RunConfig:
     channel_params: tuple[tuple[str, float], ...] = ()
     human: str | None = None
     sac: SACConfig = field(default_factory=SACConfig)
+    trainer: str = "sb3"
+    precision: str = "fp32"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (tuples become lists); the fields of ``LATER_FIELDS`` only when
