@@ -14,8 +14,13 @@ from stable_baselines3.common.callbacks import BaseCallback
 from hfbench.feedback import FeedbackSchedule
 from hfbench.oracles.expert import Expert
 from hfbench.records import EpisodeLog
+from hfbench.scenarios.errors import UserError
 
 TRAJECTORY_STRIDE = 5  # keep every 5th ego pose of an episode [steps]
+
+
+class NonFiniteAction(UserError):
+    """The policy proposed a NaN or infinite action (it diverged): the run stops."""
 
 
 class FeedbackSAC(SAC):
@@ -62,6 +67,16 @@ class FeedbackSAC(SAC):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "expert", "schedule", "expert_rng", "expert_log"]
 
+    def _non_finite(self) -> NonFiniteAction:
+        return NonFiniteAction(f"the policy's action is not finite at step {self.num_timesteps}")
+
+    # Overrides SAC.train (SB3 2.9) only to name a diverged actor instead of torch's traceback.
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        try:
+            super().train(gradient_steps, batch_size)
+        except ValueError:
+            raise self._non_finite() from None
+
     def reset_expert(self) -> None:
         """Called at each episode start: clears the expert's delays and filters."""
         if self.expert is not None:
@@ -72,7 +87,12 @@ class FeedbackSAC(SAC):
     def _sample_action(
         self, learning_starts: int, action_noise: Any = None, n_envs: int = 1
     ) -> tuple[np.ndarray, np.ndarray]:
-        action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        try:
+            action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        except ValueError:  # torch.distributions refuses a diverged actor's NaN parameters
+            raise self._non_finite() from None
+        if not np.isfinite(action).all():
+            raise self._non_finite()
         if self.expert is None or self.num_timesteps >= self.schedule.window:
             self.policy_steps += n_envs
             return action, buffer_action
