@@ -25,6 +25,7 @@ from hfbench.scenarios.registry import get_scenario
 from hfbench.sweep import EXIT_FAILED, os_error_reason
 
 DEFAULT_OUT_ROOT = Path("results/runs")
+DEFAULT_TRAINER = "batched"  # human sessions train with sb3 (FeedbackSAC)
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = "leaderboard.json"
 HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
@@ -72,8 +73,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--trainer",
         choices=("batched", "sb3"),
-        default="batched",
-        help="batched: all runs of a sweep in one batched SAC (default); sb3: one SB3 SAC each",
+        help="batched: all runs of a sweep in one batched SAC (default; sb3 with --human); "
+        "sb3: one SB3 SAC each",
     )
     p.add_argument("--precision", choices=("auto", "fp32", "bf16"), default="auto")
     p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto")
@@ -222,7 +223,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
 
 
 def _trainer_fields(args: argparse.Namespace) -> dict[str, str]:
-    trainer = getattr(args, "trainer", "sb3")
+    trainer = getattr(args, "trainer", None) or DEFAULT_TRAINER
     if trainer == "sb3" or getattr(args, "human", None) is not None:
         return {"trainer": "sb3", "precision": "fp32"}  # human sessions run FeedbackSAC
     from hfbench.batched_sac import resolve_device, resolve_precision

@@ -7,7 +7,7 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from hfbench.cmd_run import positive_int
+from hfbench.arguments import positive_int
 from hfbench.scenarios.errors import UserError
 
 

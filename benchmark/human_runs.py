@@ -204,7 +204,7 @@ def human_configs(configs: list[RunConfig], args: argparse.Namespace) -> list[Ru
         return configs
     device = parse_device(args.human)
     check_pairing(configs, device)
-    if getattr(args, "trainer", "sb3") != "sb3":  # --trainer batched (another branch)
+    if getattr(args, "trainer", None) not in (None, "sb3"):  # an explicit --trainer batched
         raise UserError("--human runs train with the sb3 trainer only: use --trainer sb3")
     if args.backend != "local":
         raise UserError("--human sessions run in this process: use --backend local")

@@ -214,6 +214,9 @@ def regenerate_command(runs: list[RunRecord], folder: Path) -> str:
         "--obs", config.obs,
         "--eval-episodes", str(config.eval_episodes),
     ]  # fmt: skip
+    words += ["--trainer", config.trainer]
+    if config.trainer == "batched":
+        words += ["--precision", config.precision]
     if config.expert_acts != 1:
         words += ["--expert-acts", str(config.expert_acts)]
     if config.encoder:

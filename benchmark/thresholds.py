@@ -67,8 +67,9 @@ class Budget:
     ci_conditions: tuple[str, ...]
     orderings: tuple[tuple[str, str], ...]
 
-    def configs(self, seeds: int) -> list[RunConfig]:
-        """The runs of this budget for seeds 0..seeds-1 (period 2, 50 bins, no evaluation)."""
+    def configs(self, seeds: int, first_seed: int = 0) -> list[RunConfig]:
+        """The runs of this budget for ``seeds`` seeds from ``first_seed`` on (period 2,
+        50 bins, no evaluation)."""
         return [
             RunConfig(
                 scenario=self.scenario,
@@ -80,7 +81,7 @@ class Budget:
                 eval_episodes=0,
             )
             for c in self.conditions
-            for s in range(seeds)
+            for s in range(first_seed, first_seed + seeds)
         ]
 
 
@@ -216,6 +217,23 @@ def measure(out_root: Path, workers: int | None = None) -> str:
 def load_thresholds(path: Path = THRESHOLDS_FILE) -> dict:
     """The thresholds file as a dict with ``threshold`` and ``ordering`` lists."""
     return tomllib.loads(path.read_text())
+
+
+def threshold_failure(entry: dict, returns: list[float]) -> str | None:
+    """Why per-seed returns fail a threshold entry, or None where they pass.
+
+    Args:
+        entry: A ``[[threshold]]`` entry of the thresholds file.
+        returns: Per-seed mean training returns of the entry's condition at its budget.
+    """
+    mean = float(np.mean(returns))
+    if mean >= entry["min_return"]:
+        return None
+    return (
+        f"{entry['scenario']} {entry['condition']}: mean return {mean:.1f} over "
+        f"{len(returns)} seeds below the threshold {entry['min_return']:.1f} "
+        f"(measured {entry['measured_mean']:.1f} ± {entry['measured_std']:.1f})"
+    )
 
 
 def budget_of(entry: dict) -> Budget:

@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 
 from hfbench.runner import run_sweep
-from hfbench.thresholds import Budget, budget_of, load_thresholds, per_seed_returns
+from hfbench.thresholds import (
+    Budget,
+    budget_of,
+    load_thresholds,
+    per_seed_returns,
+    threshold_failure,
+)
 
 THRESHOLDS = load_thresholds()
 _returns: dict[tuple[Budget, str], list[float]] = {}
@@ -31,7 +37,8 @@ def returns_of(tmp_path_factory):
         key = (budget, condition)
         if key not in _returns:
             folder = tmp_path_factory.mktemp(f"{budget.scenario}-{condition}")
-            configs = [c for c in budget.configs(budget.test_seeds) if c.condition == condition]
+            seeds = budget.configs(budget.test_seeds)
+            configs = [c for c in seeds if c.condition == condition]
             run_sweep(configs, folder, workers=2)
             _returns[key] = per_seed_returns(folder)[condition]
         assert len(_returns[key]) == budget.test_seeds
@@ -43,13 +50,8 @@ def returns_of(tmp_path_factory):
 @pytest.mark.parametrize("entry", _params("threshold"))
 def test_reward_threshold(entry, returns_of):
     assert entry["min_return"] > entry["random_return"], "a threshold that cannot fail"
-    returns = returns_of(budget_of(entry), entry["condition"])
-    mean = float(np.mean(returns))
-    assert mean >= entry["min_return"], (
-        f"{entry['scenario']} {entry['condition']}: mean return {mean:.1f} over "
-        f"{len(returns)} seeds below the threshold {entry['min_return']:.1f} "
-        f"(measured {entry['measured_mean']:.1f} ± {entry['measured_std']:.1f})"
-    )
+    failure = threshold_failure(entry, returns_of(budget_of(entry), entry["condition"]))
+    assert failure is None, failure
 
 
 @pytest.mark.parametrize("entry", _params("ordering"))
