@@ -363,18 +363,23 @@ def _run_in_pool(
     checkpoint_every: int,
     save_policies: bool,
 ) -> None:
-    from hfbench.runner import _ignore_sigint, _terminate
+    from multiprocessing.managers import SyncManager
+
+    from hfbench.runner import _child_signals, _signals_blocked, _terminate
     from hfbench.sweep import SweepInterrupted, interrupted
 
     context = multiprocessing.get_context("spawn")
-    manager = context.Manager()
-    progress_queue = manager.Queue()
     sizes = {batch_id(b): len(b) for b in batches}
     steps_by_batch: dict[str, int] = {}
-    executor = ProcessPoolExecutor(
-        len(batches), mp_context=context, initializer=_ignore_sigint, max_tasks_per_child=1
-    )
-    try:
+    # Children start with SIGINT/SIGTERM blocked (the runner's rule): a Ctrl-C while they
+    # import cannot print a traceback there.
+    with _signals_blocked():
+        manager = SyncManager(ctx=context)
+        manager.start(_child_signals)
+        progress_queue = manager.Queue()
+        executor = ProcessPoolExecutor(
+            len(batches), mp_context=context, initializer=_child_signals, max_tasks_per_child=1
+        )
         pending: dict[Future, str] = {
             executor.submit(
                 execute_batch,
@@ -388,6 +393,7 @@ def _run_in_pool(
             ): batch_id(b)
             for b in batches
         }
+    try:
         finished_steps = 0
         finished: set[str] = set()
         while pending:
