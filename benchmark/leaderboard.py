@@ -11,12 +11,13 @@ from typing import Any
 
 import numpy as np
 
-from hfbench import statistics
+from hfbench import aggregate, statistics
 from hfbench.runfile import validate
 
 LEADERBOARD_SCHEMA_VERSION = 1
 BASELINE = "sac"
 BOOTSTRAP_SEED = 0
+PENDULUM_SCENARIO = "pendulum"  # the one scenario outside the driving aggregate
 
 
 def _mean_std(values: list[float | None]) -> dict[str, Any]:
@@ -69,6 +70,48 @@ def _entry(runs: list[dict[str, Any]], baseline: list[dict[str, Any]] | None) ->
     }
 
 
+def driving_tasks(runs: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, list[float]]]:
+    """Per-seed paper scores of every driving (scenario, protocol) by condition, seeds in order.
+
+    Args:
+        runs: Run documents (duplicates by run id merge).
+
+    Returns:
+        ``{(scenario, protocol): {condition: scores}}``, scores of shape ``(n_seeds,)``,
+        ``sac`` first; the pendulum is left out (it is not a driving task).
+    """
+    unique = {r["run_id"]: r for r in runs}
+    tasks: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
+    for run in sorted(unique.values(), key=lambda r: (r["scenario"], r["condition"], r["seed"])):
+        if run["scenario"] != PENDULUM_SCENARIO:
+            tasks[(run["scenario"], run["protocol_id"])][run["condition"]].append(run)
+    return {
+        key: {c: _train_scores(by_condition[c]) for c in sorted(by_condition, key=_baseline_first)}
+        for key, by_condition in sorted(tasks.items())
+    }
+
+
+def _baseline_first(condition: str) -> tuple[bool, str]:
+    return (condition != BASELINE, condition)
+
+
+def aggregates(runs: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The leaderboard's ``aggregates`` section: rliable's IQM and optimality gap per condition
+    over every driving scenario of the runs (see ``hfbench.aggregate``), or None without any."""
+    tasks = driving_tasks(runs)
+    if not tasks:
+        return None
+    matrices = aggregate.score_matrices(tasks)
+    return {
+        "track": "driving",
+        "normalisation": aggregate.NORMALISATION,
+        "tasks": [{"scenario": s, "protocol_id": p} for s, p in tasks],
+        "conditions": [a.to_dict() for a in aggregate.aggregate(matrices, BOOTSTRAP_SEED)],
+    }
+
+
 def build(runs: list[dict[str, Any]]) -> dict[str, Any]:
     """The leaderboard document of a set of run files (any order; duplicates by run id merge).
 
@@ -101,6 +144,9 @@ def build(runs: list[dict[str, Any]]) -> dict[str, Any]:
         },
         "entries": entries,
     }
+    summary = aggregates(list(unique.values()))
+    if summary is not None:
+        document["aggregates"] = summary
     validate(document, "leaderboard")
     return document
 

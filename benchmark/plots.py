@@ -1,5 +1,8 @@
-"""Figures of a sweep: learning curves (paper Figures 3–6, 12), improvement over ``sac`` with
-its bootstrap CI beside the paper's Table 2, and driving trajectories (Figures 7–11).
+"""Figures of a sweep: learning curves (paper Figures 3–6, 12) as IQM with 95 % CIs,
+improvement over ``sac`` with its bootstrap CI beside the paper's Table 2, driving trajectories
+(Figures 7–11), and rliable's aggregate IQM / optimality gap and performance profiles over the
+driving scenarios. The numbers come from ``curves``, ``statistics`` and ``aggregate``; this
+module only draws.
 
 Every figure is drawn on a ``Figure`` bound to the Agg canvas (no pyplot, no display, no
 global backend switch) and written as PNG and SVG; each function returns the paths it wrote.
@@ -20,7 +23,9 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from hfbench import leaderboard
+from hfbench import aggregate, leaderboard
+from hfbench.curves import end_steps, iqm_by_episode, iqm_by_steps, window_end_episode
+from hfbench.paper import TABLE_2_SOURCE, paper_improvement, track
 from hfbench.runfile import load_runs, runs_dir
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import DRIVING_CONDITIONS, PENDULUM_CONDITIONS
@@ -29,18 +34,11 @@ PLOTS_FOLDER = "plots"
 FORMATS = ("png", "svg")
 DPI = 150  # [dots per inch] of the PNGs
 TRAJECTORY_EPISODES = 50  # Figure 7 shows the first 50 episodes of one seed
-
-# Table 2 of the paper: improvement of the mean training return over SAC [%], by the condition
-# of this suite that reproduces the column (CARLA columns map to every driving scenario).
-PAPER_IMPROVEMENT_PCT = {
-    "pendulum": {"oracle-continuous": 43.6, "oracle-discrete": 74.9},
-    "driving": {
-        "steer-continuous": 37.9,
-        "steer-discrete": 91.1,
-        "head-continuous": 10.3,
-        "head-discrete": 62.9,
-    },
-}
+CURVE_POINTS = 200  # step-grid points of the learning curves
+CURVE_RESAMPLES = 500  # bootstrap resamples of a curve's CI band
+PROFILE_TAUS = np.linspace(0.0, 1.0, 101)  # thresholds of the performance profiles
+AGGREGATES_STEM = "aggregate_driving"
+PROFILES_STEM = "profiles_driving"
 
 # One colour per condition, the same in every figure (sac blue as in the paper's figures).
 CONDITION_COLOURS = {
@@ -54,12 +52,6 @@ CONDITION_COLOURS = {
 }
 
 
-def paper_improvement(scenario: str, condition: str) -> float | None:
-    """The paper's Table 2 value [%] for a condition, or None where the paper has none."""
-    kind = "pendulum" if scenario == "pendulum" else "driving"
-    return PAPER_IMPROVEMENT_PCT[kind].get(condition)
-
-
 def condition_order(condition: str) -> tuple[int, str]:
     """Sort key: ``sac`` first, then the catalogue's order (the paper's), then by name."""
     known = list(dict.fromkeys(PENDULUM_CONDITIONS + DRIVING_CONDITIONS))
@@ -69,47 +61,6 @@ def condition_order(condition: str) -> tuple[int, str]:
 def colour(condition: str) -> str:
     """The condition's colour in every figure."""
     return CONDITION_COLOURS.get(condition, "tab:gray")
-
-
-def aggregate_curves(
-    returns_per_seed: Sequence[Sequence[float]],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean and spread over seeds of the return per episode, aligned by episode index.
-
-    Seeds finish different numbers of episodes within one step budget; only the indices
-    every seed reached (the common prefix) are kept, so each point averages all seeds.
-
-    Args:
-        returns_per_seed: Per seed, the returns of its episodes in order, shapes
-            ``(n_episodes_s,)``; at least one seed.
-
-    Returns:
-        ``(episode, mean, std)``, each of shape ``(n_common,)`` with
-        ``n_common = min_s n_episodes_s``: the 1-based episode index, the mean over seeds and
-        the sample standard deviation over seeds (``ddof=1``; 0 for a single seed).
-    """
-    if len(returns_per_seed) == 0:
-        raise ValueError("need at least one seed")
-    n_common = min(len(r) for r in returns_per_seed)
-    matrix = np.array([np.asarray(r, dtype=float)[:n_common] for r in returns_per_seed])
-    matrix = matrix.reshape(len(returns_per_seed), n_common)  # (n_seeds, n_common)
-    mean = matrix.mean(axis=0)
-    std = matrix.std(axis=0, ddof=1) if matrix.shape[0] > 1 else np.zeros(n_common)
-    return np.arange(1, n_common + 1), mean, std
-
-
-def window_end_episode(start_steps: Sequence[int], feedback_steps: int) -> int | None:
-    """1-based index of the last episode that started inside the feedback window.
-
-    Args:
-        start_steps: Global env step at which each episode started, shape ``(n_episodes,)``.
-        feedback_steps: Length of the feedback window [env steps].
-
-    Returns:
-        The episode index, or None without a window (``feedback_steps == 0``) or episodes.
-    """
-    inside = int(np.sum(np.asarray(start_steps) < feedback_steps))
-    return inside if feedback_steps > 0 and inside > 0 else None
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -171,54 +122,17 @@ def _seeds_text(counts: set[int]) -> str:
     return f"{text} seed" if counts == {1} else f"{text} seeds"
 
 
-def aggregate_by_steps(
-    end_steps_per_seed: Sequence[Sequence[int]],
-    returns_per_seed: Sequence[Sequence[float]],
-    grid: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and spread over seeds of the return of the latest finished episode, on a step grid.
-
-    Episode counts differ between conditions (a pendulum episode that balances lasts 1000 steps,
-    one that falls a handful), so this aligns conditions by env steps of the common budget.
-
-    Args:
-        end_steps_per_seed: Per seed, the env step at which each episode ended, shapes
-            ``(n_episodes_s,)``, increasing.
-        returns_per_seed: Per seed, the returns of those episodes, same shapes.
-        grid: Env steps to evaluate at, shape ``(n_grid,)``.
-
-    Returns:
-        ``(mean, std)``, shape ``(n_grid,)`` each, NaN where some seed had not yet finished an
-        episode (std with ``ddof=1``; 0 for a single seed).
-    """
-    values = np.full((len(returns_per_seed), grid.size), np.nan)  # (n_seeds, n_grid)
-    for i, (ends, returns) in enumerate(zip(end_steps_per_seed, returns_per_seed, strict=True)):
-        if len(ends) == 0:
-            continue
-        last = np.searchsorted(np.asarray(ends), grid, side="right") - 1  # latest finished
-        done = last >= 0
-        values[i, done] = np.asarray(returns, dtype=float)[last[done]]
-    complete = ~np.isnan(values).any(axis=0)
-    mean = np.full(grid.size, np.nan)
-    std = np.full(grid.size, np.nan)
-    mean[complete] = values[:, complete].mean(axis=0)
-    if values.shape[0] > 1:
-        std[complete] = values[:, complete].std(axis=0, ddof=1)
-    else:
-        std[complete] = 0.0
-    return mean, std
-
-
 def _end_steps(run: dict[str, Any]) -> list[int]:
     episodes = run["episodes"]
-    return [s + n for s, n in zip(episodes["start_steps"], episodes["lengths"], strict=True)]
+    return list(end_steps(episodes["start_steps"], episodes["lengths"]))
 
 
 def plot_learning_curves(
     scenario: str, by_condition: dict[str, list[dict[str, Any]]], out: Path, stem: str
 ) -> list[Path]:
-    """Mean ± 1 std over seeds of the training return, one line per condition: against the
-    episode index (left, as in the paper's figures) and against env steps (right).
+    """IQM over seeds of the training return with its 95 % stratified bootstrap CI, one line
+    per condition: against the episode index (left, as in the paper's figures) and against env
+    steps (right). The std over seeds stays in the report's tables.
 
     Args:
         scenario: Scenario name, for the title.
@@ -232,19 +146,20 @@ def plot_learning_curves(
     figure = _new_figure(12.0, 5.2)
     by_episode, by_step = figure.subplots(1, 2, sharey=True)
     config = next(iter(by_condition.values()))[0]["config"]
-    grid = np.linspace(0, config["steps"], 400)
+    grid = np.linspace(0, config["steps"], CURVE_POINTS)
+    seed = leaderboard.BOOTSTRAP_SEED
     has_window = False
     for condition, runs in by_condition.items():
         c = colour(condition)
-        episode, mean, std = aggregate_curves([r["episodes"]["returns"] for r in runs])
+        returns = [r["episodes"]["returns"] for r in runs]
+        episode, iqm, low, high = iqm_by_episode(returns, seed, CURVE_RESAMPLES)
         label = f"{condition} ({_seeds_text({len(runs)})}, {episode.size} common episodes)"
-        by_episode.plot(episode, mean, color=c, linewidth=1.6, label=label)
-        by_episode.fill_between(episode, mean - std, mean + std, color=c, alpha=0.2, lw=0)
-        mean, std = aggregate_by_steps(
-            [_end_steps(r) for r in runs], [r["episodes"]["returns"] for r in runs], grid
-        )
-        by_step.plot(grid, mean, color=c, linewidth=1.6)
-        by_step.fill_between(grid, mean - std, mean + std, color=c, alpha=0.2, lw=0)
+        by_episode.plot(episode, iqm, color=c, linewidth=1.6, label=label)
+        by_episode.fill_between(episode, low, high, color=c, alpha=0.2, lw=0)
+        ends_per_seed = [_end_steps(r) for r in runs]
+        iqm, low, high = iqm_by_steps(ends_per_seed, returns, grid, seed, CURVE_RESAMPLES)
+        by_step.plot(grid, iqm, color=c, linewidth=1.6)
+        by_step.fill_between(grid, low, high, color=c, alpha=0.2, lw=0)
         ends = [
             window_end_episode(r["episodes"]["start_steps"], r["config"]["feedback_steps"])
             for r in runs
@@ -270,10 +185,98 @@ def plot_learning_curves(
         ax.grid(alpha=0.3)
     seeds = _seeds_text({len(runs) for runs in by_condition.values()})
     figure.suptitle(
-        f"{scenario}: training return, mean ± 1 std over {seeds}\n{_budget(config)}",
+        f"{scenario}: training return, IQM and 95 % bootstrap CI over {seeds}\n{_budget(config)}",
         fontsize="large",
     )
     figure.legend(loc="outside lower center", ncols=min(3, len(by_condition) + 1), fontsize="small")
+    return _save(figure, out, stem)
+
+
+def plot_aggregates(summary: dict[str, Any], out: Path, stem: str) -> list[Path]:
+    """rliable's aggregate figure: IQM and optimality gap of the normalised scores over every
+    driving scenario, a point and its 95 % stratified bootstrap CI per condition.
+
+    Args:
+        summary: The leaderboard's ``aggregates`` section.
+        out: Folder to write to.
+        stem: File name without extension.
+
+    Returns:
+        The PNG and SVG paths.
+    """
+    rows = sorted(summary["conditions"], key=lambda a: condition_order(a["condition"]))
+    figure = _new_figure(9.0, 1.6 + 0.5 * len(rows))
+    axes = figure.subplots(1, 2, sharey=True)
+    y = np.arange(len(rows))[::-1]
+    panels = (
+        ("iqm", "IQM (higher is better)"),
+        ("optimality_gap", "optimality gap (lower is better)"),
+    )
+    for ax, (key, title) in zip(axes, panels, strict=True):
+        for i, row in zip(y, rows, strict=True):
+            point, low, high = row[key], row[f"{key}_ci_low"], row[f"{key}_ci_high"]
+            if point is None or low is None or high is None:
+                continue
+            c = colour(row["condition"])
+            # rliable's interval plot: a bar spanning the CI, a black tick at the point.
+            ax.barh(i, max(high - low, 0.005), left=low, height=0.6, color=c, alpha=0.75)
+            ax.vlines(point, i - 0.3, i + 0.3, color="black", linewidth=2)
+        ax.set_title(title, fontsize="medium")
+        ax.set_xlabel("normalised score")
+        ax.set_xlim(-0.02, 1.02)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0].set_yticks(y, [r["condition"] for r in rows])
+    tasks = ", ".join(t["scenario"] for t in summary["tasks"])
+    runs = _seeds_text({r["n_runs"] for r in rows}).replace("seed", "run")
+    figure.suptitle(
+        f"driving, aggregate over {len(summary['tasks'])} scenario(s) ({tasks}), {runs} each: "
+        f"point and 95 % CI\n{summary['normalisation']}",
+        fontsize="small",
+    )
+    return _save(figure, out, stem)
+
+
+def plot_performance_profiles(
+    matrices: dict[str, np.ndarray], tasks: list[str], out: Path, stem: str
+) -> list[Path]:
+    """rliable's performance profiles: the fraction of runs (over all driving scenarios) whose
+    normalised score exceeds each threshold, with 95 % stratified bootstrap CI bands.
+
+    Args:
+        matrices: Per condition, normalised scores of shape ``(n_runs, n_tasks)``.
+        tasks: The scenario of each task column, for the title.
+        out: Folder to write to.
+        stem: File name without extension.
+
+    Returns:
+        The PNG and SVG paths.
+    """
+    from rliable import plot_utils  # imports seaborn and pyplot: only when drawing this
+
+    profiles, cis = aggregate.performance_profiles(
+        matrices, PROFILE_TAUS, leaderboard.BOOTSTRAP_SEED, CURVE_RESAMPLES
+    )
+    order = sorted(profiles, key=condition_order)
+    figure = _new_figure(7.5, 5.0)
+    ax = figure.add_subplot()
+    plot_utils.plot_performance_profiles(
+        {c: profiles[c] for c in order},
+        PROFILE_TAUS,
+        performance_profile_cis={c: cis[c] for c in order},
+        ax=ax,
+        colors={c: colour(c) for c in order},
+        xlabel=r"normalised score $\tau$",
+        ylabel=r"fraction of runs with score $> \tau$",
+        labelsize="medium",
+        ticklabelsize="small",
+    )
+    ax.legend(fontsize="small", loc="lower left")
+    n_runs = {m.shape[0] for m in matrices.values()}
+    ax.set_title(
+        f"driving: performance profiles over {len(tasks)} scenario(s) ({', '.join(tasks)}),\n"
+        f"{_seeds_text(n_runs).replace('seed', 'run')} each, 95 % CI bands",
+        fontsize="small",
+    )
     return _save(figure, out, stem)
 
 
@@ -351,7 +354,7 @@ def plot_improvement(
         )
     ]
     if paper_drawn:
-        source = "pendulum" if scenario == "pendulum" else "CARLA"
+        source = TABLE_2_SOURCE[track(scenario)]
         handles.append(
             ax.plot(
                 [], [], marker="D", markerfacecolor="none", markeredgecolor="black",
@@ -469,6 +472,13 @@ def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
             tail = f"{condition}_seed{run['seed']}"
             stem = _stem("trajectories", scenario, protocol, several, tail)
             written += plot_trajectories(run, out, stem, road_xy=road_xy)
+    summary = document.get("aggregates")
+    if summary is not None:
+        written += plot_aggregates(summary, out, AGGREGATES_STEM)
+        matrices = aggregate.score_matrices(leaderboard.driving_tasks(runs))
+        if matrices:
+            tasks = [t["scenario"] for t in summary["tasks"]]
+            written += plot_performance_profiles(matrices, tasks, out, PROFILES_STEM)
     return written
 
 

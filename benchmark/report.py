@@ -10,7 +10,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from hfbench import leaderboard, plots
+from hfbench import leaderboard, paper, plots
 from hfbench.plots import PLOTS_FOLDER, load_sweep
 from hfbench.runfile import runs_dir
 
@@ -98,8 +98,8 @@ def table_2(document: dict[str, Any]) -> str:
                 t = entry["train_return"]
                 low, high = t["improvement_ci_low"], t["improvement_ci_high"]
                 row.append(_pct(entry["improvement_pct"], low, high))
-            paper = plots.paper_improvement(key[0], condition)
-            row.append("—" if paper is None else f"{paper:.1f} %")
+            published = paper.paper_improvement(key[0], condition)
+            row.append("—" if published is None else f"{published:.1f} %")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
@@ -110,12 +110,12 @@ def paper_table_2() -> str:
         "| feedback | CARLA: steer | CARLA: head | pendulum |",
         "|---|---|---|---|",
     ]
-    paper = plots.PAPER_IMPROVEMENT_PCT
+    table = paper.TABLE_2_IMPROVEMENT_PCT
     for kind in FEEDBACK_TYPES:
         cells = (
-            paper["driving"][f"steer-{kind}"],
-            paper["driving"][f"head-{kind}"],
-            paper["pendulum"][f"oracle-{kind}"],
+            table[paper.DRIVING_TRACK][f"steer-{kind}"],
+            table[paper.DRIVING_TRACK][f"head-{kind}"],
+            table[paper.PENDULUM_TRACK][f"oracle-{kind}"],
         )
         lines.append(f"| {kind} | " + " | ".join(f"{v:.1f} %" for v in cells) + " |")
     return "\n".join(lines) + "\n"
@@ -145,6 +145,28 @@ def significance_table(document: dict[str, Any]) -> str:
                 f"| {improvement} | {_p(t['welch_p'])} | {_p(t['mann_whitney_p'])} "
                 f"| {_fmt(t['prob_improvement'], 2)} |"
             )
+    return "\n".join(lines) + "\n"
+
+
+def aggregate_table(document: dict[str, Any]) -> str:
+    """rliable's aggregates over the driving scenarios: IQM and optimality gap per condition."""
+    summary = document.get("aggregates")
+    if summary is None:
+        return "_No driving scenario in this folder._\n"
+    lines = [
+        "| condition | scenarios | runs per scenario | IQM [95 % CI] | optimality gap [95 % CI] |",
+        "|---|---|---|---|---|",
+    ]
+    rows = sorted(summary["conditions"], key=lambda a: plots.condition_order(a["condition"]))
+    for a in rows:
+        iqm = f"{_fmt(a['iqm'], 2)} [{_fmt(a['iqm_ci_low'], 2)}, {_fmt(a['iqm_ci_high'], 2)}]"
+        gap = (
+            f"{_fmt(a['optimality_gap'], 2)} [{_fmt(a['optimality_gap_ci_low'], 2)}, "
+            f"{_fmt(a['optimality_gap_ci_high'], 2)}]"
+        )
+        lines.append(f"| {a['condition']} | {a['n_scenarios']} | {a['n_runs']} | {iqm} | {gap} |")
+    scenarios = ", ".join(t["scenario"] for t in summary["tasks"])
+    lines += ["", f"Scenarios: {scenarios}. Scores normalised {summary['normalisation']}."]
     return "\n".join(lines) + "\n"
 
 
@@ -241,6 +263,8 @@ def _plots(folder: Path, runs_mtime: float) -> list[Path]:
 FIGURE_SECTIONS = (
     ("curves_", "Learning curves (paper Figures 3–6 and 12)"),
     ("improvement_", "Improvement over sac (Table 2 as a picture)"),
+    (plots.AGGREGATES_STEM, "Aggregate over the driving scenarios (rliable)"),
+    (plots.PROFILES_STEM, "Performance profiles over the driving scenarios (rliable)"),
     ("trajectories_", "Trajectories of one seed (paper Figures 7–11)"),
 )
 
@@ -296,10 +320,16 @@ HOW_TO_READ = """\
   as the agent. The returns table therefore also gives the mean return of episodes that start
   after the window (what SAC itself learned) and the return of the deterministic policy at the
   end (eval). A large improvement with no gain after the window is the expert's, not SAC's.
-- The learning curves show each condition twice: against the episode index (the paper's axis;
-  only episodes every seed reached, so a condition with long episodes has a short curve) and
-  against env steps (the return of the latest finished episode), where all conditions share the
-  budget. The dashed lines mark the end of the feedback window.
+- The learning curves show each condition's interquartile mean (IQM) over seeds with its 95 %
+  stratified bootstrap CI (rliable), twice: against the episode index (the paper's axis; only
+  episodes every seed reached, so a condition with long episodes has a short curve) and against
+  env steps (the return of the latest finished episode), where all conditions share the budget.
+  The dashed lines mark the end of the feedback window. The std over seeds is in the tables.
+- **Across driving scenarios** each scenario's per-seed scores are normalised to [0, 1]
+  (0 = the lowest seed of any condition there, 1 = the highest), then rliable gives the IQM and
+  the optimality gap (mean shortfall from 1) over all runs of all scenarios, and performance
+  profiles (the fraction of runs above each normalised score). The normalisation is relative to
+  the sweep, so compare conditions within one report.
 - With few seeds the intervals are wide and the tests have little power; the significance table
   gives the number of seeds behind each comparison. A CI collapsed to one point means one seed.
 - The paper's numbers come from 10 seeds, a human driver in CARLA (steer, head) and an
@@ -350,6 +380,9 @@ def write_report(folder: Path) -> Path:
         "Mean ± std over seeds [return per episode].",
         "",
         returns_table(document),
+        "## Across driving scenarios (rliable)",
+        "",
+        aggregate_table(document),
         "## Figures",
         "",
         *_figures(folder, pngs),

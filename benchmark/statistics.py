@@ -6,28 +6,89 @@ return), and, where a comparison is made, the baseline ``sac``'s scores of
 shape ``(n_baseline_seeds,)``. Definitions follow rliable (Agarwal et al.,
 "Deep RL at the Edge of the Statistical Precipice", NeurIPS 2021): the IQM is
 the 25 % trimmed mean, CIs are percentile bootstrap CIs, and the probability of
-improvement counts ties as one half. Randomness is passed in as a seed or an
-``np.random.Generator``; nothing touches the global ``np.random`` state.
+improvement counts ties as one half. The IQM, the stratified bootstrap CIs and the
+probability of improvement are rliable's own (``rliable.metrics``,
+``rliable.library.get_interval_estimates``); scipy keeps Welch's and the Mann–Whitney tests.
+
+Randomness is passed in as a seed or an ``np.random.Generator``. rliable 1.2 draws its
+bootstrap indices from the global ``np.random`` whatever ``random_state`` it is given
+(``StratifiedBootstrap.update_indices``), so :func:`seeded_global_numpy` seeds the global
+state for the call and puts the caller's state back afterwards.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import inspect
 import math
-from collections.abc import Iterable, Sequence
+import warnings
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from rliable import library as rly
+from rliable import metrics
 from scipy import stats
 
 SeedLike = int | np.random.Generator
 """A seed for ``np.random.default_rng``, or a generator used as is."""
 
-# SciPy 1.15 renamed ``random_state`` to ``rng`` (SPEC 7); the project allows scipy>=1.13.
-_BOOTSTRAP_RNG_KWARG = (
-    "rng" if "rng" in inspect.signature(stats.bootstrap).parameters else "random_state"
-)
+BOOTSTRAP_METHOD = "percentile"
+
+
+def seed_int(seed: SeedLike) -> int:
+    """A 32-bit seed drawn from ``np.random.default_rng(seed)`` (equal for ``3`` and
+    ``np.random.default_rng(3)``), for the legacy global generator rliable reads."""
+    return int(np.random.default_rng(seed).integers(2**32 - 1))
+
+
+@contextlib.contextmanager
+def seeded_global_numpy(seed: SeedLike) -> Iterator[None]:
+    """Seed the global ``np.random`` for the block, then restore the caller's state.
+
+    rliable's bootstraps draw resampling indices with ``np.random.choice``; seeding here makes
+    each call reproducible without changing what the caller's global generator yields next.
+    arch (under rliable) warns that ``random_state`` is deprecated; that warning is silenced.
+    """
+    state = np.random.get_state()
+    np.random.seed(seed_int(seed))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            yield
+    finally:
+        np.random.set_state(state)
+
+
+def interval_estimates(
+    score_dict: Mapping[str, np.ndarray | list[np.ndarray]],
+    func: Callable[..., np.ndarray],
+    seed: SeedLike,
+    confidence: float = 0.95,
+    n_resamples: int = 2000,
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """rliable's stratified percentile bootstrap, reproducible from ``seed``.
+
+    Args:
+        score_dict: Per key, a score matrix of shape ``(n_runs, n_tasks, ...)``, or a list of
+            such matrices resampled independently (e.g. a condition and its baseline).
+        func: The statistic, returning a 1-D array, e.g. ``lambda s: np.array([iqm(s)])``.
+        seed: Seed (or generator) of the resampling.
+        confidence: Confidence level in ``(0, 1)``.
+        n_resamples: Number of bootstrap resamples.
+
+    Returns:
+        ``(points, intervals)``: per key the statistic, shape ``(k,)``, and its CI, shape
+        ``(2, k)`` (row 0 the lower ends, row 1 the upper ends).
+    """
+    with seeded_global_numpy(seed):
+        return rly.get_interval_estimates(
+            score_dict,
+            func,
+            method=BOOTSTRAP_METHOD,
+            reps=n_resamples,
+            confidence_interval_size=confidence,
+        )
 
 
 def _as_scores(scores: Sequence[float] | np.ndarray, *, allow_empty: bool = False) -> np.ndarray:
@@ -60,7 +121,7 @@ def mean_std(scores: Sequence[float] | np.ndarray) -> tuple[float, float]:
 def iqm(scores: Sequence[float] | np.ndarray) -> float:
     """Interquartile mean: the mean of the middle 50 % of the flattened scores.
 
-    Same as rliable's ``aggregate_iqm``: ``scipy.stats.trim_mean(x, 0.25)``.
+    rliable's ``aggregate_iqm`` (``scipy.stats.trim_mean(x, 0.25)`` of all values).
 
     Args:
         scores: Per-seed scores, shape ``(n_seeds,)`` (any shape is flattened).
@@ -68,12 +129,28 @@ def iqm(scores: Sequence[float] | np.ndarray) -> float:
     Returns:
         The 25 %-trimmed mean.
     """
-    return float(stats.trim_mean(_as_scores(scores), proportiontocut=0.25))
+    return float(metrics.aggregate_iqm(_as_scores(scores)))
 
 
-def _iqm_along(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Vectorised IQM for ``scipy.stats.bootstrap``; ``x`` has shape ``(..., n)``."""
-    return stats.trim_mean(x, proportiontocut=0.25, axis=axis)
+def trimmed_mean_along_first_axis(scores: np.ndarray) -> np.ndarray:
+    """The IQM of each column: ``scipy.stats.trim_mean(scores, 0.25, axis=0)``, as rliable
+    defines it, without scipy's per-call argument handling (about 1 ms, which a bootstrap
+    would pay 2000 times per CI).
+
+    Args:
+        scores: Shape ``(n, ...)``; the IQM is taken over the first axis.
+
+    Returns:
+        Shape ``scores.shape[1:]``.
+    """
+    n = scores.shape[0]
+    cut = int(0.25 * n)  # scipy's lowercut: the same number of values dropped at each end
+    return np.sort(scores, axis=0)[cut : n - cut].mean(axis=0)
+
+
+def _iqm_vector(scores: np.ndarray) -> np.ndarray:
+    """The IQM of all values, as rliable's bootstrap wants it: shape ``(1,)``."""
+    return np.array([trimmed_mean_along_first_axis(scores.ravel())])
 
 
 def iqm_ci(
@@ -98,23 +175,15 @@ def iqm_ci(
     point = iqm(x)
     if x.size < 2 or _is_constant(x):
         return point, point
-    result = stats.bootstrap(
-        (x,),
-        _iqm_along,
-        n_resamples=n_resamples,
-        vectorized=True,
-        confidence_level=confidence,
-        method="percentile",
-        **{_BOOTSTRAP_RNG_KWARG: np.random.default_rng(seed)},
-    )
-    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+    _, intervals = interval_estimates({"x": x[:, None]}, _iqm_vector, seed, confidence, n_resamples)
+    return float(intervals["x"][0, 0]), float(intervals["x"][1, 0])
 
 
-def _improvement_along(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Vectorised improvement in [%] of mean ``x`` over mean ``y`` along ``axis``."""
-    base = np.mean(y, axis=axis)
+def _improvement_vector(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Improvement in [%] of mean ``x`` over mean ``y``, shape ``(1,)`` (NaN for a 0 mean)."""
+    base = np.mean(y)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return 100.0 * (np.mean(x, axis=axis) - base) / np.abs(base)
+        return np.array([100.0 * (np.mean(x) - base) / np.abs(base)])
 
 
 def improvement_percent(
@@ -146,8 +215,8 @@ def improvement_ci(
 ) -> tuple[float, float]:
     """Stratified percentile bootstrap CI of the improvement in [%].
 
-    Each group is resampled independently (``scipy.stats.bootstrap`` on two
-    samples, ``paired=False``), as seeds of different conditions are unrelated.
+    Each group is resampled independently (rliable's ``StratifiedIndependentBootstrap``), as
+    seeds of different conditions are unrelated.
 
     Args:
         scores: Per-seed scores of the condition, shape ``(n_seeds,)``.
@@ -165,17 +234,10 @@ def improvement_ci(
     point = improvement_percent(x, y)
     if x.size < 2 or y.size < 2 or (_is_constant(x) and _is_constant(y)) or math.isnan(point):
         return point, point
-    result = stats.bootstrap(
-        (x, y),
-        _improvement_along,
-        n_resamples=n_resamples,
-        vectorized=True,
-        paired=False,
-        confidence_level=confidence,
-        method="percentile",
-        **{_BOOTSTRAP_RNG_KWARG: np.random.default_rng(seed)},
+    _, intervals = interval_estimates(
+        {"x": [x[:, None], y[:, None]]}, _improvement_vector, seed, confidence, n_resamples
     )
-    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+    return float(intervals["x"][0, 0]), float(intervals["x"][1, 0])
 
 
 def welch_p(scores: Sequence[float] | np.ndarray, baseline: Sequence[float] | np.ndarray) -> float:
@@ -217,8 +279,8 @@ def probability_of_improvement(
 ) -> float:
     """``P(X > Y) + 0.5 P(X = Y)`` over all pairs of a condition seed and a baseline seed.
 
-    rliable's ``probability_of_improvement`` for one task, computed exactly from
-    the ``n_seeds * n_baseline_seeds`` pairs (the Mann–Whitney U statistic / (n m)).
+    rliable's ``probability_of_improvement`` for one task: the Mann–Whitney U statistic
+    / (n m), i.e. exact over the ``n_seeds * n_baseline_seeds`` pairs.
 
     Args:
         scores: Per-seed scores of the condition ``X``, shape ``(n_seeds,)``.
@@ -230,9 +292,7 @@ def probability_of_improvement(
     x, y = _as_scores(scores, allow_empty=True), _as_scores(baseline, allow_empty=True)
     if x.size == 0 or y.size == 0:
         return math.nan
-    greater = x[:, None] > y[None, :]  # (n_seeds, n_baseline_seeds)
-    equal = x[:, None] == y[None, :]
-    return float(np.mean(greater + 0.5 * equal))
+    return float(metrics.probability_of_improvement(x[:, None], y[:, None]))
 
 
 def first_success_episode(successes: Iterable[bool]) -> int | None:
@@ -356,3 +416,49 @@ def summarize(
         iqm_ci_high=high,
         **comparison,
     )
+
+
+def iqm_curve(
+    scores: np.ndarray,
+    seed: SeedLike,
+    confidence: float = 0.95,
+    n_resamples: int = 500,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """IQM over seeds at each point of a learning curve, with its stratified bootstrap CI.
+
+    rliable's sample-efficiency curve for one task: seeds are resampled as a whole (one draw
+    of seeds for every point), so the band is a CI of the curve, not of each point alone.
+
+    Args:
+        scores: Score per seed and point, shape ``(n_seeds, n_points)``; a column with a NaN
+            (some seed has no value there yet) gives NaN at that point.
+        seed: Seed (or generator) of the resampling.
+        confidence: Confidence level in ``(0, 1)``.
+        n_resamples: Number of bootstrap resamples.
+
+    Returns:
+        ``(iqm, low, high)``, each of shape ``(n_points,)``. With one seed the band collapses
+        onto the curve.
+    """
+    matrix = np.asarray(scores, dtype=float)
+    if matrix.ndim != 2 or matrix.shape[0] == 0:
+        raise ValueError(f"scores must have shape (n_seeds, n_points), got {matrix.shape}")
+    point = np.full(matrix.shape[1], np.nan)
+    low, high = point.copy(), point.copy()
+    complete = ~np.isnan(matrix).any(axis=0)
+    if not complete.any():
+        return point, low, high
+    values = matrix[:, complete]  # (n_seeds, n_complete)
+    point[complete] = trimmed_mean_along_first_axis(values)
+    if matrix.shape[0] < 2:
+        low[complete], high[complete] = point[complete], point[complete]
+        return point, low, high
+
+    def per_point(s: np.ndarray) -> np.ndarray:  # s: (n_seeds, 1, n_complete)
+        return trimmed_mean_along_first_axis(s[:, 0, :])
+
+    _, intervals = interval_estimates(
+        {"x": values[:, None, :]}, per_point, seed, confidence, n_resamples
+    )
+    low[complete], high[complete] = intervals["x"][0], intervals["x"][1]
+    return point, low, high

@@ -16,12 +16,8 @@ from matplotlib import image
 
 from hfbench.cli import build_parser, main
 from hfbench.cmd_run import build_configs
-from hfbench.plots import (
-    aggregate_by_steps,
-    aggregate_curves,
-    plot_trajectories,
-    window_end_episode,
-)
+from hfbench.curves import aggregate_by_steps, aggregate_curves, window_end_episode
+from hfbench.plots import load_sweep, plot_trajectories
 from hfbench.runfile import load_runs
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -182,8 +178,14 @@ def test_driving_folder_gets_trajectories_and_steer_head_columns(sweep_copy, tmp
     links = IMAGE_LINK.findall(text)
     trajectories = [link for link in links if "trajectories_" in link]
     assert len(trajectories) == 3
+    assert "plots/aggregate_driving.png" in links and "plots/profiles_driving.png" in links
     for link in links:
         assert_valid_png(folder / link)
+    assert "## Across driving scenarios (rliable)" in text
+    # steer-discrete beats sac on every seed: its normalised IQM is above sac's.
+    summary = json.loads(json.dumps(load_sweep(folder)[1]["aggregates"]))
+    iqm = {a["condition"]: a["iqm"] for a in summary["conditions"]}
+    assert iqm["steer-discrete"] > iqm["sac"]
 
 
 def test_trajectories_take_a_road_and_skip_the_pendulum(sweep_copy, tmp_path):
