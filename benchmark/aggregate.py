@@ -186,10 +186,10 @@ def performance_profiles(
     """
     thresholds = np.asarray(taus, dtype=float)
 
-    def score_distribution(scores: np.ndarray) -> np.ndarray:
+    def score_distribution(scores: np.ndarray, tau_list: np.ndarray) -> np.ndarray:
         # rliable's ``score_distributions`` (fraction of runs above each tau), vectorised over
         # tau: rliable's own np.vectorize calls np.mean once per tau and resample.
-        return (scores.reshape(-1, 1) > thresholds[None, :]).mean(axis=0)
+        return (scores.reshape(-1, 1) > np.asarray(tau_list)[None, :]).mean(axis=0)
 
     with statistics.seeded_global_numpy(seed):
         profiles, cis = rly.create_performance_profile(
