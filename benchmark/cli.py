@@ -24,6 +24,7 @@ COMMANDS = {
     "report": "hfbench.cmd_report",
     "encoder": "hfbench.cmd_encoder",
     "render": "hfbench.cmd_render",
+    "export": "hfbench.cmd_export",
 }
 
 

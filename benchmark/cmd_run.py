@@ -19,7 +19,7 @@ from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import get_scenario
 
 DEFAULT_OUT_ROOT = Path("results/runs")
-LEADERBOARD_FILE = "leaderboard.json"
+LEADERBOARD_FILE = leaderboard.LEADERBOARD_FILE
 
 
 def positive_int(text: str) -> int:
@@ -67,6 +67,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--address", help="Ray cluster address for --backend ray (default: local Ray)")
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
+    p.add_argument(
+        "--record-transitions",
+        action="store_true",
+        help="keep every step (observation, action, reward, who acted) in DIR/transitions/ "
+        "for hfbench export",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(handler=main)
 
@@ -165,6 +171,8 @@ def main(args: argparse.Namespace) -> int:
     if args.tensorboard is not None:
         _require_tensorboard()
         ensure_writable(args.tensorboard)
+    if args.record_transitions and args.backend != "local":
+        raise UserError("--record-transitions needs --backend local")
     reporter = make_reporter(args.quiet)
     try:
         run_sweep(
@@ -175,6 +183,7 @@ def main(args: argparse.Namespace) -> int:
             backend=args.backend,
             address=args.address,
             tensorboard_dir=args.tensorboard,
+            record_transitions=args.record_transitions,
         )
     except SweepInterrupted as error:
         raise UserError(str(error)) from None

@@ -5,10 +5,12 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
@@ -17,6 +19,7 @@ from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.provenance import git_commit, machine, package_versions
 from hfbench.trainer import EpisodeLog, EpisodeRecorder, FeedbackSAC
+from hfbench.transitions import TransitionLog, TransitionRecorder, write_transitions
 
 RUN_SCHEMA_VERSION = 1
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
@@ -34,6 +37,7 @@ def train(
     progress: Callable[[int], None] | None = None,
     record_expert_actions: bool = False,
     tensorboard_dir: str | None = None,
+    record_transitions: bool = False,
 ) -> tuple[FeedbackSAC, EpisodeLog, float]:
     """Train one run.
 
@@ -43,6 +47,8 @@ def train(
         record_expert_actions: Keep (step, action) of every expert step in
             ``model.expert_log`` (for tests).
         tensorboard_dir: Write TensorBoard logs through SB3's logger there, or None.
+        record_transitions: Keep every executed step in ``model.transition_log`` (a
+            ``transitions.TransitionLog`` in the model's spaces: SB3 may transpose images).
 
     Returns:
         The trained model, its episode log and the training wall time [s].
@@ -80,10 +86,15 @@ def train(
         tensorboard_log=tensorboard_dir,
     )
     log = EpisodeLog()
+    callbacks: list[BaseCallback] = [EpisodeRecorder(log, progress)]
+    if record_transitions:
+        model.transition_log = TransitionLog(model.observation_space, model.action_space)  # type: ignore[arg-type]
+        # First, so it reads the step before EpisodeRecorder resets the expert at an episode end.
+        callbacks.insert(0, TransitionRecorder(model.transition_log))
     start = time.perf_counter()
     model.learn(
         total_timesteps=config.steps,
-        callback=EpisodeRecorder(log, progress),
+        callback=callbacks,
         tb_log_name=config.file_name().removesuffix(".json"),
     )
     return model, log, time.perf_counter() - start
@@ -126,9 +137,25 @@ def execute(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
+    transitions_file: Path | None = None,
 ) -> dict[str, Any]:
-    """Train and evaluate one run; the JSON record of the run file (see run.schema.json)."""
-    model, log, train_seconds = train(config, progress, tensorboard_dir=tensorboard_dir)
+    """Train and evaluate one run; the JSON record of the run file (see run.schema.json).
+
+    Args:
+        config: The run.
+        progress: Called with the env steps done so far.
+        tensorboard_dir: TensorBoard log folder, or None.
+        transitions_file: Write every executed step there (``transitions.TransitionLog``),
+            or None to keep none.
+    """
+    model, log, train_seconds = train(
+        config,
+        progress,
+        tensorboard_dir=tensorboard_dir,
+        record_transitions=transitions_file is not None,
+    )
+    if transitions_file is not None and model.transition_log is not None:
+        write_transitions(transitions_file, model.transition_log)
     eval_returns = evaluate(model, config)
     summary = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps

@@ -22,6 +22,7 @@ from typing import Any
 from hfbench.config import RunConfig
 from hfbench.progress import QuietReporter, Reporter
 from hfbench.runfile import load_run, remove_partial_files, runs_dir, write_json_atomic
+from hfbench.transitions import transitions_path
 
 POLL_SECONDS = 0.5
 
@@ -53,6 +54,7 @@ def execute_to_file(
     out: str,
     progress_queue: Any = None,
     tensorboard_dir: str | None = None,
+    record_transitions: bool = False,
 ) -> tuple[str, dict[str, Any]]:
     """Worker entry point: train one run and write its file atomically.
 
@@ -61,6 +63,7 @@ def execute_to_file(
         out: Sweep folder.
         progress_queue: Where ``(run_id, steps_done)`` go, or None.
         tensorboard_dir: TensorBoard log folder, or None.
+        record_transitions: Also write every step to ``out/transitions/<run stem>.npz``.
 
     Returns:
         Path of the written run file and its content.
@@ -74,7 +77,12 @@ def execute_to_file(
         if progress_queue is not None:
             progress_queue.put((run_id, steps))
 
-    document = execute(run_config, report, tensorboard_dir)
+    transitions = None
+    if record_transitions:
+        transitions = transitions_path(Path(out), run_config.file_name())
+    document = execute(run_config, report, tensorboard_dir, transitions)
+    if transitions is not None:
+        document["transitions_file"] = transitions.relative_to(out).as_posix()
     path = run_path(Path(out), run_config)
     write_json_atomic(path, document)
     return str(path), document
@@ -101,6 +109,7 @@ def run_sweep(
     backend: str = "local",
     address: str | None = None,
     tensorboard_dir: Path | None = None,
+    record_transitions: bool = False,
 ) -> SweepResult:
     """Run every config not yet complete in ``out``.
 
@@ -112,6 +121,7 @@ def run_sweep(
         backend: ``"local"`` (a process pool here) or ``"ray"`` (Ray tasks).
         address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
         tensorboard_dir: TensorBoard logs of every run go there (local backend), or None.
+        record_transitions: Keep every step of each run beside its run file (local backend).
 
     Returns:
         The files written and skipped.
@@ -137,7 +147,7 @@ def run_sweep(
             for path in run_on_ray(todo, out, address, reporter):
                 result.completed.append(path)
         elif todo:
-            _run_local(todo, out, workers, reporter, result, tensorboard_dir)
+            _run_local(todo, out, workers, reporter, result, tensorboard_dir, record_transitions)
     finally:
         reporter.close()
     return result
@@ -150,6 +160,7 @@ def _run_local(
     reporter: Reporter,
     result: SweepResult,
     tensorboard_dir: Path | None,
+    record_transitions: bool = False,
 ) -> None:
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     context = multiprocessing.get_context("spawn")
@@ -168,6 +179,7 @@ def _run_local(
                 str(out),
                 progress_queue,
                 str(tensorboard_dir) if tensorboard_dir else None,
+                record_transitions,
             )
             for c in todo
         }

@@ -13,7 +13,8 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback
 
 from hfbench.feedback import FeedbackSchedule
-from hfbench.oracles.expert import Expert
+from hfbench.oracles.expert import Expert, ExpertCommand
+from hfbench.transitions import TransitionLog
 
 TRAJECTORY_STRIDE = 5  # keep every 5th ego pose of an episode [steps]
 
@@ -34,6 +35,10 @@ class FeedbackSAC(SAC):
         expert_policy_gap: Sum over expert steps of |expert - policy| in the first action
             dimension (steering for driving), in env action units.
         expert_log: When ``record_expert_actions`` is set, (step, executed action) pairs.
+        last_step_expert: Whether the action of the last sampled step was the expert's.
+        last_expert_command: The expert's command (raw and encoded) of that step, when the
+            expert keeps one (``last_command``); read by ``transitions.TransitionRecorder``.
+        transition_log: Every executed step, when the run records transitions; else None.
     """
 
     def __init__(
@@ -54,6 +59,9 @@ class FeedbackSAC(SAC):
         self.policy_steps = 0
         self.expert_policy_gap = 0.0
         self.expert_log: list[tuple[int, np.ndarray]] = []
+        self.last_step_expert = False  # whether the last sampled action was the expert's
+        self.last_expert_command: ExpertCommand | None = None  # that step's raw and encoded
+        self.transition_log: TransitionLog | None = None  # every step, when recording
         if self.expert is not None:
             self.expert.reset(self.expert_rng)
 
@@ -68,6 +76,7 @@ class FeedbackSAC(SAC):
         self, learning_starts: int, action_noise: Any = None, n_envs: int = 1
     ) -> tuple[np.ndarray, np.ndarray]:
         action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        self.last_step_expert = False
         if self.expert is None or self.num_timesteps >= self.schedule.window:
             self.policy_steps += n_envs
             return action, buffer_action
@@ -81,6 +90,8 @@ class FeedbackSAC(SAC):
         executed = expert_action.astype(self.action_space.dtype)[None, :]  # type: ignore[union-attr]
         self.expert_policy_gap += float(abs(executed[0, 0] - action[0, 0]))
         self.expert_steps += n_envs
+        self.last_step_expert = True
+        self.last_expert_command = getattr(self.expert, "last_command", None)
         if self.record_expert_actions:
             self.expert_log.append((self.num_timesteps, executed[0].copy()))
         return executed, self.policy.scale_action(executed)

@@ -31,6 +31,7 @@ from hfbench.oracles.channels import (
     SteerChannelConfig,
 )
 from hfbench.oracles.encodings import CHANNELS, ENCODINGS, encode
+from hfbench.oracles.expert import ExpertCommand
 from hfbench.oracles.lateral_lqr import LateralLQR
 from hfbench.oracles.pure_pursuit import PurePursuit
 from hfbench.oracles.quantizer import DEFAULT_BINS, Quantizer
@@ -95,6 +96,8 @@ class DrivingExpert:
         self.speed = speed if speed is not None else SpeedKeeper()
         self._signal: SteerChannel | HeadChannel | None = None
         self._rng = np.random.default_rng(0)
+        self._last_raw = float("nan")
+        self.last_command: ExpertCommand | None = None
 
     def _signal_for(self, dt: float) -> SteerChannel | HeadChannel:
         """The channel, built for the env's dt on first use (and again if dt changes)."""
@@ -116,7 +119,8 @@ class DrivingExpert:
 
     def steer(self, state: DrivingState) -> float:
         """The encoded steering feedback [-1, 1] for the true state (advances the channel)."""
-        return encode(self._advance(state), self.encoding, self.channel, self.quantizer, self._rng)
+        self._last_raw = self._advance(state)
+        return encode(self._last_raw, self.encoding, self.channel, self.quantizer, self._rng)
 
     def _advance(self, state: DrivingState) -> float:
         """One env step of the channel: the human's raw (unencoded) output now."""
@@ -133,7 +137,10 @@ class DrivingExpert:
     def act(self, env: gym.Env) -> np.ndarray:
         """``[steer, throttle]`` (float32) for the unwrapped driving env's current state."""
         state = env.privileged_state()
-        return np.array([self.steer(state), self.speed.throttle(state)], dtype=np.float32)
+        action = np.array([self.steer(state), self.speed.throttle(state)], dtype=np.float32)
+        raw = np.array([self._last_raw, action[1]], dtype=np.float32)
+        self.last_command = ExpertCommand(raw, action.copy())
+        return action
 
 
 def make_steer_oracle(oracle: str) -> LateralLQR | PurePursuit:

@@ -3,10 +3,22 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import gymnasium as gym
 import numpy as np
+
+
+class ExpertCommand(NamedTuple):
+    """What an expert gave on its last ``act``: before and after the feedback encoding.
+
+    Both have the action's shape ``(action_dim,)``. ``raw`` is the expert's own output before
+    quantisation (for driving, dimension 0 is the channel's output: the wheel command in
+    [-1, 1] for steer, the head yaw [rad] for head); ``encoded`` is what the env received.
+    """
+
+    raw: np.ndarray
+    encoded: np.ndarray
 
 
 class Expert(Protocol):
@@ -40,6 +52,7 @@ class OracleExpert:
     ) -> None:
         self.oracle = oracle
         self.encode = encode
+        self.last_command: ExpertCommand | None = None
 
     def reset(self, rng: np.random.Generator) -> None:
         """Stateless: nothing to clear."""
@@ -48,6 +61,8 @@ class OracleExpert:
         """Stateless: nothing to track."""
 
     def act(self, env: gym.Env) -> np.ndarray:
-        """Oracle action, encoded."""
+        """Oracle action, encoded; both kept in ``last_command``."""
         action = self.oracle(env)
-        return self.encode(action) if self.encode is not None else action
+        encoded = self.encode(action) if self.encode is not None else action
+        self.last_command = ExpertCommand(np.array(action, copy=True), np.array(encoded, copy=True))
+        return encoded
