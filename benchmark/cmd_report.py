@@ -6,16 +6,25 @@ import argparse
 from pathlib import Path
 
 from hfbench.report import write_report
+from hfbench.report_html import HTML_FILE
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``report``."""
     p = sub.add_parser("report", help="write DIR/report.md from a sweep folder")
     p.add_argument("dir", type=Path, metavar="DIR", help="sweep folder (with runs/*.json)")
+    p.add_argument(
+        "--html",
+        action="store_true",
+        help=f"also write DIR/{HTML_FILE}: one self-contained page (figures and videos inlined)",
+    )
     p.set_defaults(handler=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    """Write the report and print its path."""
-    print(write_report(args.dir))
+    """Write the report and print its path (and the HTML page's)."""
+    path = write_report(args.dir, html=args.html)
+    print(path)
+    if args.html:
+        print(path.with_name(HTML_FILE))
     return 0

@@ -17,6 +17,7 @@ from hfbench.runfile import validate
 LEADERBOARD_SCHEMA_VERSION = 1
 BASELINE = "sac"
 BOOTSTRAP_SEED = 0
+LEADERBOARD_FILE = "leaderboard.json"  # a sweep folder's leaderboard (hfbench run writes it)
 PENDULUM_SCENARIO = "pendulum"  # the one scenario outside the driving aggregate
 
 
@@ -54,6 +55,7 @@ def _entry(runs: list[dict[str, Any]], baseline: list[dict[str, Any]] | None) ->
         "feedback_steps": config["feedback_steps"],
         "period": config["period"],
         "bins": config["bins"],
+        "eval_episodes": config["eval_episodes"],
         "seeds": [r["seed"] for r in runs],
         "train_return": stats,
         "post_window_return": _mean_std([r["summary"]["post_window_mean_return"] for r in runs]),

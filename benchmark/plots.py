@@ -10,11 +10,13 @@ global backend switch) and written as PNG and SVG; each function returns the pat
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import jsonschema
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -26,7 +28,7 @@ from matplotlib.ticker import MaxNLocator
 from hfbench import aggregate, leaderboard
 from hfbench.curves import end_steps, iqm_by_episode, iqm_by_steps, window_end_episode
 from hfbench.paper import TABLE_2_SOURCE, paper_improvement, track
-from hfbench.runfile import load_runs, runs_dir
+from hfbench.runfile import load_runs, runs_dir, validate
 from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.registry import DRIVING_CONDITIONS, PENDULUM_CONDITIONS
 
@@ -426,22 +428,44 @@ def plot_trajectories(
     return _save(figure, out, stem)
 
 
-def load_sweep(folder: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def load_sweep(
+    folder: Path, leaderboard_only: bool = False
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The run files of a sweep folder and their leaderboard document.
 
+    Args:
+        folder: The sweep folder.
+        leaderboard_only: Without run files, fall back to ``folder/leaderboard.json`` (a
+            published folder whose run files are not committed) and return no runs.
+
     Raises:
-        UserError: The folder does not exist or holds no valid run file.
+        UserError: The folder does not exist, or holds no valid run file (and, with
+            ``leaderboard_only``, no valid leaderboard either).
     """
     if not folder.is_dir():
         raise UserError(f"no such folder: {folder}")
     runs = load_runs([folder])
-    if not runs:
-        raise UserError(f"no run files under {runs_dir(folder)}")
-    return runs, leaderboard.build(runs)
+    if runs:
+        return runs, leaderboard.build(runs)
+    path = folder / leaderboard.LEADERBOARD_FILE
+    if leaderboard_only and path.is_file():
+        try:
+            document = json.loads(path.read_text())
+            validate(document, "leaderboard")
+        except (ValueError, jsonschema.ValidationError) as error:
+            message = str(error).splitlines()[0]
+            raise UserError(f"not a valid leaderboard: {path} ({message})") from None
+        return [], document
+    raise UserError(f"no run files under {runs_dir(folder)}")
 
 
 def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
     """Every figure of a sweep folder (``folder/runs/*.json``).
+
+    A folder with only ``leaderboard.json`` (published results without their run files) gets
+    the figures the leaderboard holds the numbers of: the improvement bars, and the aggregate
+    over driving scenarios where the leaderboard has one; learning curves, trajectories and
+    performance profiles need the run files, and figures already there are left as they are.
 
     Args:
         folder: The sweep folder.
@@ -451,9 +475,9 @@ def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
         The written paths (PNG and SVG of each figure).
 
     Raises:
-        UserError: No run files under ``folder/runs``.
+        UserError: No run files under ``folder/runs`` and no leaderboard.
     """
-    runs, document = load_sweep(folder)
+    runs, document = load_sweep(folder, leaderboard_only=True)
     out = folder / PLOTS_FOLDER if out is None else out
     groups = _group(runs)
     scenarios = [scenario for scenario, _ in groups]
@@ -472,10 +496,15 @@ def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
             tail = f"{condition}_seed{run['seed']}"
             stem = _stem("trajectories", scenario, protocol, several, tail)
             written += plot_trajectories(run, out, stem, road_xy=road_xy)
+    if not runs:  # a published folder: the leaderboard's numbers only
+        scenarios = [scenario for scenario, _ in improvements]
+        for (scenario, protocol), entries in improvements.items():
+            stem = _stem("improvement", scenario, protocol, scenarios.count(scenario) > 1)
+            written += plot_improvement(scenario, entries, out, stem)
     summary = document.get("aggregates")
     if summary is not None:
         written += plot_aggregates(summary, out, AGGREGATES_STEM)
-        matrices = aggregate.score_matrices(leaderboard.driving_tasks(runs))
+        matrices = aggregate.score_matrices(leaderboard.driving_tasks(runs)) if runs else {}
         if matrices:
             tasks = [t["scenario"] for t in summary["tasks"]]
             written += plot_performance_profiles(matrices, tasks, out, PROFILES_STEM)

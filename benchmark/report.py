@@ -12,6 +12,7 @@ from typing import Any
 
 from hfbench import leaderboard, paper, plots
 from hfbench.plots import PLOTS_FOLDER, load_sweep
+from hfbench.report_html import write_html
 from hfbench.runfile import runs_dir
 
 REPORT_FILE = "report.md"
@@ -151,6 +152,12 @@ def significance_table(document: dict[str, Any]) -> str:
 def aggregate_table(document: dict[str, Any]) -> str:
     """rliable's aggregates over the driving scenarios: IQM and optimality gap per condition."""
     summary = document.get("aggregates")
+    if summary is None and any(e["scenario"] != leaderboard.PENDULUM_SCENARIO
+                               for e in document["entries"]):  # fmt: skip
+        return (
+            "_This leaderboard was written without the aggregate over driving scenarios; it "
+            "needs the run files (rebuild it with `hfbench leaderboard` on the sweep)._\n"
+        )
     if summary is None:
         return "_No driving scenario in this folder._\n"
     lines = [
@@ -205,6 +212,7 @@ def regenerate_command(runs: list[dict[str, Any]], folder: Path) -> str:
     config = runs[0]["config"]
     conditions = sorted({r["condition"] for r in runs}, key=plots.condition_order)
     n_seeds = max(r["seed"] for r in runs) + 1
+    eval_episodes = config.get("eval_episodes")
     words = ["hfbench", "run"]
     if config.get("net"):
         words += ["--net", config["net"]]
@@ -220,8 +228,9 @@ def regenerate_command(runs: list[dict[str, Any]], folder: Path) -> str:
         "--period", str(config["period"]),
         "--bins", str(config["bins"]),
         "--obs", config["obs"],
-        "--eval-episodes", str(config["eval_episodes"]),
     ]  # fmt: skip
+    if eval_episodes is not None:  # a leaderboard written before it kept eval_episodes lacks it
+        words += ["--eval-episodes", str(eval_episodes)]
     for name, default in DEFAULT_ORACLES.items():
         if config.get(name, default) != default:
             words += ["--" + name.replace("_", "-"), config[name]]
@@ -247,15 +256,50 @@ def _commands(runs: list[dict[str, Any]], folder: Path) -> list[tuple[str, str]]
                 f"This folder lacks some of seeds 0–{n_seeds - 1} of {', '.join(partial)}; "
                 "the command runs them all."
             )
+        if "eval_episodes" not in group[0]["config"]:
+            note += (
+                " The leaderboard does not record `--eval-episodes` (part of each run id): "
+                "add the value the runs used."
+            ).lstrip()
         out.append((note, regenerate_command(group, folder)))
     return out
 
 
-def _plots(folder: Path, runs_mtime: float) -> list[Path]:
-    """The PNGs under ``folder/plots``, drawn anew if missing or older than a run file."""
+def runs_from_leaderboard(document: dict[str, Any]) -> list[dict[str, Any]]:
+    """Stand-ins for the run files of a published folder, one per (entry, seed), holding what
+    the regeneration command needs: scenario, protocol, condition, seed and the protocol's
+    config as the leaderboard keeps it."""
+    out = []
+    for e in document["entries"]:
+        config = {k: e[k] for k in ("steps", "feedback_steps", "period", "bins", "obs")}
+        config["scenario"] = e["scenario"]
+        if "eval_episodes" in e:
+            config["eval_episodes"] = e["eval_episodes"]
+        oracles = e.get("oracles") or {}
+        for name, default in DEFAULT_ORACLES.items():
+            config[name] = oracles.get(name.removesuffix("_oracle")) or default
+        for seed in e["seeds"]:
+            out.append(
+                {
+                    "run_id": f"{e['protocol_id']}/{e['condition']}/{seed}",
+                    "scenario": e["scenario"],
+                    "protocol_id": e["protocol_id"],
+                    "condition": e["condition"],
+                    "seed": seed,
+                    "config": config,
+                }
+            )
+    return out
+
+
+def _plots(folder: Path, runs_mtime: float | None) -> list[Path]:
+    """The PNGs under ``folder/plots``, drawn anew if missing or older than a run file (with
+    no run files, those there are kept)."""
     out = folder / PLOTS_FOLDER
     pngs = sorted(out.glob("*.png"))
-    if not pngs or min(p.stat().st_mtime for p in pngs) < runs_mtime:
+    if runs_mtime is None and pngs:
+        return pngs
+    if not pngs or runs_mtime is None or min(p.stat().st_mtime for p in pngs) < runs_mtime:
         pngs = [p for p in plots.plot_folder(folder, out) if p.suffix == ".png"]
     return pngs
 
@@ -299,11 +343,14 @@ def _provenance(runs: list[dict[str, Any]], document: dict[str, Any]) -> list[st
         {
             (r["machine"]["cpu"], r["machine"].get("cores"), r["machine"].get("python"))
             for r in runs
+            if "machine" in r
         },
         key=str,
     )
     for cpu, cores, python in machines:
         lines.append(f"- CPU: {cpu} ({cores} cores), Python {python}")
+    if not machines:
+        lines += [f"- CPU: {cpu}" for cpu in document["provenance"]["machine"]]
     commits = ", ".join(document["provenance"]["git_commits"])
     lines.append(f"- git commit: {commits}")
     lines.append(f"- run files: {document['provenance']['runs']}")
@@ -338,28 +385,35 @@ HOW_TO_READ = """\
 """
 
 
-def write_report(folder: Path) -> Path:
+def write_report(folder: Path, html: bool = False) -> Path:
     """Write ``folder/report.md`` from the run files of a sweep folder.
 
     Args:
         folder: The sweep folder (``folder/runs/*.json``). Figures under ``folder/plots`` are
             drawn if missing or older than the newest run file.
+        html: Also write ``folder/report.html``, one self-contained page (``report_html``).
 
     Returns:
-        The path of the report.
+        The path of the report (the Markdown one).
 
     Raises:
         UserError: No run files under ``folder/runs``.
     """
-    runs, document = load_sweep(folder)
-    runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
+    runs, document = load_sweep(folder, leaderboard_only=True)
+    source = f"`{runs_dir(folder).as_posix()}/*.json`"
+    runs_mtime = None
+    if runs:
+        runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
+    else:  # published results: the run files are not committed, the leaderboard is
+        source = f"`{(folder / leaderboard.LEADERBOARD_FILE).as_posix()}` (no run files here)"
+        runs = runs_from_leaderboard(document)
     pngs = _plots(folder, runs_mtime)
     scenarios = sorted({r["scenario"] for r in runs})
     lines = [
         f"# hfbench report: {folder.name or folder.resolve().name}",
         "",
         f"{document['provenance']['runs']} runs of {', '.join(scenarios)}; generated from "
-        f"`{runs_dir(folder).as_posix()}/*.json` by `hfbench report` (do not edit by hand).",
+        f"{source} by `hfbench report` (do not edit by hand).",
         "",
         "## How to read this",
         "",
@@ -385,6 +439,16 @@ def write_report(folder: Path) -> Path:
         aggregate_table(document),
         "## Figures",
         "",
+        *(
+            []
+            if runs_mtime is not None
+            else [
+                "This folder holds no run files: the learning curves and trajectories below are "
+                "those drawn when it did (their titles say what they show); the improvement bars "
+                "are drawn from the leaderboard.",
+                "",
+            ]
+        ),
         *_figures(folder, pngs),
         "## Regenerate",
         "",
@@ -399,4 +463,6 @@ def write_report(folder: Path) -> Path:
     temp = path.with_name(path.name + ".partial")
     temp.write_text(text)
     temp.replace(path)
+    if html:
+        write_html(folder, text, lines[0].removeprefix("# "))
     return path
