@@ -59,7 +59,9 @@ def train(
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
     expert = make_expert(config, env)
-    schedule = FeedbackSchedule(window=config.feedback_steps, period=config.period)
+    schedule = FeedbackSchedule(
+        window=config.feedback_steps, period=config.period, acts=config.expert_acts
+    )
     sac = config.sac
     buffer_size = min(sac.buffer_size, config.steps)
     if config.obs == "camera":
@@ -86,7 +88,7 @@ def train(
         tensorboard_log=tensorboard_dir,
     )
     log = EpisodeLog()
-    callbacks: list[BaseCallback] = [EpisodeRecorder(log, progress)]
+    callbacks: list[BaseCallback] = [EpisodeRecorder(log, progress, max_episodes=config.episodes)]
     if record_transitions:
         model.transition_log = TransitionLog(model.observation_space, model.action_space)  # type: ignore[arg-type]
         # First, so it reads the step before EpisodeRecorder resets the expert at an episode end.
@@ -188,5 +190,5 @@ def execute(
         },
         "eval_returns": eval_returns,
         "wall_seconds": train_seconds,
-        "steps_per_second": config.steps / train_seconds if train_seconds > 0 else None,
+        "steps_per_second": model.num_timesteps / train_seconds if train_seconds > 0 else None,
     }
