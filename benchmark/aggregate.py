@@ -17,7 +17,6 @@ from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from rliable import library as rly
 from rliable import metrics
 
 from hfbench import statistics
@@ -184,6 +183,8 @@ def performance_profiles(
         ``(profiles, cis)``: per condition the fraction of runs with a score above each
         threshold, shape ``(n_tau,)``, and its CI, shape ``(2, n_tau)``.
     """
+    from rliable import library as rly  # arch and pandas: seconds to import, so only here
+
     thresholds = np.asarray(taus, dtype=float)
 
     def score_distribution(scores: np.ndarray, tau_list: np.ndarray) -> np.ndarray:

@@ -26,7 +26,6 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from rliable import library as rly
 from rliable import metrics
 from scipy import stats
 
@@ -81,6 +80,10 @@ def interval_estimates(
         ``(points, intervals)``: per key the statistic, shape ``(k,)``, and its CI, shape
         ``(2, k)`` (row 0 the lower ends, row 1 the upper ends).
     """
+    # Imported here: rliable.library pulls in arch and pandas (seconds), which only a
+    # bootstrap over two or more seeds needs.
+    from rliable import library as rly
+
     with seeded_global_numpy(seed):
         return rly.get_interval_estimates(
             score_dict,
