@@ -13,6 +13,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from matplotlib import image
@@ -28,11 +29,13 @@ def html_sweep(tiny_sweep, tmp_path) -> Path:
     """The tiny sweep with a small video where ``watch --compare`` would leave one."""
     folder = tmp_path / "sweep"
     shutil.copytree(tiny_sweep / "runs", folder / "runs")
-    import imageio.v2 as imageio
-
-    frames = [np.full((64, 96, 3), (40 * i) % 255, dtype=np.uint8) for i in range(10)]
     (folder / "videos").mkdir()
-    imageio.mimwrite(folder / "videos" / "compare.mp4", frames, fps=10)
+    path = folder / "videos" / "compare.mp4"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (96, 64))
+    for i in range(10):
+        writer.write(np.full((64, 96, 3), (40 * i) % 255, dtype=np.uint8))
+    writer.release()
+    assert path.stat().st_size > 0
     return folder
 
 
