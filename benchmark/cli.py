@@ -25,6 +25,7 @@ COMMANDS = {
     "encoder": "hfbench.cmd_encoder",
     "render": "hfbench.cmd_render",
     "export": "hfbench.cmd_export",
+    "human": "hfbench.cmd_human",
 }
 
 

@@ -9,18 +9,23 @@ from pathlib import Path
 
 from hfbench import leaderboard
 from hfbench.cmd_leaderboard import print_table
-from hfbench.conditions import conditions_for, validate
+from hfbench.conditions import BASELINE
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.progress import make_reporter
-from hfbench.runfile import load_runs, write_json_atomic
+from hfbench.records import load_records
+from hfbench.run_setup import conditions_for, validate
+from hfbench.runfile import write_json_atomic
 from hfbench.runner import SweepInterrupted, run_sweep
 from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.registry import get_scenario
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = leaderboard.LEADERBOARD_FILE
+HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
 
 
 def positive_int(text: str) -> int:
@@ -52,6 +57,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--scenario", help="scenario name (hfbench list)")
     where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
     p.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    p.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
     p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
     p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
     budget = p.add_mutually_exclusive_group()
@@ -89,6 +95,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "for hfbench export",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument(
+        "--human",
+        help="a person gives the feedback, in real time: keyboard, gamepad, wheel (steer-*), "
+        "opentrack[:PORT] (head-*), or simulated (the simulated human as a device)",
+    )
+    p.add_argument("--human-profile", help="device profile of --human: shipped name or TOML")
+    p.add_argument(
+        "--realtime-factor", type=float, help="--human: speed-up over real time (default 1)"
+    )
+    p.add_argument(
+        "--channel-profile", type=Path, help="a simulated twin (hfbench human calibrate)"
+    )
     p.set_defaults(handler=main)
 
 
@@ -99,23 +117,31 @@ def scenario_name_and_kind(args: argparse.Namespace) -> tuple[str, str, tuple[st
         UserError: Unknown scenario, or a ``--net`` that is missing or unusable.
     """
     if args.net is None:
+        if args.route or args.vclass != DEFAULT_VCLASS:
+            raise UserError("--route and --vclass apply to --net only")
         scenario = get_scenario(args.scenario)
         return scenario.name, scenario.kind, scenario.observations
     if not args.net.is_file():
         raise UserError(f"no such network file: {args.net}")
-    from hfbench.driving_setup import check_user_network
+    from hfbench.run_setup import check_user_network
 
-    observations = check_user_network(args.net, _route(args))
+    observations = check_user_network(args.net, _route(args), args.vclass)
     return f"net:{args.net.name.removesuffix('.net.xml')}", "driving", observations
 
 
-def episode_step_limit(name: str, kind: str, net: Path | None, route: tuple[str, ...]) -> int:
+def episode_step_limit(
+    name: str,
+    kind: str,
+    net: Path | None,
+    route: tuple[str, ...],
+    vclass: str = DEFAULT_VCLASS,
+) -> int:
     """The episode step limit of a scenario [steps] (the cap of an episode budget)."""
     if kind == "pendulum":
         return PENDULUM_EPISODE_STEPS
     from hfbench.scenarios.driving_spec import load_spec, spec_from_net
 
-    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None)
+    spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None, vclass)
     return spec.max_steps
 
 
@@ -142,10 +168,10 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     episodes = args.episodes or (None if args.steps else preset.episodes)
     steps = args.steps or preset.steps
     if episodes is not None:
-        steps = episodes * episode_step_limit(name, kind, args.net, _route(args))
+        steps = episodes * episode_step_limit(name, kind, args.net, _route(args), args.vclass)
     base = RunConfig(
         scenario=name,
-        condition="sac",
+        condition=BASELINE.name,
         seed=0,
         steps=steps,
         episodes=episodes,
@@ -163,11 +189,13 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         head_oracle=args.head_oracle,
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
+        vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,
+        net_sha256=network_digest(args.net) if args.net is not None else None,
     )
     if args.conditions:
         conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
     else:
-        conditions = list(conditions_for(base))
+        conditions = [c.name for c in conditions_for(base)]
     if args.obs is not None and args.obs not in observations:
         raise UserError(
             f"observation {args.obs!r} not offered (choose from: {', '.join(observations)})"
@@ -178,6 +206,10 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
             config = RunConfig(**{**base.__dict__, "condition": condition, "seed": seed})
             validate(config)
             configs.append(config)
+    if any(getattr(args, k, None) is not None for k in HUMAN_FLAGS):
+        from hfbench.human_runs import human_configs
+
+        configs = human_configs(configs, args)
     return configs
 
 
@@ -214,6 +246,10 @@ def main(args: argparse.Namespace) -> int:
         ensure_writable(args.tensorboard)
     if args.record_transitions and args.backend != "local":
         raise UserError("--record-transitions needs --backend local")
+    if args.human is not None:  # sessions here, one by one; run_sweep then finds them done
+        from hfbench.human_runs import run_from_args
+
+        run_from_args(args, configs, out)
     reporter = make_reporter(args.quiet)
     try:
         run_sweep(
@@ -228,7 +264,7 @@ def main(args: argparse.Namespace) -> int:
         )
     except SweepInterrupted as error:
         raise UserError(str(error)) from None
-    document = leaderboard.build(load_runs([out]))
+    document = leaderboard.build(load_records([out]))
     write_json_atomic(out / LEADERBOARD_FILE, document)
     if not args.quiet:
         print_table(document)

@@ -8,10 +8,13 @@ import os
 import shlex
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
-from hfbench import leaderboard, paper, plots
+from hfbench import leaderboard, plots
+from hfbench.conditions import Track, channels_of, condition_order, find
+from hfbench.config import RunConfig
 from hfbench.plots import PLOTS_FOLDER, load_sweep
+from hfbench.records import RunRecord
 from hfbench.report_html import write_html
 from hfbench.runfile import runs_dir
 
@@ -19,7 +22,6 @@ REPORT_FILE = "report.md"
 BASELINE = leaderboard.BASELINE
 FEEDBACK_TYPES = ("continuous", "discrete")
 PENDULUM_COLUMN = "pendulum (ideal controller)"
-DRIVING_CHANNELS = ("steer", "head")
 # Defaults of ``hfbench run`` that need no flag in the regeneration command.
 DEFAULT_ORACLES = {"steer_oracle": "lqr", "head_oracle": "pure_pursuit"}
 
@@ -49,7 +51,7 @@ def _mean_std(summary: dict[str, Any]) -> str:
 
 
 def _entry_order(entry: dict[str, Any]) -> tuple[Any, ...]:
-    return (entry["scenario"], entry["protocol_id"], plots.condition_order(entry["condition"]))
+    return (entry["scenario"], entry["protocol_id"], condition_order(entry["condition"]))
 
 
 def _by_protocol(document: dict[str, Any]) -> dict[tuple[str, str], dict[str, dict[str, Any]]]:
@@ -67,40 +69,48 @@ def _labels(groups: dict[tuple[str, str], Any]) -> dict[tuple[str, str], str]:
     return {(s, p): s if scenarios.count(s) == 1 else f"{s} ({p[:8]})" for s, p in groups}
 
 
+def _name(track: Track, channel: str, encoding: str) -> str | None:
+    """The name of the track's condition with that channel and encoding, or None."""
+    condition = find(track, channel, encoding)
+    return condition.name if condition is not None else None
+
+
 def table_2(document: dict[str, Any]) -> str:
     """Our Table 2: rows continuous/discrete, a column per scenario and channel present, each
     beside the paper's value; cells are the improvement [%] with its 95 % bootstrap CI."""
     groups = _by_protocol(document)
     labels = _labels(groups)
-    # (header, condition prefix, header of the paper's column, (scenario, protocol))
-    columns: list[tuple[str, str, str, tuple[str, str]]] = []
+    # (header, track, channel, header of the paper's column, (scenario, protocol))
+    columns: list[tuple[str, Track, str, str, tuple[str, str]]] = []
     for key, by_condition in groups.items():
-        if key[0] == "pendulum":
-            channels = [(PENDULUM_COLUMN, "oracle", "paper (pendulum)")]
+        track: Track = "pendulum" if key[0] == "pendulum" else "driving"
+        if track == "pendulum":
+            channels = [(PENDULUM_COLUMN, c, "paper (pendulum)") for c in channels_of(track)]
         else:
-            channels = [(f"{labels[key]}: {c}", c, "paper (CARLA)") for c in DRIVING_CHANNELS]
-        for header, prefix, paper_header in channels:
-            if any(f"{prefix}-{kind}" in by_condition for kind in FEEDBACK_TYPES):
-                columns.append((header, prefix, paper_header, key))
+            channels = [(f"{labels[key]}: {c}", c, "paper (CARLA)") for c in channels_of(track)]
+        for header, channel, paper_header in channels:
+            names = {_name(track, channel, kind) for kind in FEEDBACK_TYPES}
+            if names & set(by_condition):
+                columns.append((header, track, channel, paper_header, key))
     if not columns:
         return "_No feedback condition in this folder._\n"
     header = ["feedback"]
-    for name, _, paper_header, _ in columns:
+    for name, _, _, paper_header, _ in columns:
         header += [name, paper_header]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for kind in FEEDBACK_TYPES:
         row = [kind]
-        for _, prefix, _, key in columns:
-            condition = f"{prefix}-{kind}"
-            entry = groups[key].get(condition)
+        for _, track, channel, _, key in columns:
+            condition = find(track, channel, kind)
+            entry = groups[key].get(_name(track, channel, kind))
             if entry is None:
                 row.append("not run")
             else:
                 t = entry["train_return"]
                 low, high = t["improvement_ci_low"], t["improvement_ci_high"]
                 row.append(_pct(entry["improvement_pct"], low, high))
-            published = paper.paper_improvement(key[0], condition)
-            row.append("—" if published is None else f"{published:.1f} %")
+            paper = condition.paper_improvement_pct if condition is not None else None
+            row.append("—" if paper is None else f"{paper:.1f} %")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
@@ -111,14 +121,15 @@ def paper_table_2() -> str:
         "| feedback | CARLA: steer | CARLA: head | pendulum |",
         "|---|---|---|---|",
     ]
-    table = paper.TABLE_2_IMPROVEMENT_PCT
+    columns: list[tuple[Track, str]] = [("driving", c) for c in channels_of("driving")]
+    columns += [("pendulum", c) for c in channels_of("pendulum")]
     for kind in FEEDBACK_TYPES:
-        cells = (
-            table[paper.DRIVING_TRACK][f"steer-{kind}"],
-            table[paper.DRIVING_TRACK][f"head-{kind}"],
-            table[paper.PENDULUM_TRACK][f"oracle-{kind}"],
-        )
-        lines.append(f"| {kind} | " + " | ".join(f"{v:.1f} %" for v in cells) + " |")
+        cells = []
+        for track, channel in columns:
+            condition = find(track, channel, kind)
+            paper = condition.paper_improvement_pct if condition is not None else None
+            cells.append("—" if paper is None else f"{paper:.1f} %")
+        lines.append(f"| {kind} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -152,8 +163,9 @@ def significance_table(document: dict[str, Any]) -> str:
 def aggregate_table(document: dict[str, Any]) -> str:
     """rliable's aggregates over the driving scenarios: IQM and optimality gap per condition."""
     summary = document.get("aggregates")
-    if summary is None and any(e["scenario"] != leaderboard.PENDULUM_SCENARIO
-                               for e in document["entries"]):  # fmt: skip
+    if summary is None and any(
+        e["scenario"] != leaderboard.PENDULUM_SCENARIO for e in document["entries"]
+    ):
         return (
             "_This leaderboard was written without the aggregate over driving scenarios; it "
             "needs the run files (rebuild it with `hfbench leaderboard` on the sweep)._\n"
@@ -164,7 +176,7 @@ def aggregate_table(document: dict[str, Any]) -> str:
         "| condition | scenarios | runs per scenario | IQM [95 % CI] | optimality gap [95 % CI] |",
         "|---|---|---|---|---|",
     ]
-    rows = sorted(summary["conditions"], key=lambda a: plots.condition_order(a["condition"]))
+    rows = sorted(summary["conditions"], key=lambda a: condition_order(a["condition"]))
     for a in rows:
         iqm = f"{_fmt(a['iqm'], 2)} [{_fmt(a['iqm_ci_low'], 2)}, {_fmt(a['iqm_ci_high'], 2)}]"
         gap = (
@@ -198,62 +210,106 @@ def returns_table(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def regenerate_command(runs: list[dict[str, Any]], folder: Path) -> str:
+class PublishedRun(NamedTuple):
+    """What the regeneration command needs of a run, rebuilt from a leaderboard entry (a
+    published folder keeps its leaderboard, not its run files)."""
+
+    run_id: str
+    scenario: str
+    protocol_id: str
+    condition: str
+    seed: int
+    config: RunConfig
+
+
+def runs_from_leaderboard(document: dict[str, Any]) -> list[PublishedRun]:
+    """One :class:`PublishedRun` per (entry, seed) of a leaderboard document."""
+    out = []
+    for e in document["entries"]:
+        oracles = e.get("oracles") or {}
+        for seed in e["seeds"]:
+            config = RunConfig(
+                scenario=e["scenario"],
+                condition=e["condition"],
+                seed=seed,
+                steps=e["steps"],
+                feedback_steps=e["feedback_steps"],
+                period=e["period"],
+                bins=e["bins"],
+                obs=e["obs"],
+                eval_episodes=e.get("eval_episodes", 0),
+                steer_oracle=oracles.get("steer") or DEFAULT_ORACLES["steer_oracle"],
+                head_oracle=oracles.get("head") or DEFAULT_ORACLES["head_oracle"],
+            )
+            run_id = f"{e['protocol_id']}/{e['condition']}/{seed}"
+            out.append(PublishedRun(run_id, e["scenario"], e["protocol_id"], e["condition"],
+                                    seed, config))  # fmt: skip
+    return out
+
+
+def regenerate_command(
+    runs: list[RunRecord] | list[PublishedRun], folder: Path, eval_episodes: bool = True
+) -> str:
     """The ``hfbench run`` command that reproduces a set of runs of one protocol.
 
     Args:
-        runs: Run documents of one (scenario, protocol).
+        runs: Run records of one (scenario, protocol).
         folder: The sweep folder (``--out``).
+        eval_episodes: Whether the runs' ``--eval-episodes`` is known (a leaderboard written
+            before it kept the value lacks it); if not, the flag is left out.
 
     Returns:
         One shell command line; equal configs give equal run ids, so rerunning it on the
         folder itself does no work.
     """
-    config = runs[0]["config"]
-    conditions = sorted({r["condition"] for r in runs}, key=plots.condition_order)
-    n_seeds = max(r["seed"] for r in runs) + 1
-    eval_episodes = config.get("eval_episodes")
+    config = runs[0].config
+    conditions = sorted({r.condition for r in runs}, key=condition_order)
+    n_seeds = max(r.seed for r in runs) + 1
     words = ["hfbench", "run"]
-    if config.get("net"):
-        words += ["--net", config["net"]]
-        if config.get("route"):
-            words += ["--route", ",".join(config["route"])]
+    if config.net:
+        words += ["--net", config.net]
+        if config.route:
+            words += ["--route", ",".join(config.route)]
+        if config.vclass != "passenger":
+            words += ["--vclass", config.vclass]
     else:
-        words += ["--scenario", config["scenario"]]
+        words += ["--scenario", config.scenario]
     words += [
         "--conditions", ",".join(conditions),
         "--seeds", str(n_seeds),
-        *(("--episodes", str(config["episodes"])) if config.get("episodes")
-          else ("--steps", str(config["steps"]))),
-        "--feedback-steps", str(config["feedback_steps"]),
-        "--period", str(config["period"]),
-        "--bins", str(config["bins"]),
-        "--obs", config["obs"],
+        *(("--episodes", str(config.episodes)) if config.episodes
+          else ("--steps", str(config.steps))),
+        "--feedback-steps", str(config.feedback_steps),
+        "--period", str(config.period),
+        "--bins", str(config.bins),
+        "--obs", config.obs,
     ]  # fmt: skip
-    if eval_episodes is not None:  # a leaderboard written before it kept eval_episodes lacks it
-        words += ["--eval-episodes", str(eval_episodes)]
-    if config.get("expert_acts", 1) != 1:
-        words += ["--expert-acts", str(config["expert_acts"])]
-    if config.get("encoder"):
-        words += ["--encoder", config["encoder"]]
+    if eval_episodes:
+        words += ["--eval-episodes", str(config.eval_episodes)]
+    if config.expert_acts != 1:
+        words += ["--expert-acts", str(config.expert_acts)]
+    if config.encoder:
+        words += ["--encoder", config.encoder]
     for name, default in DEFAULT_ORACLES.items():
-        if config.get(name, default) != default:
-            words += ["--" + name.replace("_", "-"), config[name]]
+        if getattr(config, name) != default:
+            words += ["--" + name.replace("_", "-"), getattr(config, name)]
     words += ["--out", str(folder)]
     return shlex.join(words)
 
 
-def _commands(runs: list[dict[str, Any]], folder: Path) -> list[tuple[str, str]]:
+def _commands(
+    runs: list[RunRecord] | list[PublishedRun], folder: Path, eval_episodes: bool = True
+) -> list[tuple[str, str]]:
     """(note, command) per (scenario, protocol) of the folder."""
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
-    for run in {r["run_id"]: r for r in runs}.values():
-        groups[(run["scenario"], run["protocol_id"])].append(run)
+    groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
+    for run in {r.run_id: r for r in runs}.values():
+        groups[(run.scenario, run.protocol_id)].append(run)
     out = []
     for _, group in sorted(groups.items()):
-        n_seeds = max(r["seed"] for r in group) + 1
+        n_seeds = max(r.seed for r in group) + 1
         per_condition: dict[str, set[int]] = defaultdict(set)
         for run in group:
-            per_condition[run["condition"]].add(run["seed"])
+            per_condition[run.condition].add(run.seed)
         partial = sorted(c for c, s in per_condition.items() if s != set(range(n_seeds)))
         note = ""
         if partial:
@@ -261,45 +317,18 @@ def _commands(runs: list[dict[str, Any]], folder: Path) -> list[tuple[str, str]]
                 f"This folder lacks some of seeds 0–{n_seeds - 1} of {', '.join(partial)}; "
                 "the command runs them all."
             )
-        if "eval_episodes" not in group[0]["config"]:
-            note += (
-                " The leaderboard does not record `--eval-episodes` (part of each run id): "
-                "add the value the runs used."
-            ).lstrip()
-        out.append((note, regenerate_command(group, folder)))
-    return out
-
-
-def runs_from_leaderboard(document: dict[str, Any]) -> list[dict[str, Any]]:
-    """Stand-ins for the run files of a published folder, one per (entry, seed), holding what
-    the regeneration command needs: scenario, protocol, condition, seed and the protocol's
-    config as the leaderboard keeps it."""
-    out = []
-    for e in document["entries"]:
-        config = {k: e[k] for k in ("steps", "feedback_steps", "period", "bins", "obs")}
-        config["scenario"] = e["scenario"]
-        if "eval_episodes" in e:
-            config["eval_episodes"] = e["eval_episodes"]
-        oracles = e.get("oracles") or {}
-        for name, default in DEFAULT_ORACLES.items():
-            config[name] = oracles.get(name.removesuffix("_oracle")) or default
-        for seed in e["seeds"]:
-            out.append(
-                {
-                    "run_id": f"{e['protocol_id']}/{e['condition']}/{seed}",
-                    "scenario": e["scenario"],
-                    "protocol_id": e["protocol_id"],
-                    "condition": e["condition"],
-                    "seed": seed,
-                    "config": config,
-                }
-            )
+        if not eval_episodes:
+            note = (
+                f"{note} The leaderboard does not record `--eval-episodes` (part of each run "
+                "id): add the value the runs used."
+            ).strip()
+        out.append((note, regenerate_command(group, folder, eval_episodes)))
     return out
 
 
 def _plots(folder: Path, runs_mtime: float | None) -> list[Path]:
     """The PNGs under ``folder/plots``, drawn anew if missing or older than a run file (with
-    no run files, those there are kept)."""
+    no run files, ``runs_mtime`` None, those there are kept)."""
     out = folder / PLOTS_FOLDER
     pngs = sorted(out.glob("*.png"))
     if runs_mtime is None and pngs:
@@ -335,7 +364,8 @@ def _figures(folder: Path, pngs: list[Path]) -> list[str]:
     return lines
 
 
-def _provenance(runs: list[dict[str, Any]], document: dict[str, Any]) -> list[str]:
+def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
+    """Versions, machines, commits and run count; machines from the leaderboard without runs."""
     lines = []
     version_sets = document["provenance"]["versions"]
     for versions in version_sets:
@@ -345,16 +375,12 @@ def _provenance(runs: list[dict[str, Any]], document: dict[str, Any]) -> list[st
     if len(version_sets) > 1:
         lines.append("- **the runs were made with different package versions**")
     machines = sorted(
-        {
-            (r["machine"]["cpu"], r["machine"].get("cores"), r["machine"].get("python"))
-            for r in runs
-            if "machine" in r
-        },
+        {(r.machine["cpu"], r.machine.get("cores"), r.machine.get("python")) for r in runs},
         key=str,
     )
     for cpu, cores, python in machines:
         lines.append(f"- CPU: {cpu} ({cores} cores), Python {python}")
-    if not machines:
+    if not runs:
         lines += [f"- CPU: {cpu}" for cpu in document["provenance"]["machine"]]
     commits = ", ".join(document["provenance"]["git_commits"])
     lines.append(f"- git commit: {commits}")
@@ -393,6 +419,10 @@ HOW_TO_READ = """\
 def write_report(folder: Path, html: bool = False) -> Path:
     """Write ``folder/report.md`` from the run files of a sweep folder.
 
+    A published folder without run files is reported from its ``leaderboard.json``: the
+    tables as they were, the figures that are there, the commands without what the
+    leaderboard does not keep.
+
     Args:
         folder: The sweep folder (``folder/runs/*.json``). Figures under ``folder/plots`` are
             drawn if missing or older than the newest run file.
@@ -402,18 +432,21 @@ def write_report(folder: Path, html: bool = False) -> Path:
         The path of the report (the Markdown one).
 
     Raises:
-        UserError: No run files under ``folder/runs``.
+        UserError: No run files under ``folder/runs`` and no leaderboard.
     """
     runs, document = load_sweep(folder, leaderboard_only=True)
     source = f"`{runs_dir(folder).as_posix()}/*.json`"
     runs_mtime = None
+    known_eval = True
+    commands_of: list[Any] = runs
     if runs:
         runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
     else:  # published results: the run files are not committed, the leaderboard is
         source = f"`{(folder / leaderboard.LEADERBOARD_FILE).as_posix()}` (no run files here)"
-        runs = runs_from_leaderboard(document)
+        commands_of = runs_from_leaderboard(document)
+        known_eval = all("eval_episodes" in e for e in document["entries"])
     pngs = _plots(folder, runs_mtime)
-    scenarios = sorted({r["scenario"] for r in runs})
+    scenarios = sorted({r.scenario for r in commands_of})
     lines = [
         f"# hfbench report: {folder.name or folder.resolve().name}",
         "",
@@ -458,7 +491,7 @@ def write_report(folder: Path, html: bool = False) -> Path:
         "## Regenerate",
         "",
     ]
-    for note, command in _commands(runs, folder):
+    for note, command in _commands(commands_of, folder, known_eval):
         if note:
             lines += [note, ""]
         lines += ["```sh", command, f"hfbench report {shlex.quote(str(folder))}", "```", ""]

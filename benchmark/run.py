@@ -6,7 +6,7 @@ import random
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -14,14 +14,17 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
-from hfbench.conditions import make_env, make_expert
 from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.provenance import git_commit, machine, package_versions
-from hfbench.trainer import EpisodeLog, EpisodeRecorder, FeedbackSAC
+from hfbench.records import EpisodeLog, RunRecord, RunSummary
+from hfbench.run_setup import make_env, make_expert
+from hfbench.trainer import EpisodeRecorder, FeedbackSAC
 from hfbench.transitions import TransitionLog, TransitionRecorder, write_transitions
 
-RUN_SCHEMA_VERSION = 1
+if TYPE_CHECKING:
+    from hfbench.human.session import HumanSession
+
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
 
 
@@ -37,6 +40,7 @@ def train(
     progress: Callable[[int], None] | None = None,
     record_expert_actions: bool = False,
     tensorboard_dir: str | None = None,
+    human: HumanSession | None = None,
     record_transitions: bool = False,
 ) -> tuple[FeedbackSAC, EpisodeLog, float]:
     """Train one run.
@@ -47,6 +51,8 @@ def train(
         record_expert_actions: Keep (step, action) of every expert step in
             ``model.expert_log`` (for tests).
         tensorboard_dir: Write TensorBoard logs through SB3's logger there, or None.
+        human: A person gives the feedback through this session instead of the simulated
+            human: the env runs at real time and every step is recorded.
         record_transitions: Keep every executed step in ``model.transition_log`` (a
             ``transitions.TransitionLog`` in the model's spaces: SB3 may transpose images).
 
@@ -62,6 +68,8 @@ def train(
     schedule = FeedbackSchedule(
         window=config.feedback_steps, period=config.period, acts=config.expert_acts
     )
+    if human is not None:
+        env, expert = human.attach(env, schedule.expert_acts)
     sac = config.sac
     buffer_size = min(sac.buffer_size, config.steps)
     if config.obs == "camera":
@@ -106,6 +114,9 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
     """Returns of ``config.eval_episodes`` episodes of the deterministic policy."""
     if config.eval_episodes == 0:
         return []
+    if model.get_env() is not None:
+        # libsumo holds one simulation per process: the training env's SUMO must go first.
+        model.get_env().close()
     env = Monitor(make_env(config))
     env.reset(seed=config.seed + EVAL_SEED_OFFSET)
     returns, _ = evaluate_policy(
@@ -119,34 +130,36 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
     return [float(r) for r in returns]
 
 
-def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> dict[str, float | None]:
-    """The three returns a leaderboard keeps apart (see DESIGN.md, Metrics).
+def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> tuple[float | None, float | None]:
+    """The training returns a leaderboard keeps apart (see DESIGN.md, Metrics).
 
     Returns:
-        ``train_mean_return`` over all finished training episodes (the paper's metric) and
-        ``post_window_mean_return`` over episodes that started after the feedback window
-        (None where there are none).
+        The mean return over all finished training episodes (the paper's metric) and over
+        episodes that started after the feedback window (None where there are none).
     """
     returns = np.asarray(log.returns, dtype=np.float64)
     after = np.asarray(log.start_steps) >= feedback_steps
-    return {
-        "train_mean_return": float(returns.mean()) if returns.size else None,
-        "post_window_mean_return": float(returns[after].mean()) if after.any() else None,
-    }
+    return (
+        float(returns.mean()) if returns.size else None,
+        float(returns[after].mean()) if after.any() else None,
+    )
 
 
 def execute(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
+    human: HumanSession | None = None,
     transitions_file: Path | None = None,
-) -> dict[str, Any]:
-    """Train and evaluate one run; the JSON record of the run file (see run.schema.json).
+) -> RunRecord:
+    """Train and evaluate one run; the record of its run file. With ``human``, the record
+    gets a ``"human"`` entry (``HumanSession.summary()``).
 
     Args:
         config: The run.
         progress: Called with the env steps done so far.
         tensorboard_dir: TensorBoard log folder, or None.
+        human: A person gives the feedback through this session, or None.
         transitions_file: Write every executed step there (``transitions.TransitionLog``),
             or None to keep none.
     """
@@ -154,41 +167,38 @@ def execute(
         config,
         progress,
         tensorboard_dir=tensorboard_dir,
+        human=human,
         record_transitions=transitions_file is not None,
     )
     if transitions_file is not None and model.transition_log is not None:
         write_transitions(transitions_file, model.transition_log)
     eval_returns = evaluate(model, config)
-    summary = summarize_episodes(log, config.feedback_steps)
+    train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps
-    return {
-        "schema_version": RUN_SCHEMA_VERSION,
-        "run_id": config.run_id(),
-        "protocol_id": config.protocol_id(),
-        "scenario": config.scenario,
-        "condition": config.condition,
-        "seed": config.seed,
-        "config": config.to_dict(),
-        "versions": package_versions(),
-        "machine": machine(),
-        "git_commit": git_commit(),
-        "episodes": {
-            "returns": log.returns,
-            "lengths": log.lengths,
-            "start_steps": log.start_steps,
-            "expert_steps": log.expert_steps,
-            "successes": log.successes,
-            "trajectories": log.trajectories,
-        },
-        "summary": {
-            **summary,
-            "episodes": len(log.returns),
-            "eval_mean_return": float(np.mean(eval_returns)) if eval_returns else None,
-            "expert_steps": expert_steps,
-            "policy_steps": model.policy_steps,
-            "expert_policy_gap": model.expert_policy_gap / expert_steps if expert_steps else None,
-        },
-        "eval_returns": eval_returns,
-        "wall_seconds": train_seconds,
-        "steps_per_second": model.num_timesteps / train_seconds if train_seconds > 0 else None,
-    }
+    record = RunRecord(
+        run_id=config.run_id(),
+        protocol_id=config.protocol_id(),
+        scenario=config.scenario,
+        condition=config.condition,
+        seed=config.seed,
+        config=config,
+        versions=package_versions(),
+        machine=machine(),
+        git_commit=git_commit(),
+        episodes=log,
+        summary=RunSummary(
+            train_mean_return=train_mean,
+            post_window_mean_return=post_window_mean,
+            episodes=len(log.returns),
+            eval_mean_return=float(np.mean(eval_returns)) if eval_returns else None,
+            expert_steps=expert_steps,
+            policy_steps=model.policy_steps,
+            expert_policy_gap=model.expert_policy_gap / expert_steps if expert_steps else None,
+        ),
+        eval_returns=eval_returns,
+        wall_seconds=train_seconds,
+        steps_per_second=model.num_timesteps / train_seconds if train_seconds > 0 else None,
+    )
+    if human is not None:
+        record.extras["human"] = human.summary()
+    return record

@@ -80,9 +80,10 @@ def execute_to_file(
     transitions = None
     if record_transitions:
         transitions = transitions_path(Path(out), run_config.file_name())
-    document = execute(run_config, report, tensorboard_dir, transitions)
+    record = execute(run_config, report, tensorboard_dir, transitions_file=transitions)
     if transitions is not None:
-        document["transitions_file"] = transitions.relative_to(out).as_posix()
+        record.extras["transitions_file"] = transitions.relative_to(out).as_posix()
+    document = record.to_dict()
     path = run_path(Path(out), run_config)
     write_json_atomic(path, document)
     return str(path), document
