@@ -18,12 +18,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help=f"also write DIR/{HTML_FILE}: one self-contained page (figures and videos inlined)",
     )
+    p.add_argument(
+        "--skip-invalid",
+        action="store_true",
+        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
+    )
     p.set_defaults(handler=main)
 
 
 def main(args: argparse.Namespace) -> int:
     """Write the report and print its path (and the HTML page's)."""
-    path = write_report(args.dir, html=args.html)
+    path = write_report(args.dir, args.skip_invalid, html=args.html)
     print(path)
     if args.html:
         print(path.with_name(HTML_FILE))

@@ -11,6 +11,7 @@ global backend switch) and written as PNG and SVG; each function returns the pat
 from __future__ import annotations
 
 import json
+import sys
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,7 +30,7 @@ from hfbench import aggregate, leaderboard
 from hfbench.conditions import BASELINE, colour, condition_order, paper_improvement
 from hfbench.curves import iqm_by_episode, iqm_by_steps, window_end_episode
 from hfbench.records import RunRecord, load_records
-from hfbench.runfile import runs_dir, validate
+from hfbench.runfile import ensure_writable, runs_dir, validate
 from hfbench.scenarios.errors import UserError
 
 PLOTS_FOLDER = "plots"
@@ -403,26 +404,34 @@ def plot_trajectories(
 
 
 def load_sweep(
-    folder: Path, leaderboard_only: bool = False
+    folder: Path,
+    skip_invalid: bool = False,
+    report_invalid: bool = True,
+    leaderboard_only: bool = False,
 ) -> tuple[list[RunRecord], dict[str, Any]]:
     """The run files of a sweep folder and their leaderboard document.
 
     Args:
         folder: The sweep folder.
+        skip_invalid: Go on without invalid run files instead of raising.
+        report_invalid: Name each invalid run file on stderr (one line each).
         leaderboard_only: Without run files, fall back to ``folder/leaderboard.json`` (a
             published folder whose run files are not committed) and return no runs.
 
     Raises:
         UserError: The folder does not exist, or holds no valid run file (and, with
-            ``leaderboard_only``, no valid leaderboard either).
+            ``leaderboard_only``, no run file at all and no valid leaderboard either).
+        InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
     """
     if not folder.is_dir():
         raise UserError(f"no such folder: {folder}")
-    runs = load_records([folder])
+    runs = load_records([folder], skip_invalid, sys.stderr if report_invalid else None)
     if runs:
         return runs, leaderboard.build(runs)
     path = folder / leaderboard.LEADERBOARD_FILE
-    if leaderboard_only and path.is_file():
+    # Only a folder without run files is a published one: all of them invalid is an error.
+    published = not any(runs_dir(folder).glob("*.json"))
+    if leaderboard_only and published and path.is_file():
         try:
             document = json.loads(path.read_text())
             validate(document, "leaderboard")
@@ -433,7 +442,9 @@ def load_sweep(
     raise UserError(f"no run files under {runs_dir(folder)}")
 
 
-def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
+def plot_folder(
+    folder: Path, out: Path | None = None, skip_invalid: bool = False, report_invalid: bool = True
+) -> list[Path]:
     """Every figure of a sweep folder (``folder/runs/*.json``).
 
     A folder with only ``leaderboard.json`` (published results without their run files) gets
@@ -444,15 +455,22 @@ def plot_folder(folder: Path, out: Path | None = None) -> list[Path]:
     Args:
         folder: The sweep folder.
         out: Where the figures go; default ``folder/plots``.
+        skip_invalid: Draw without invalid run files instead of raising.
+        report_invalid: Name each invalid run file on stderr (one line each).
 
     Returns:
         The written paths (PNG and SVG of each figure).
 
     Raises:
-        UserError: No run files under ``folder/runs`` and no leaderboard.
+        UserError: No run files under ``folder/runs`` and no leaderboard, or ``out``
+            cannot be written.
+        InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
     """
-    runs, document = load_sweep(folder, leaderboard_only=True)
+    if not folder.is_dir():
+        raise UserError(f"no such folder: {folder}")
     out = folder / PLOTS_FOLDER if out is None else out
+    ensure_writable(out)  # before the work: a file in the way, a read-only folder
+    runs, document = load_sweep(folder, skip_invalid, report_invalid, leaderboard_only=True)
     groups = _group(runs)
     scenarios = [scenario for scenario, _ in groups]
     improvements = _improvement_entries(document)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from hfbench.config import RunConfig
 from hfbench.runfile import load_runs, validate
@@ -101,6 +101,9 @@ class RunRecord:
         eval_returns: Returns of the evaluation episodes, shape ``(eval_episodes,)``.
         wall_seconds: Training wall time [s], >= 0.
         steps_per_second: Training rate [env steps / s], or None for a zero wall time.
+        policy_file: The saved final policy, ``policies/<run file stem>.zip`` relative to the
+            sweep folder (``hfbench.policies``), or None (``--no-save-policy``, or a run file
+            written before policies were saved).
         extras: Top-level keys of the run file this version does not know, kept as read.
         schema_version: Version of ``run.schema.json`` the record follows.
     """
@@ -119,6 +122,7 @@ class RunRecord:
     eval_returns: list[float]
     wall_seconds: float
     steps_per_second: float | None
+    policy_file: str | None = None
     extras: dict[str, Any] = field(default_factory=dict)
     schema_version: int = RUN_SCHEMA_VERSION
 
@@ -142,6 +146,7 @@ class RunRecord:
             "episodes": asdict(self.episodes),
             "summary": asdict(self.summary),
             "eval_returns": list(self.eval_returns),
+            "policy_file": self.policy_file,
             "wall_seconds": self.wall_seconds,
             "steps_per_second": self.steps_per_second,
             **self.extras,
@@ -173,11 +178,23 @@ class RunRecord:
             eval_returns=list(document["eval_returns"]),
             wall_seconds=document["wall_seconds"],
             steps_per_second=document["steps_per_second"],
+            policy_file=document.get("policy_file"),
             extras={k: v for k, v in document.items() if k not in known},
             schema_version=document["schema_version"],
         )
 
 
-def load_records(folders: list[Path]) -> list[RunRecord]:
-    """Every valid run file under ``FOLDER/runs/`` of each folder, sorted by file name."""
-    return [RunRecord.from_dict(document) for document in load_runs(folders)]
+def load_records(
+    folders: list[Path], skip_invalid: bool = True, warn: TextIO | None = None
+) -> list[RunRecord]:
+    """Every valid run file under ``FOLDER/runs/`` of each folder, sorted by file name.
+
+    Args:
+        folders: Sweep folders.
+        skip_invalid: Go on without invalid files; otherwise raise once all are reported.
+        warn: Where each invalid file is reported, one line naming it (None: nowhere).
+
+    Raises:
+        InvalidRunFiles: Some file is invalid and ``skip_invalid`` is False.
+    """
+    return [RunRecord.from_dict(d) for d in load_runs(folders, skip_invalid, warn)]

@@ -1,6 +1,7 @@
 """``report.md`` of a sweep folder: our Table 2 beside the paper's, significance against ``sac``,
-the three returns per entry (DESIGN.md, Metrics), the figures, the command that regenerates the
-runs, and where the numbers came from. Everything is computed from the run files."""
+the three returns per entry (docs/design-notes.md, Metrics), the figures, the command that
+regenerates the runs, and where the numbers came from. Everything is computed from the run
+files."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from hfbench.config import RunConfig
 from hfbench.plots import PLOTS_FOLDER, load_sweep
 from hfbench.records import RunRecord
 from hfbench.report_html import write_html
-from hfbench.runfile import runs_dir
+from hfbench.runfile import ensure_writable, runs_dir
 
 REPORT_FILE = "report.md"
 BASELINE = leaderboard.BASELINE
@@ -290,6 +291,11 @@ def regenerate_command(
         words += ["--expert-acts", str(config.expert_acts)]
     if config.encoder:
         words += ["--encoder", config.encoder]
+    # Both are part of the run id; the CLI's default trainer is batched at auto precision.
+    if config.trainer == "batched":
+        words += ["--precision", config.precision]
+    else:
+        words += ["--trainer", config.trainer]
     for name, default in DEFAULT_ORACLES.items():
         if getattr(config, name) != default:
             words += ["--" + name.replace("_", "-"), getattr(config, name)]
@@ -334,7 +340,9 @@ def _plots(folder: Path, runs_mtime: float | None) -> list[Path]:
     if runs_mtime is None and pngs:
         return pngs
     if not pngs or runs_mtime is None or min(p.stat().st_mtime for p in pngs) < runs_mtime:
-        pngs = [p for p in plots.plot_folder(folder, out) if p.suffix == ".png"]
+        # write_report has already reported (or refused) the invalid run files
+        drawn = plots.plot_folder(folder, out, skip_invalid=True, report_invalid=False)
+        pngs = [p for p in drawn if p.suffix == ".png"]
     return pngs
 
 
@@ -416,7 +424,7 @@ HOW_TO_READ = """\
 """
 
 
-def write_report(folder: Path, html: bool = False) -> Path:
+def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -> Path:
     """Write ``folder/report.md`` from the run files of a sweep folder.
 
     A published folder without run files is reported from its ``leaderboard.json``: the
@@ -426,15 +434,21 @@ def write_report(folder: Path, html: bool = False) -> Path:
     Args:
         folder: The sweep folder (``folder/runs/*.json``). Figures under ``folder/plots`` are
             drawn if missing or older than the newest run file.
+        skip_invalid: Write the report without invalid run files (each is named on stderr)
+            instead of raising.
         html: Also write ``folder/report.html``, one self-contained page (``report_html``).
 
     Returns:
         The path of the report (the Markdown one).
 
     Raises:
-        UserError: No run files under ``folder/runs`` and no leaderboard.
+        UserError: No run files under ``folder/runs`` and no leaderboard, or the folder
+            cannot be written.
+        InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
     """
-    runs, document = load_sweep(folder, leaderboard_only=True)
+    if folder.is_dir():
+        ensure_writable(folder)  # before the work (load_sweep names a missing folder)
+    runs, document = load_sweep(folder, skip_invalid, leaderboard_only=True)
     source = f"`{runs_dir(folder).as_posix()}/*.json`"
     runs_mtime = None
     known_eval = True

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import random
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -13,26 +12,19 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import set_random_seed
 
 from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.provenance import git_commit, machine, package_versions
 from hfbench.records import EpisodeLog, RunRecord, RunSummary
 from hfbench.run_setup import make_env, make_expert
+from hfbench.seeds import eval_seed, expert_rng
 from hfbench.trainer import EpisodeRecorder, FeedbackSAC
 from hfbench.transitions import TransitionLog, TransitionRecorder, write_transitions
 
 if TYPE_CHECKING:
     from hfbench.human.session import HumanSession
-
-EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes never replay training resets
-
-
-def seed_everything(seed: int) -> None:
-    """Seed Python's, numpy's and torch's global generators (SB3 also reads them)."""
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
 
 
 def train(
@@ -60,7 +52,7 @@ def train(
         The trained model, its episode log and the training wall time [s].
     """
     torch.set_num_threads(config.sac.torch_threads)
-    seed_everything(config.seed)
+    set_random_seed(config.seed)
     env = make_env(config)
     env.reset(seed=config.seed)
     env.action_space.seed(config.seed)
@@ -81,7 +73,7 @@ def train(
         env,
         expert=expert,
         schedule=schedule,
-        expert_rng=np.random.default_rng([config.seed, 7]),
+        expert_rng=expert_rng(config.seed),
         record_expert_actions=record_expert_actions,
         learning_rate=sac.learning_rate,
         buffer_size=buffer_size,
@@ -118,7 +110,7 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
         # libsumo holds one simulation per process: the training env's SUMO must go first.
         model.get_env().close()
     env = Monitor(make_env(config))
-    env.reset(seed=config.seed + EVAL_SEED_OFFSET)
+    env.reset(seed=eval_seed(config.seed))
     returns, _ = evaluate_policy(
         model,
         env,
@@ -131,7 +123,7 @@ def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
 
 
 def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> tuple[float | None, float | None]:
-    """The training returns a leaderboard keeps apart (see DESIGN.md, Metrics).
+    """The training returns a leaderboard keeps apart (docs/design-notes.md, Metrics).
 
     Returns:
         The mean return over all finished training episodes (the paper's metric) and over
@@ -151,17 +143,20 @@ def execute(
     tensorboard_dir: str | None = None,
     human: HumanSession | None = None,
     transitions_file: Path | None = None,
+    keep_policy: Callable[[FeedbackSAC], str] | None = None,
 ) -> RunRecord:
-    """Train and evaluate one run; the record of its run file. With ``human``, the record
-    gets a ``"human"`` entry (``HumanSession.summary()``).
+    """Train and evaluate one run; the record of its run file.
 
     Args:
         config: The run.
         progress: Called with the env steps done so far.
         tensorboard_dir: TensorBoard log folder, or None.
-        human: A person gives the feedback through this session, or None.
+        human: A person's session (the record gets a ``"human"`` entry,
+            ``HumanSession.summary()``), or None.
         transitions_file: Write every executed step there (``transitions.TransitionLog``),
             or None to keep none.
+        keep_policy: Saves the trained model and returns its ``policy_file``
+            (``hfbench.policies``); None keeps no policy (``"policy_file": null``).
     """
     model, log, train_seconds = train(
         config,
@@ -172,6 +167,7 @@ def execute(
     )
     if transitions_file is not None and model.transition_log is not None:
         write_transitions(transitions_file, model.transition_log)
+    policy = keep_policy(model) if keep_policy is not None else None
     eval_returns = evaluate(model, config)
     train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
     expert_steps = model.expert_steps
@@ -196,6 +192,7 @@ def execute(
             expert_policy_gap=model.expert_policy_gap / expert_steps if expert_steps else None,
         ),
         eval_returns=eval_returns,
+        policy_file=policy,
         wall_seconds=train_seconds,
         steps_per_second=model.num_timesteps / train_seconds if train_seconds > 0 else None,
     )

@@ -17,18 +17,16 @@ a success, ``info["lap_completed"] = True``.
 Actions and reset options must be finite (a ``ValueError`` otherwise, at once); an action
 has exactly two values.
 
-Observation modes are pluggable: ``register_observation(mode, factory)`` adds one
-("camera" and "latent" are added by the rendering/encoder modules). ``"truth"`` is
-``[lateral offset [m], heading error [rad], speed [m/s], curvature [1/m] at each
-preview distance]``.
+Observation modes come from one factory, ``observations.observation_factory``: ``"truth"``
+is ``[lateral offset [m], heading error [rad], speed [m/s], curvature [1/m] at each
+preview distance]``; ``"camera"`` and ``"latent"`` are imported only when an env uses them.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -37,7 +35,9 @@ from hfbench.scenarios import bicycle
 from hfbench.scenarios.bicycle import BicycleParams
 from hfbench.scenarios.camera_config import CameraConfig
 from hfbench.scenarios.driving_spec import DrivingSpec, load_spec
-from hfbench.scenarios.road import Road, wrap_angle
+from hfbench.scenarios.observations import OBSERVATION_TYPES, observation_factory
+from hfbench.scenarios.road import Road
+from hfbench.scenarios.scalar import clamp, wrap_angle
 from hfbench.scenarios.traffic import TrafficSim, collides
 
 OFF_ROAD_PENALTY = -100.0  # reward of the step that leaves the road (paper, Sec. 3)
@@ -46,8 +46,6 @@ OPEN_SPAWN_RESERVE = 100.0  # [m] open routes spawn at least this far before the
 WRONG_WAY_ANGLE = 0.5 * math.pi  # [rad] facing further from the road's direction ends it
 STALL_TIME = 5.0  # [s] an episode without new progress along the route for this long ends
 _STALL_PROGRESS = 0.1  # [m] progress beyond the best so far that counts as new
-_MAX_LATERAL_OBS = 50.0  # [m] bound of the lateral offset in the observation
-_MAX_CURVATURE_OBS = 2.0  # [1/m] bound of the curvature preview
 
 
 @dataclass(frozen=True)
@@ -55,8 +53,10 @@ class DrivingConfig:
     """Configuration of a driving environment (written into every run's result).
 
     Attributes:
-        obs: Observation mode: ``"truth"`` (road-relative state); ``"camera"`` and
-            ``"latent"`` once their modules register them.
+        obs: Observation mode, a key of ``observations.OBSERVATION_TYPES``: ``"truth"``
+            (road-relative state), ``"camera"`` or ``"latent"``. The Gymnasium ids and
+            ``hfbench run`` default to ``"latent"`` (the paper's); this class to the cheap
+            ``"truth"``, which needs no renderer or encoder.
         throttle_offset: Added to every executed throttle, then clipped to [0, 1]
             (paper: +0.2 on the policy's throttle) [-].
         max_steps: Episode step limit [steps]; ``None`` takes the scenario's.
@@ -134,64 +134,19 @@ class DrivingState:
     cruise_speed: float
 
 
-class ObservationModel(Protocol):
-    """An observation mode: its space and how to read it from the env."""
-
-    space: gym.spaces.Space
-
-    def observe(self, env: DrivingEnv) -> Any:
-        """The observation of the env's current state."""
-
-
-_OBSERVATIONS: dict[str, Callable[[DrivingEnv], ObservationModel]] = {}
-
-
-def register_observation(mode: str, factory: Callable[[DrivingEnv], ObservationModel]) -> None:
-    """Make observation mode ``mode`` available to ``DrivingConfig.obs``.
-
-    Args:
-        mode: Name, e.g. ``"camera"``.
-        factory: Called once per env (after road, spec and config are set) to build
-            the model; it may keep per-env resources (a renderer) and is closed with
-            the env if it has a ``close()`` method.
-    """
-    _OBSERVATIONS[mode] = factory
-
-
-class TruthObservation:
-    """``[lateral [m], heading error [rad], speed [m/s], curvature ahead [1/m] ...]``."""
-
-    def __init__(self, env: DrivingEnv) -> None:
-        n = len(env.config.preview_distances)
-        k = _MAX_CURVATURE_OBS
-        low = np.array([-_MAX_LATERAL_OBS, -math.pi, 0.0] + [-k] * n, dtype=np.float32)
-        high = np.array(
-            [_MAX_LATERAL_OBS, math.pi, env.config.car.max_speed] + [k] * n, dtype=np.float32
-        )
-        self.space = gym.spaces.Box(low, high, dtype=np.float32)
-        self._preview = tuple(float(d) for d in env.config.preview_distances)
-
-    def observe(self, env: DrivingEnv) -> np.ndarray:
-        lat = min(max(env._lateral, -_MAX_LATERAL_OBS), _MAX_LATERAL_OBS)
-        k = _MAX_CURVATURE_OBS
-        s, road = env._s, env.road
-        preview = [min(max(road.curvature_fast(s + d), -k), k) for d in self._preview]
-        return np.array([lat, env._heading_error, env._speed, *preview], dtype=np.float32)
-
-
-register_observation("truth", TruthObservation)
-
-
 class DrivingEnv(gym.Env):
     """Lane keeping on a route of a SUMO network.
 
     Args:
         spec: A ``DrivingSpec`` or a catalogue scenario name.
         config: Environment configuration; defaults to ``DrivingConfig()``.
-        render_mode: Unused until the camera module adds rendering.
+        render_mode: ``None``, ``"rgb_array"`` (``render()`` returns the chase view,
+            ``hfbench.scenarios.chase_view``) or ``"human"`` (a pygame window, drawn at
+            every reset and step).
     """
 
-    metadata = {"render_modes": []}  # noqa: RUF012 - Gymnasium's class attribute
+    # One frame per step of dt = 0.1 s: videos play in real time.
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(
         self,
@@ -201,12 +156,16 @@ class DrivingEnv(gym.Env):
     ) -> None:
         self.scenario = load_spec(spec) if isinstance(spec, str) else spec
         self.config = config if config is not None else DrivingConfig()
-        if self.config.obs not in _OBSERVATIONS:
-            known = ", ".join(sorted(_OBSERVATIONS))
+        if self.config.obs not in OBSERVATION_TYPES:
+            known = ", ".join(OBSERVATION_TYPES)
             raise ValueError(f"observation mode {self.config.obs!r} not available (have: {known})")
         if self.config.laps < 1:
             raise ValueError(f"laps must be >= 1, got {self.config.laps}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None, rgb_array or human, got {render_mode!r}")
         self.render_mode = render_mode
+        self._viewer: Any = None
+        self._window: Any = None
         self.road = _cached_road(self.scenario)
         self.car = self.config.car
         self.max_steps = self.config.max_steps or self.scenario.max_steps
@@ -220,7 +179,7 @@ class DrivingEnv(gym.Env):
             np.array([1.0, 1.0], dtype=np.float32),
             dtype=np.float32,
         )
-        self._obs_model = _OBSERVATIONS[self.config.obs](self)
+        self._obs_model = observation_factory(self, self.config.obs)
         self.observation_space = self._obs_model.space
         self._clear_episode()
         self._set_state(0.0, 0.0, 0.0, 0.0)
@@ -283,6 +242,8 @@ class DrivingEnv(gym.Env):
                     self.car.width,
                 )
             self._vehicles = self._sim.reset(sumo_seed, self._x, self._y, self._heading, speed)
+        if self.render_mode == "human":
+            self.render()
         return self._obs_model.observe(self), self._info(False)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -292,9 +253,8 @@ class DrivingEnv(gym.Env):
             ValueError: ``action`` is not two finite numbers.
         """
         steer_cmd, throttle = _finite_action(action)
-        steer_cmd = -1.0 if steer_cmd < -1.0 else (1.0 if steer_cmd > 1.0 else steer_cmd)
-        throttle = throttle + self.config.throttle_offset
-        throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
+        steer_cmd = clamp(steer_cmd, -1.0, 1.0)
+        throttle = clamp(throttle + self.config.throttle_offset, 0.0, 1.0)
         self._executed = (steer_cmd, throttle)
         x, y, h, v, self._steer = bicycle.step(
             self.car, self._x, self._y, self._heading, self._speed, steer_cmd, throttle, self._steer
@@ -329,10 +289,34 @@ class DrivingEnv(gym.Env):
             reward = v * math.cos(self._heading_error) * self._reward_scale
             terminated = done
         truncated = not terminated and self._steps >= self.max_steps
+        if self.render_mode == "human":
+            self.render()
         return self._obs_model.observe(self), reward, terminated, truncated, self._info(done)
 
+    def render(self) -> np.ndarray | None:
+        """The chase view (``rgb_array``: RGB (320, 480, 3) uint8) or a window (``human``)."""
+        if self.render_mode is None:
+            return None
+        if self._viewer is None:
+            from hfbench.scenarios.chase_view import ChaseView
+
+            self._viewer = ChaseView(self)
+        frame = self._viewer.draw(self._steps * self.car.dt, self._laps)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            from hfbench.scenarios.chase_view import ChaseWindow
+
+            self._window = ChaseWindow(f"hfbench {self.scenario.name}", self.metadata["render_fps"])
+        self._window.show(frame)
+        return None
+
     def close(self) -> None:
-        """Close the SUMO simulation (frees libsumo) and the observation model."""
+        """Close the SUMO simulation (frees libsumo), the observation model and the viewer."""
+        for viewer in (self._viewer, self._window):
+            if viewer is not None:
+                viewer.close()
+        self._viewer = self._window = None
         if self._sim is not None:
             self._sim.close()
             self._sim = None

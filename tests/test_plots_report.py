@@ -108,7 +108,7 @@ def test_report_has_paper_numbers_conditions_command_and_live_links(sweep_copy):
     command = (
         "hfbench run --scenario pendulum --conditions sac,oracle-continuous,oracle-discrete "
         "--seeds 1 --steps 300 --feedback-steps 200 --period 2 --bins 50 --obs truth "
-        f"--eval-episodes 1 --out {sweep_copy}"
+        f"--eval-episodes 1 --trainer sb3 --out {sweep_copy}"
     )
     assert command in text
     images = IMAGE_LINK.findall(text)

@@ -26,10 +26,17 @@ def test_run_files_round_trip_unchanged(tiny_sweep):
 
 
 def test_unknown_keys_are_kept(tiny_sweep):
-    document = {**_documents(tiny_sweep)[0], "policy_file": "policies/x.zip"}
+    document = {**_documents(tiny_sweep)[0], "written_by_a_newer_hfbench": [1, 2]}
     record = RunRecord.from_dict(document)
-    assert record.extras == {"policy_file": "policies/x.zip"}
-    assert record.to_dict()["policy_file"] == "policies/x.zip"
+    assert record.extras == {"written_by_a_newer_hfbench": [1, 2]}
+    assert record.to_dict()["written_by_a_newer_hfbench"] == [1, 2]
+
+
+def test_policy_file_is_read_and_absent_means_none(tiny_sweep):
+    document = _documents(tiny_sweep)[0]
+    assert RunRecord.from_dict(document).policy_file == document["policy_file"]
+    del document["policy_file"]  # a run file written before policies were saved
+    assert RunRecord.from_dict(document).policy_file is None
 
 
 def test_a_broken_document_is_refused(tiny_sweep):

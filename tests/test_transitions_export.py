@@ -21,7 +21,7 @@ def recorded(tmp_path_factory):
     argv = ["run", "--scenario", "pendulum", "--conditions", "oracle-discrete",
             "--seeds", "1", "--steps", str(STEPS), "--feedback-steps", str(FEEDBACK),
             "--eval-episodes", "0", "--workers", "2", "--quiet", "--record-transitions",
-            "--out", str(out)]  # fmt: skip
+            "--trainer", "sb3", "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     return out
 
@@ -99,3 +99,14 @@ def test_export_without_recordings_is_one_line_and_exit_2(tiny_sweep, tmp_path, 
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--record-transitions" in err
     assert main(["export", str(tiny_sweep), "--minari", "not a valid id"]) == 2
+
+
+def test_batched_trainer_with_transitions_is_refused_in_one_line(tmp_path, capsys):
+    # The batched trainer (the default) keeps no transitions: refused before any run starts.
+    out = tmp_path / "refused"
+    argv = ["run", "--scenario", "pendulum", "--conditions", "oracle-discrete", "--seeds", "1",
+            "--steps", "300", "--quiet", "--record-transitions", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--trainer sb3" in err
+    assert not (out / "runs").exists() or not any((out / "runs").iterdir())
