@@ -27,7 +27,7 @@ from hfbench.sweep import EXIT_FAILED, os_error_reason
 DEFAULT_OUT_ROOT = Path("results/runs")
 DEFAULT_TRAINER = "batched"  # human sessions train with sb3 (FeedbackSAC)
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
-LEADERBOARD_FILE = "leaderboard.json"
+LEADERBOARD_FILE = leaderboard.LEADERBOARD_FILE
 HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
 
 
@@ -69,6 +69,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--address", help="Ray cluster address for --backend ray (default: local Ray)")
     p.add_argument("--out", type=Path, help="sweep folder (default: results/runs/SCENARIO)")
     p.add_argument("--tensorboard", type=Path, help="write TensorBoard logs of every run there")
+    p.add_argument(
+        "--record-transitions",
+        action="store_true",
+        help="keep every step (observation, action, reward, who acted) in DIR/transitions/ "
+        "for hfbench export",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument(
         "--trainer",
@@ -273,6 +279,10 @@ def main(args: argparse.Namespace) -> int:
     if args.tensorboard is not None:
         _require_tensorboard()
         ensure_writable(args.tensorboard)
+    if args.record_transitions and args.backend != "local":
+        raise UserError("--record-transitions needs --backend local")
+    if args.record_transitions and configs[0].trainer == "batched":
+        raise UserError("--record-transitions needs --trainer sb3 (the batched trainer keeps none)")
     if args.human is not None:  # sessions here, one by one; run_sweep then finds them done
         from hfbench.human_runs import run_from_args
 
@@ -289,6 +299,7 @@ def main(args: argparse.Namespace) -> int:
             backend=args.backend,
             address=args.address,
             tensorboard_dir=args.tensorboard,
+            record_transitions=args.record_transitions,
             save_policy=not args.no_save_policy,
         )
     runs = load_records([out], skip_invalid=True, warn=sys.stderr)

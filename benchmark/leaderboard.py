@@ -13,13 +13,15 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from hfbench import conditions, statistics
+from hfbench import aggregate, conditions, statistics
 from hfbench.records import RunRecord
 from hfbench.runfile import validate
 
 LEADERBOARD_SCHEMA_VERSION = 1
 BASELINE = conditions.BASELINE.name
 BOOTSTRAP_SEED = 0
+LEADERBOARD_FILE = "leaderboard.json"  # a sweep folder's leaderboard (hfbench run writes it)
+PENDULUM_SCENARIO = "pendulum"  # the one scenario outside the driving aggregate
 
 
 def _mean_std(values: list[float | None]) -> dict[str, Any]:
@@ -56,6 +58,7 @@ def _entry(runs: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str,
         "feedback_steps": config.feedback_steps,
         "period": config.period,
         "bins": config.bins,
+        "eval_episodes": config.eval_episodes,
         "seeds": [r.seed for r in runs],
         "train_return": stats,
         "post_window_return": _mean_std([r.summary.post_window_mean_return for r in runs]),
@@ -69,6 +72,47 @@ def _entry(runs: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str,
         },
         "steps_per_second": float(np.mean(rates)) if rates else None,
         "oracles": {"steer": config.steer_oracle, "head": config.head_oracle},
+    }
+
+
+def driving_tasks(runs: list[RunRecord]) -> dict[tuple[str, str], dict[str, list[float]]]:
+    """Per-seed paper scores of every driving (scenario, protocol) by condition, seeds in order.
+
+    Args:
+        runs: Run records (duplicates by run id merge).
+
+    Returns:
+        ``{(scenario, protocol): {condition: scores}}``, scores of shape ``(n_seeds,)``,
+        the baseline first; the pendulum is left out (it is not a driving task).
+    """
+    unique = {r.run_id: r for r in runs}
+    tasks: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
+    for run in sorted(unique.values(), key=lambda r: (r.scenario, r.condition, r.seed)):
+        if run.scenario != PENDULUM_SCENARIO:
+            tasks[(run.scenario, run.protocol_id)][run.condition].append(run)
+    return {
+        key: {
+            c: _train_scores(by_condition[c])
+            for c in sorted(by_condition, key=conditions.condition_order)
+        }
+        for key, by_condition in sorted(tasks.items())
+    }
+
+
+def aggregates(runs: list[RunRecord]) -> dict[str, Any] | None:
+    """The leaderboard's ``aggregates`` section: rliable's IQM and optimality gap per condition
+    over every driving scenario of the runs (see ``hfbench.aggregate``), or None without any."""
+    tasks = driving_tasks(runs)
+    if not tasks:
+        return None
+    matrices = aggregate.score_matrices(tasks)
+    return {
+        "track": "driving",
+        "normalisation": aggregate.NORMALISATION,
+        "tasks": [{"scenario": s, "protocol_id": p} for s, p in tasks],
+        "conditions": [a.to_dict() for a in aggregate.aggregate(matrices, BOOTSTRAP_SEED)],
     }
 
 
@@ -104,6 +148,9 @@ def build(runs: list[RunRecord]) -> dict[str, Any]:
         },
         "entries": entries,
     }
+    summary = aggregates(list(unique.values()))
+    if summary is not None:
+        document["aggregates"] = summary
     validate(document, "leaderboard")
     return document
 

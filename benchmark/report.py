@@ -9,12 +9,14 @@ import os
 import shlex
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from hfbench import leaderboard, plots
 from hfbench.conditions import Track, channels_of, condition_order, find
+from hfbench.config import RunConfig
 from hfbench.plots import PLOTS_FOLDER, load_sweep
 from hfbench.records import RunRecord
+from hfbench.report_html import write_html
 from hfbench.runfile import ensure_writable, runs_dir
 
 REPORT_FILE = "report.md"
@@ -159,6 +161,35 @@ def significance_table(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def aggregate_table(document: dict[str, Any]) -> str:
+    """rliable's aggregates over the driving scenarios: IQM and optimality gap per condition."""
+    summary = document.get("aggregates")
+    if summary is None and any(
+        e["scenario"] != leaderboard.PENDULUM_SCENARIO for e in document["entries"]
+    ):
+        return (
+            "_This leaderboard was written without the aggregate over driving scenarios; it "
+            "needs the run files (rebuild it with `hfbench leaderboard` on the sweep)._\n"
+        )
+    if summary is None:
+        return "_No driving scenario in this folder._\n"
+    lines = [
+        "| condition | scenarios | runs per scenario | IQM [95 % CI] | optimality gap [95 % CI] |",
+        "|---|---|---|---|---|",
+    ]
+    rows = sorted(summary["conditions"], key=lambda a: condition_order(a["condition"]))
+    for a in rows:
+        iqm = f"{_fmt(a['iqm'], 2)} [{_fmt(a['iqm_ci_low'], 2)}, {_fmt(a['iqm_ci_high'], 2)}]"
+        gap = (
+            f"{_fmt(a['optimality_gap'], 2)} [{_fmt(a['optimality_gap_ci_low'], 2)}, "
+            f"{_fmt(a['optimality_gap_ci_high'], 2)}]"
+        )
+        lines.append(f"| {a['condition']} | {a['n_scenarios']} | {a['n_runs']} | {iqm} | {gap} |")
+    scenarios = ", ".join(t["scenario"] for t in summary["tasks"])
+    lines += ["", f"Scenarios: {scenarios}. Scores normalised {summary['normalisation']}."]
+    return "\n".join(lines) + "\n"
+
+
 def returns_table(document: dict[str, Any]) -> str:
     """The three returns of every entry (mean ± std over seeds) and the expert's share."""
     groups = _by_protocol(document)
@@ -180,12 +211,53 @@ def returns_table(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def regenerate_command(runs: list[RunRecord], folder: Path) -> str:
+class PublishedRun(NamedTuple):
+    """What the regeneration command needs of a run, rebuilt from a leaderboard entry (a
+    published folder keeps its leaderboard, not its run files)."""
+
+    run_id: str
+    scenario: str
+    protocol_id: str
+    condition: str
+    seed: int
+    config: RunConfig
+
+
+def runs_from_leaderboard(document: dict[str, Any]) -> list[PublishedRun]:
+    """One :class:`PublishedRun` per (entry, seed) of a leaderboard document."""
+    out = []
+    for e in document["entries"]:
+        oracles = e.get("oracles") or {}
+        for seed in e["seeds"]:
+            config = RunConfig(
+                scenario=e["scenario"],
+                condition=e["condition"],
+                seed=seed,
+                steps=e["steps"],
+                feedback_steps=e["feedback_steps"],
+                period=e["period"],
+                bins=e["bins"],
+                obs=e["obs"],
+                eval_episodes=e.get("eval_episodes", 0),
+                steer_oracle=oracles.get("steer") or DEFAULT_ORACLES["steer_oracle"],
+                head_oracle=oracles.get("head") or DEFAULT_ORACLES["head_oracle"],
+            )
+            run_id = f"{e['protocol_id']}/{e['condition']}/{seed}"
+            out.append(PublishedRun(run_id, e["scenario"], e["protocol_id"], e["condition"],
+                                    seed, config))  # fmt: skip
+    return out
+
+
+def regenerate_command(
+    runs: list[RunRecord] | list[PublishedRun], folder: Path, eval_episodes: bool = True
+) -> str:
     """The ``hfbench run`` command that reproduces a set of runs of one protocol.
 
     Args:
         runs: Run records of one (scenario, protocol).
         folder: The sweep folder (``--out``).
+        eval_episodes: Whether the runs' ``--eval-episodes`` is known (a leaderboard written
+            before it kept the value lacks it); if not, the flag is left out.
 
     Returns:
         One shell command line; equal configs give equal run ids, so rerunning it on the
@@ -212,15 +284,18 @@ def regenerate_command(runs: list[RunRecord], folder: Path) -> str:
         "--period", str(config.period),
         "--bins", str(config.bins),
         "--obs", config.obs,
-        "--eval-episodes", str(config.eval_episodes),
     ]  # fmt: skip
-    words += ["--trainer", config.trainer]
-    if config.trainer == "batched":
-        words += ["--precision", config.precision]
+    if eval_episodes:
+        words += ["--eval-episodes", str(config.eval_episodes)]
     if config.expert_acts != 1:
         words += ["--expert-acts", str(config.expert_acts)]
     if config.encoder:
         words += ["--encoder", config.encoder]
+    # Both are part of the run id; the CLI's default trainer is batched at auto precision.
+    if config.trainer == "batched":
+        words += ["--precision", config.precision]
+    else:
+        words += ["--trainer", config.trainer]
     for name, default in DEFAULT_ORACLES.items():
         if getattr(config, name) != default:
             words += ["--" + name.replace("_", "-"), getattr(config, name)]
@@ -228,9 +303,11 @@ def regenerate_command(runs: list[RunRecord], folder: Path) -> str:
     return shlex.join(words)
 
 
-def _commands(runs: list[RunRecord], folder: Path) -> list[tuple[str, str]]:
+def _commands(
+    runs: list[RunRecord] | list[PublishedRun], folder: Path, eval_episodes: bool = True
+) -> list[tuple[str, str]]:
     """(note, command) per (scenario, protocol) of the folder."""
-    groups: dict[tuple[str, str], list[RunRecord]] = defaultdict(list)
+    groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
     for run in {r.run_id: r for r in runs}.values():
         groups[(run.scenario, run.protocol_id)].append(run)
     out = []
@@ -246,15 +323,23 @@ def _commands(runs: list[RunRecord], folder: Path) -> list[tuple[str, str]]:
                 f"This folder lacks some of seeds 0–{n_seeds - 1} of {', '.join(partial)}; "
                 "the command runs them all."
             )
-        out.append((note, regenerate_command(group, folder)))
+        if not eval_episodes:
+            note = (
+                f"{note} The leaderboard does not record `--eval-episodes` (part of each run "
+                "id): add the value the runs used."
+            ).strip()
+        out.append((note, regenerate_command(group, folder, eval_episodes)))
     return out
 
 
-def _plots(folder: Path, runs_mtime: float) -> list[Path]:
-    """The PNGs under ``folder/plots``, drawn anew if missing or older than a run file."""
+def _plots(folder: Path, runs_mtime: float | None) -> list[Path]:
+    """The PNGs under ``folder/plots``, drawn anew if missing or older than a run file (with
+    no run files, ``runs_mtime`` None, those there are kept)."""
     out = folder / PLOTS_FOLDER
     pngs = sorted(out.glob("*.png"))
-    if not pngs or min(p.stat().st_mtime for p in pngs) < runs_mtime:
+    if runs_mtime is None and pngs:
+        return pngs
+    if not pngs or runs_mtime is None or min(p.stat().st_mtime for p in pngs) < runs_mtime:
         # write_report has already reported (or refused) the invalid run files
         drawn = plots.plot_folder(folder, out, skip_invalid=True, report_invalid=False)
         pngs = [p for p in drawn if p.suffix == ".png"]
@@ -264,6 +349,8 @@ def _plots(folder: Path, runs_mtime: float) -> list[Path]:
 FIGURE_SECTIONS = (
     ("curves_", "Learning curves (paper Figures 3–6 and 12)"),
     ("improvement_", "Improvement over sac (Table 2 as a picture)"),
+    (plots.AGGREGATES_STEM, "Aggregate over the driving scenarios (rliable)"),
+    (plots.PROFILES_STEM, "Performance profiles over the driving scenarios (rliable)"),
     ("trajectories_", "Trajectories of one seed (paper Figures 7–11)"),
 )
 
@@ -286,6 +373,7 @@ def _figures(folder: Path, pngs: list[Path]) -> list[str]:
 
 
 def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
+    """Versions, machines, commits and run count; machines from the leaderboard without runs."""
     lines = []
     version_sets = document["provenance"]["versions"]
     for versions in version_sets:
@@ -300,6 +388,8 @@ def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
     )
     for cpu, cores, python in machines:
         lines.append(f"- CPU: {cpu} ({cores} cores), Python {python}")
+    if not runs:
+        lines += [f"- CPU: {cpu}" for cpu in document["provenance"]["machine"]]
     commits = ", ".join(document["provenance"]["git_commits"])
     lines.append(f"- git commit: {commits}")
     lines.append(f"- run files: {document['provenance']['runs']}")
@@ -316,10 +406,16 @@ HOW_TO_READ = """\
   as the agent. The returns table therefore also gives the mean return of episodes that start
   after the window (what SAC itself learned) and the return of the deterministic policy at the
   end (eval). A large improvement with no gain after the window is the expert's, not SAC's.
-- The learning curves show each condition twice: against the episode index (the paper's axis;
-  only episodes every seed reached, so a condition with long episodes has a short curve) and
-  against env steps (the return of the latest finished episode), where all conditions share the
-  budget. The dashed lines mark the end of the feedback window.
+- The learning curves show each condition's interquartile mean (IQM) over seeds with its 95 %
+  stratified bootstrap CI (rliable), twice: against the episode index (the paper's axis; only
+  episodes every seed reached, so a condition with long episodes has a short curve) and against
+  env steps (the return of the latest finished episode), where all conditions share the budget.
+  The dashed lines mark the end of the feedback window. The std over seeds is in the tables.
+- **Across driving scenarios** each scenario's per-seed scores are normalised to [0, 1]
+  (0 = the lowest seed of any condition there, 1 = the highest), then rliable gives the IQM and
+  the optimality gap (mean shortfall from 1) over all runs of all scenarios, and performance
+  profiles (the fraction of runs above each normalised score). The normalisation is relative to
+  the sweep, so compare conditions within one report.
 - With few seeds the intervals are wide and the tests have little power; the significance table
   gives the number of seeds behind each comparison. A CI collapsed to one point means one seed.
 - The paper's numbers come from 10 seeds, a human driver in CARLA (steer, head) and an
@@ -328,33 +424,48 @@ HOW_TO_READ = """\
 """
 
 
-def write_report(folder: Path, skip_invalid: bool = False) -> Path:
+def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -> Path:
     """Write ``folder/report.md`` from the run files of a sweep folder.
+
+    A published folder without run files is reported from its ``leaderboard.json``: the
+    tables as they were, the figures that are there, the commands without what the
+    leaderboard does not keep.
 
     Args:
         folder: The sweep folder (``folder/runs/*.json``). Figures under ``folder/plots`` are
             drawn if missing or older than the newest run file.
         skip_invalid: Write the report without invalid run files (each is named on stderr)
             instead of raising.
+        html: Also write ``folder/report.html``, one self-contained page (``report_html``).
 
     Returns:
-        The path of the report.
+        The path of the report (the Markdown one).
 
     Raises:
-        UserError: No run files under ``folder/runs``, or the folder cannot be written.
+        UserError: No run files under ``folder/runs`` and no leaderboard, or the folder
+            cannot be written.
         InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
     """
     if folder.is_dir():
         ensure_writable(folder)  # before the work (load_sweep names a missing folder)
-    runs, document = load_sweep(folder, skip_invalid)
-    runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
+    runs, document = load_sweep(folder, skip_invalid, leaderboard_only=True)
+    source = f"`{runs_dir(folder).as_posix()}/*.json`"
+    runs_mtime = None
+    known_eval = True
+    commands_of: list[Any] = runs
+    if runs:
+        runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
+    else:  # published results: the run files are not committed, the leaderboard is
+        source = f"`{(folder / leaderboard.LEADERBOARD_FILE).as_posix()}` (no run files here)"
+        commands_of = runs_from_leaderboard(document)
+        known_eval = all("eval_episodes" in e for e in document["entries"])
     pngs = _plots(folder, runs_mtime)
-    scenarios = sorted({r.scenario for r in runs})
+    scenarios = sorted({r.scenario for r in commands_of})
     lines = [
         f"# hfbench report: {folder.name or folder.resolve().name}",
         "",
         f"{document['provenance']['runs']} runs of {', '.join(scenarios)}; generated from "
-        f"`{runs_dir(folder).as_posix()}/*.json` by `hfbench report` (do not edit by hand).",
+        f"{source} by `hfbench report` (do not edit by hand).",
         "",
         "## How to read this",
         "",
@@ -375,13 +486,26 @@ def write_report(folder: Path, skip_invalid: bool = False) -> Path:
         "Mean ± std over seeds [return per episode].",
         "",
         returns_table(document),
+        "## Across driving scenarios (rliable)",
+        "",
+        aggregate_table(document),
         "## Figures",
         "",
+        *(
+            []
+            if runs_mtime is not None
+            else [
+                "This folder holds no run files: the learning curves and trajectories below are "
+                "those drawn when it did (their titles say what they show); the improvement bars "
+                "are drawn from the leaderboard.",
+                "",
+            ]
+        ),
         *_figures(folder, pngs),
         "## Regenerate",
         "",
     ]
-    for note, command in _commands(runs, folder):
+    for note, command in _commands(commands_of, folder, known_eval):
         if note:
             lines += [note, ""]
         lines += ["```sh", command, f"hfbench report {shlex.quote(str(folder))}", "```", ""]
@@ -391,4 +515,6 @@ def write_report(folder: Path, skip_invalid: bool = False) -> Path:
     temp = path.with_name(path.name + ".partial")
     temp.write_text(text)
     temp.replace(path)
+    if html:
+        write_html(folder, text, lines[0].removeprefix("# "))
     return path

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
@@ -19,6 +21,7 @@ from hfbench.records import EpisodeLog, RunRecord, RunSummary
 from hfbench.run_setup import make_env, make_expert
 from hfbench.seeds import eval_seed, expert_rng
 from hfbench.trainer import EpisodeRecorder, FeedbackSAC
+from hfbench.transitions import TransitionLog, TransitionRecorder, write_transitions
 
 if TYPE_CHECKING:
     from hfbench.human.session import HumanSession
@@ -30,6 +33,7 @@ def train(
     record_expert_actions: bool = False,
     tensorboard_dir: str | None = None,
     human: HumanSession | None = None,
+    record_transitions: bool = False,
 ) -> tuple[FeedbackSAC, EpisodeLog, float]:
     """Train one run.
 
@@ -41,6 +45,8 @@ def train(
         tensorboard_dir: Write TensorBoard logs through SB3's logger there, or None.
         human: A person gives the feedback through this session instead of the simulated
             human: the env runs at real time and every step is recorded.
+        record_transitions: Keep every executed step in ``model.transition_log`` (a
+            ``transitions.TransitionLog`` in the model's spaces: SB3 may transpose images).
 
     Returns:
         The trained model, its episode log and the training wall time [s].
@@ -82,10 +88,15 @@ def train(
         tensorboard_log=tensorboard_dir,
     )
     log = EpisodeLog()
+    callbacks: list[BaseCallback] = [EpisodeRecorder(log, progress, max_episodes=config.episodes)]
+    if record_transitions:
+        model.transition_log = TransitionLog(model.observation_space, model.action_space)  # type: ignore[arg-type]
+        # First, so it reads the step before EpisodeRecorder resets the expert at an episode end.
+        callbacks.insert(0, TransitionRecorder(model.transition_log))
     start = time.perf_counter()
     model.learn(
         total_timesteps=config.steps,
-        callback=EpisodeRecorder(log, progress, max_episodes=config.episodes),
+        callback=callbacks,
         tb_log_name=config.file_name().removesuffix(".json"),
     )
     return model, log, time.perf_counter() - start
@@ -131,6 +142,7 @@ def execute(
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
     human: HumanSession | None = None,
+    transitions_file: Path | None = None,
     keep_policy: Callable[[FeedbackSAC], str] | None = None,
 ) -> RunRecord:
     """Train and evaluate one run; the record of its run file.
@@ -141,12 +153,20 @@ def execute(
         tensorboard_dir: TensorBoard log folder, or None.
         human: A person's session (the record gets a ``"human"`` entry,
             ``HumanSession.summary()``), or None.
+        transitions_file: Write every executed step there (``transitions.TransitionLog``),
+            or None to keep none.
         keep_policy: Saves the trained model and returns its ``policy_file``
             (``hfbench.policies``); None keeps no policy (``"policy_file": null``).
     """
     model, log, train_seconds = train(
-        config, progress, tensorboard_dir=tensorboard_dir, human=human
+        config,
+        progress,
+        tensorboard_dir=tensorboard_dir,
+        human=human,
+        record_transitions=transitions_file is not None,
     )
+    if transitions_file is not None and model.transition_log is not None:
+        write_transitions(transitions_file, model.transition_log)
     policy = keep_policy(model) if keep_policy is not None else None
     eval_returns = evaluate(model, config)
     train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)

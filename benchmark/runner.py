@@ -64,6 +64,7 @@ def execute_to_file(
     progress_queue: Any = None,
     tensorboard_dir: str | None = None,
     save_policy: bool = True,
+    record_transitions: bool = False,
 ) -> tuple[str, dict[str, Any]]:
     """Worker entry point: train one run and write its file atomically.
 
@@ -73,6 +74,7 @@ def execute_to_file(
         progress_queue: Where ``(run_id, steps_done)`` go, or None.
         tensorboard_dir: TensorBoard log folder, or None.
         save_policy: Save the final policy to ``out/policies/`` (``hfbench.policies``).
+        record_transitions: Also write every step to ``out/transitions/<run stem>.npz``.
 
     Returns:
         Path of the written run file and its content.
@@ -88,7 +90,12 @@ def execute_to_file(
             progress_queue.put((run_id, steps))
 
     path, document = train_and_write(
-        run_config, Path(out), report, tensorboard_dir, save_policy=save_policy
+        run_config,
+        Path(out),
+        report,
+        tensorboard_dir,
+        save_policy=save_policy,
+        record_transitions=record_transitions,
     )
     return str(path), document
 
@@ -195,6 +202,7 @@ def run_sweep(
     address: str | None = None,
     tensorboard_dir: Path | None = None,
     save_policy: bool = True,
+    record_transitions: bool = False,
 ) -> SweepResult:
     """Run every config not yet complete in ``out``.
 
@@ -212,6 +220,7 @@ def run_sweep(
         address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
         tensorboard_dir: TensorBoard logs of every run go there, or None.
         save_policy: Save each run's final policy to ``out/policies/``.
+        record_transitions: Keep every step of each run beside its run file (local backend).
 
     Returns:
         The files written and skipped, and the runs that failed.
@@ -247,7 +256,16 @@ def run_sweep(
                     else:
                         result.completed.append(outcome)
             elif todo:
-                _run_local(todo, out, workers, reporter, result, tensorboard_dir, save_policy)
+                _run_local(
+                    todo,
+                    out,
+                    workers,
+                    reporter,
+                    result,
+                    tensorboard_dir,
+                    save_policy,
+                    record_transitions,
+                )
     finally:
         reporter.close()
     return result
@@ -261,6 +279,7 @@ def _run_local(
     result: SweepResult,
     tensorboard_dir: Path | None,
     save_policy: bool = True,
+    record_transitions: bool = False,
 ) -> None:
     n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
     context = multiprocessing.get_context("spawn")
@@ -285,6 +304,7 @@ def _run_local(
                     progress_queue,
                     str(tensorboard_dir) if tensorboard_dir else None,
                     save_policy,
+                    record_transitions,
                 )
                 for c in todo
             }

@@ -104,6 +104,7 @@ def train_and_write(
     write: bool = True,
     save_policy: bool = True,
     policy_out: list[bytes] | None = None,
+    record_transitions: bool = False,
 ) -> tuple[Path, dict[str, Any]]:
     """Train one run and (with ``write``) write its file atomically; for both backends.
 
@@ -117,6 +118,9 @@ def train_and_write(
             ``out/policies/`` before the run file, or appended to ``policy_out``.
         policy_out: Where the policy's zip bytes go instead of the disk (the Ray driver
             writes them), or None.
+        record_transitions: Write every executed step to
+            ``out/transitions/<run file stem>.npz`` (``hfbench.transitions``) before the run
+            file, which names it (``transitions_file``); for the local backend only.
 
     Returns:
         The run file's path and its content.
@@ -127,6 +131,7 @@ def train_and_write(
     """
     from hfbench.policies import policy_bytes, policy_file, write_policy
     from hfbench.run import execute
+    from hfbench.transitions import transitions_path
 
     path = run_path(out, config)
     name = path.name.removesuffix(".json")
@@ -140,7 +145,16 @@ def train_and_write(
 
     try:
         keep_policy = keep if save_policy else None
-        record = execute(config, progress, tensorboard_dir, keep_policy=keep_policy)
+        transitions = transitions_path(out, path.name) if record_transitions else None
+        record = execute(
+            config,
+            progress,
+            tensorboard_dir,
+            transitions_file=transitions,
+            keep_policy=keep_policy,
+        )
+        if transitions is not None:
+            record.extras["transitions_file"] = transitions.relative_to(out).as_posix()
         document = record.to_dict()
         if write:
             write_json_atomic(path, document)
