@@ -35,6 +35,7 @@ from hfbench.feedback import FeedbackSchedule
 from hfbench.oracles.expert import Expert
 from hfbench.records import EpisodeLog
 from hfbench.run_setup import make_env, make_expert
+from hfbench.seeds import expert_rng
 from hfbench.trainer import TRAJECTORY_STRIDE
 
 CHECKPOINT_VERSION = 1
@@ -250,7 +251,7 @@ class BatchTrainer:
         obs, _ = env.reset(seed=config.seed)
         env.action_space.seed(config.seed)
         expert = make_expert(config, env)
-        rng = np.random.default_rng([config.seed, 7])
+        rng = expert_rng(config.seed)
         if expert is not None:
             expert.reset(rng)
         schedule = FeedbackSchedule(
