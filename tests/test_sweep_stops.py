@@ -17,8 +17,12 @@ from hfbench.runfile import read_run
 
 from .test_cli_errors import with_group_gone
 
+# The sb3 runner's stops (SIGTERM 143, one failed write per run); the batched trainer's are
+# still open.
 SWEEP = [
     "run",
+    "--trainer",
+    "sb3",
     "--scenario",
     "pendulum",
     "--seeds",
@@ -31,6 +35,7 @@ SWEEP = [
     "0",
     "--workers",
     "1",
+    "--no-save-policy",  # the run files alone are what this test fills the small disk with
     "--quiet",
 ]
 FIRST_FILE_DEADLINE = 240.0  # [s] a loaded machine needs long for torch's first import
