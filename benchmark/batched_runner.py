@@ -19,12 +19,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY, BatchTrainer, RunState, batch_id
 from hfbench.config import RunConfig
 from hfbench.progress import QuietReporter, Reporter
-from hfbench.records import RunRecord, RunSummary
+from hfbench.records import RunRecord
 from hfbench.runfile import load_run, remove_partial_files, write_json_atomic
 
 CHECKPOINTS_FOLDER = "checkpoints"
@@ -154,39 +152,19 @@ def save_policy(model: Any, path: Path) -> None:
 def build_record(run: RunState, eval_returns: list[float], policy_file: str | None) -> RunRecord:
     """The record of a finished batched run, field for field as ``run.execute`` builds it
     (``policy_file`` relative to the sweep folder, or None)."""
-    from hfbench.provenance import git_commit, machine, package_versions
-    from hfbench.run import summarize_episodes
+    from hfbench.run import build_record
 
-    config, log = run.config, run.log
-    train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
-    expert_steps = run.expert_steps
-    seconds = run.train_seconds
-    record = RunRecord(
-        run_id=config.run_id(),
-        protocol_id=config.protocol_id(),
-        scenario=config.scenario,
-        condition=config.condition,
-        seed=config.seed,
-        config=config,
-        versions=package_versions(),
-        machine=machine(),
-        git_commit=git_commit(),
-        episodes=log,
-        summary=RunSummary(
-            train_mean_return=train_mean,
-            post_window_mean_return=post_window_mean,
-            episodes=len(log.returns),
-            eval_mean_return=float(np.mean(eval_returns)) if eval_returns else None,
-            expert_steps=expert_steps,
-            policy_steps=run.policy_steps,
-            expert_policy_gap=run.expert_policy_gap / expert_steps if expert_steps else None,
-        ),
-        eval_returns=eval_returns,
-        wall_seconds=seconds,
-        steps_per_second=run.steps_done / seconds if seconds > 0 else None,
+    return build_record(
+        run.config,
+        run.log,
+        eval_returns,
+        expert_steps=run.expert_steps,
+        policy_steps=run.policy_steps,
+        expert_policy_gap=run.expert_policy_gap,
+        env_steps=run.steps_done,
+        train_seconds=run.train_seconds,
         policy_file=policy_file,
     )
-    return record
 
 
 def execute_batch(

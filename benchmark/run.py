@@ -137,6 +137,58 @@ def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> tuple[float | No
     )
 
 
+def build_record(
+    config: RunConfig,
+    log: EpisodeLog,
+    eval_returns: list[float],
+    expert_steps: int,
+    policy_steps: int,
+    expert_policy_gap: float,
+    env_steps: int,
+    train_seconds: float,
+    policy_file: str | None,
+) -> RunRecord:
+    """The record of a finished run, for every trainer.
+
+    Args:
+        config: The run.
+        log: Its training episodes.
+        eval_returns: Returns of the deterministic evaluation episodes.
+        expert_steps: Steps the expert's action was executed.
+        policy_steps: Steps the policy's (or warm-up random) action was executed.
+        expert_policy_gap: Sum over expert steps of |expert - policy| steering.
+        env_steps: Env steps trained.
+        train_seconds: Training wall time [s].
+        policy_file: The saved policy relative to the sweep folder, or None.
+    """
+    train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
+    return RunRecord(
+        run_id=config.run_id(),
+        protocol_id=config.protocol_id(),
+        scenario=config.scenario,
+        condition=config.condition,
+        seed=config.seed,
+        config=config,
+        versions=package_versions(),
+        machine=machine(),
+        git_commit=git_commit(),
+        episodes=log,
+        summary=RunSummary(
+            train_mean_return=train_mean,
+            post_window_mean_return=post_window_mean,
+            episodes=len(log.returns),
+            eval_mean_return=float(np.mean(eval_returns)) if eval_returns else None,
+            expert_steps=expert_steps,
+            policy_steps=policy_steps,
+            expert_policy_gap=expert_policy_gap / expert_steps if expert_steps else None,
+        ),
+        eval_returns=eval_returns,
+        policy_file=policy_file,
+        wall_seconds=train_seconds,
+        steps_per_second=env_steps / train_seconds if train_seconds > 0 else None,
+    )
+
+
 def execute(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
@@ -169,32 +221,16 @@ def execute(
         write_transitions(transitions_file, model.transition_log)
     policy = keep_policy(model) if keep_policy is not None else None
     eval_returns = evaluate(model, config)
-    train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
-    expert_steps = model.expert_steps
-    record = RunRecord(
-        run_id=config.run_id(),
-        protocol_id=config.protocol_id(),
-        scenario=config.scenario,
-        condition=config.condition,
-        seed=config.seed,
-        config=config,
-        versions=package_versions(),
-        machine=machine(),
-        git_commit=git_commit(),
-        episodes=log,
-        summary=RunSummary(
-            train_mean_return=train_mean,
-            post_window_mean_return=post_window_mean,
-            episodes=len(log.returns),
-            eval_mean_return=float(np.mean(eval_returns)) if eval_returns else None,
-            expert_steps=expert_steps,
-            policy_steps=model.policy_steps,
-            expert_policy_gap=model.expert_policy_gap / expert_steps if expert_steps else None,
-        ),
-        eval_returns=eval_returns,
+    record = build_record(
+        config,
+        log,
+        eval_returns,
+        expert_steps=model.expert_steps,
+        policy_steps=model.policy_steps,
+        expert_policy_gap=model.expert_policy_gap,
+        env_steps=model.num_timesteps,
+        train_seconds=train_seconds,
         policy_file=policy,
-        wall_seconds=train_seconds,
-        steps_per_second=model.num_timesteps / train_seconds if train_seconds > 0 else None,
     )
     if human is not None:
         record.extras["human"] = human.summary()
