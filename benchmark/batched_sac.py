@@ -134,9 +134,9 @@ def mlp(x: Tensor, weights: list[Tensor], biases: list[Tensor]) -> Tensor:
     """
     last = len(weights) - 1
     for k, (w, b) in enumerate(zip(weights, biases, strict=True)):
-        x = torch.bmm(x, w) + b  # in bf16 on CPU, bmm + add beats the fused baddbmm
+        x = torch.bmm(x, w).add_(b)  # in bf16 on CPU, bmm + add beats the fused baddbmm
         if k < last:
-            x = torch.relu(x)
+            x = torch.relu_(x)
     return x
 
 
@@ -181,6 +181,11 @@ class BatchedSAC:
         device: torch.device | str = "cpu",
         precision: str = "fp32",
     ) -> None:
+        # Adam's second moments and the critics' gradients reach denormal magnitudes, which
+        # x86 cores compute tens of times slower; flushing them to zero (a process-wide
+        # setting, as SB3 leaves it off) makes the update about a quarter faster and changes
+        # no value above 1e-38.
+        torch.set_flush_denormal(True)
         self.spaces = spaces
         self.n = len(seeds)
         self.sac = sac
@@ -208,8 +213,8 @@ class BatchedSAC:
         ).requires_grad_()
         lr = sac.learning_rate
         # SB3's SACPolicy passes no optimizer_kwargs: torch's Adam defaults (eps 1e-8).
-        self.actor_optimizer = torch.optim.Adam(self.actor_params(), lr=lr, foreach=True)
-        self.critic_optimizer = torch.optim.Adam(self.critic_params(), lr=lr, foreach=True)
+        self.actor_optimizer = torch.optim.Adam(self.actor_params(), lr=lr, fused=True)
+        self.critic_optimizer = torch.optim.Adam(self.critic_params(), lr=lr, fused=True)
         self.ent_coef_optimizer = torch.optim.Adam([self.log_ent_coef], lr=lr)
         shape = (self.n, buffer_size)
         self.buf_obs = torch.zeros((*shape, obs_dim), device=dev)
@@ -428,44 +433,54 @@ class BatchedSAC:
         if batch is None:
             batch = self.sample(sac.batch_size)
         b = batch.observations.shape[1]
-        noise_pi = self._normal(b) if noise is None else noise[0]
-        actions_pi, log_prob = self.action_log_prob(batch.observations, noise_pi)
+        # Two autocast regions: inside one, each weight is cast to bf16 once (autocast caches
+        # the casts of leaf tensors), not at every product; the critic's optimiser step
+        # ends the first, so the actor's loss sees the stepped critic, as in SB3.
+        with self._autocast():
+            noise_pi = self._normal(b) if noise is None else noise[0]
+            actions_pi, log_prob = self.action_log_prob(batch.observations, noise_pi)
 
-        # Entropy coefficient: the loss uses log_ent_coef, the rest its value before the step.
-        ent_coef = torch.exp(self.log_ent_coef.detach())  # (N, 1)
-        ent_terms = (log_prob + self.target_entropy).detach()
-        ent_coef_loss = -(self.log_ent_coef.unsqueeze(1) * ent_terms).mean(dim=(1, 2))
-        self.ent_coef_optimizer.zero_grad()
-        ent_coef_loss.sum().backward()
-        self.ent_coef_optimizer.step()
+            # Entropy coefficient: the loss uses log_ent_coef, the rest its value before the
+            # step.
+            ent_coef = torch.exp(self.log_ent_coef.detach())  # (N, 1)
+            ent_terms = (log_prob + self.target_entropy).detach()
+            ent_coef_loss = -(self.log_ent_coef.unsqueeze(1) * ent_terms).mean(dim=(1, 2))
+            self.ent_coef_optimizer.zero_grad()
+            ent_coef_loss.sum().backward()
+            self.ent_coef_optimizer.step()
 
-        with torch.no_grad():
-            noise_next = self._normal(b) if noise is None else noise[1]
-            next_actions, next_log_prob = self.action_log_prob(batch.next_observations, noise_next)
-            next_q = self.q_values(
-                self.target_w, self.target_b, batch.next_observations, next_actions
+            with torch.no_grad():
+                noise_next = self._normal(b) if noise is None else noise[1]
+                next_actions, next_log_prob = self.action_log_prob(
+                    batch.next_observations, noise_next
+                )
+                next_q = self.q_values(
+                    self.target_w, self.target_b, batch.next_observations, next_actions
+                )
+                next_q = next_q.min(dim=1).values.unsqueeze(-1)  # (N, B, 1)
+                next_q = next_q - ent_coef.unsqueeze(1) * next_log_prob
+                target_q = batch.rewards + (1 - batch.dones) * sac.gamma * next_q
+
+            current_q = self.q_values(
+                self.critic_w, self.critic_b, batch.observations, batch.actions
             )
-            next_q = next_q.min(dim=1).values.unsqueeze(-1)  # (N, B, 1)
-            next_q = next_q - ent_coef.unsqueeze(1) * next_log_prob
-            target_q = batch.rewards + (1 - batch.dones) * sac.gamma * next_q
-
-        current_q = self.q_values(self.critic_w, self.critic_b, batch.observations, batch.actions)
-        # 0.5 * sum over both critics of F.mse_loss, per agent.
-        critic_loss = 0.5 * ((current_q - target_q.transpose(1, 2)) ** 2).mean(dim=2).sum(dim=1)
-        critic_params = self.critic_params()
+            # 0.5 * sum over both critics of F.mse_loss, per agent.
+            critic_loss = 0.5 * ((current_q - target_q.transpose(1, 2)) ** 2).mean(dim=2).sum(1)
+            critic_params = self.critic_params()
+            grads = torch.autograd.grad(critic_loss.sum(), critic_params)
         self.critic_optimizer.zero_grad()
-        grads = torch.autograd.grad(critic_loss.sum(), critic_params)
         for p, g in zip(critic_params, grads, strict=True):
             p.grad = g
         self.critic_optimizer.step()
 
-        q_pi = self.q_values(self.critic_w, self.critic_b, batch.observations, actions_pi)
-        min_q_pi = q_pi.min(dim=1).values.unsqueeze(-1)  # (N, B, 1)
-        actor_loss = (ent_coef.unsqueeze(1) * log_prob - min_q_pi).mean(dim=(1, 2))
-        actor_params = self.actor_params()
+        with self._autocast():
+            q_pi = self.q_values(self.critic_w, self.critic_b, batch.observations, actions_pi)
+            min_q_pi = q_pi.min(dim=1).values.unsqueeze(-1)  # (N, B, 1)
+            actor_loss = (ent_coef.unsqueeze(1) * log_prob - min_q_pi).mean(dim=(1, 2))
+            actor_params = self.actor_params()
+            # Only the actor's gradient: SB3 also fills the critic's, then zeroes it unused.
+            grads = torch.autograd.grad(actor_loss.sum(), actor_params)
         self.actor_optimizer.zero_grad()
-        # Only the actor's gradient: SB3 also fills the critic's, then zeroes it unused.
-        grads = torch.autograd.grad(actor_loss.sum(), actor_params)
         for p, g in zip(actor_params, grads, strict=True):
             p.grad = g
         self.actor_optimizer.step()
