@@ -134,7 +134,7 @@ def mlp(x: Tensor, weights: list[Tensor], biases: list[Tensor]) -> Tensor:
     """
     last = len(weights) - 1
     for k, (w, b) in enumerate(zip(weights, biases, strict=True)):
-        x = torch.bmm(x, w).add_(b)  # in bf16 on CPU, bmm + add beats the fused baddbmm
+        x = torch.baddbmm(b, x, w)  # under autocast its bias is cast once, as the weight
         if k < last:
             x = torch.relu_(x)
     return x

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -302,9 +301,6 @@ class BatchTrainer:
                 action = proposed[i]
                 if not np.isfinite(action).all():
                     run.error = f"the policy's action is not finite at step {step}"
-                    print(
-                        f"error: run {run.config.file_name()} stopped: {run.error}", file=sys.stderr
-                    )
                     continue
                 scaled = self._scale(action)
                 expert_action, buffer_action = run.choose(step, action, scaled)

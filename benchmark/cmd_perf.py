@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hfbench.arguments import non_negative_int
 from hfbench.perf import PerfConfig, measure_all
 from hfbench.runfile import write_json_atomic
 
@@ -33,6 +34,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=PerfConfig.train_steps,
         help="env steps per training measurement",
     )
+    p.add_argument(
+        "--sweep-steps",
+        type=non_negative_int,
+        default=PerfConfig.sweep_steps,
+        help="env steps per run of the trainers' 10-run sweeps (0: leave them out)",
+    )
     p.set_defaults(handler=main)
 
 
@@ -41,7 +48,7 @@ def main(args: argparse.Namespace) -> int:
     from hfbench.runfile import ensure_writable
 
     ensure_writable(args.json.parent if str(args.json.parent) else Path("."))
-    document = measure_all(PerfConfig(seconds=args.seconds, train_steps=args.train_steps))
+    document = measure_all(PerfConfig(args.seconds, args.train_steps, args.sweep_steps))
     write_json_atomic(args.json, document)
     print(f"figures: {args.json}")
     return 0

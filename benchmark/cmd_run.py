@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
-from typing import Any
 
 from hfbench import leaderboard
 from hfbench.arguments import non_negative_int, positive_int
 from hfbench.conditions import BASELINE
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
-from hfbench.progress import Reporter, make_reporter
+from hfbench.progress import make_reporter
 from hfbench.records import load_records
 from hfbench.run_setup import conditions_for, validate
 from hfbench.runfile import ensure_writable, write_json_atomic
@@ -22,7 +20,7 @@ from hfbench.scenarios.errors import UserError
 from hfbench.scenarios.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.network import network_digest
 from hfbench.scenarios.registry import get_scenario
-from hfbench.sweep import EXIT_FAILED, os_error_reason
+from hfbench.sweep import EXIT_FAILED, SweepOptions, os_error_reason
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 DEFAULT_TRAINER = "batched"  # human sessions train with sb3 (FeedbackSAC)
@@ -241,24 +239,26 @@ def _trainer_fields(args: argparse.Namespace) -> dict[str, str]:
         raise UserError(str(error)) from None
 
 
-def _run_batched(
-    args: argparse.Namespace, configs: list[RunConfig], out: Path, reporter: Reporter
-) -> Any:
-    from hfbench.batched_runner import check_batchable, run_batched_sweep
+def sweep_options(args: argparse.Namespace, trainer: str) -> SweepOptions:
+    """The sweep's options from the command line."""
+    if trainer != "batched":
+        return SweepOptions(
+            workers=args.workers,
+            backend=args.backend,
+            address=args.address,
+            tensorboard_dir=args.tensorboard,
+            save_policy=not args.no_save_policy,
+            record_transitions=args.record_transitions,
+        )
     from hfbench.batched_sac import resolve_device
-    from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY
 
-    check_batchable(configs)
-    return run_batched_sweep(
-        configs,
-        out,
-        workers=args.workers or 1,
-        reporter=reporter,
-        device=resolve_device(args.device).type,
-        checkpoint_every=args.checkpoint_every or DEFAULT_CHECKPOINT_EVERY,
+    return SweepOptions(
+        workers=args.workers,
         backend=args.backend,
         address=args.address,
-        save_policies=not getattr(args, "no_save_policy", False),
+        save_policy=not args.no_save_policy,
+        device=resolve_device(args.device).type,
+        checkpoint_every=args.checkpoint_every,
     )
 
 
@@ -289,19 +289,11 @@ def main(args: argparse.Namespace) -> int:
         run_from_args(args, configs, out)
     reporter = make_reporter(args.quiet)
     if configs[0].trainer == "batched":
-        result = _run_batched(args, configs, out, reporter)
-    else:
-        result = run_sweep(  # SweepInterrupted goes to the CLI: one line, exit 130/143/1
-            configs,
-            out,
-            workers=args.workers or os.cpu_count(),
-            reporter=reporter,
-            backend=args.backend,
-            address=args.address,
-            tensorboard_dir=args.tensorboard,
-            record_transitions=args.record_transitions,
-            save_policy=not args.no_save_policy,
-        )
+        from hfbench.batched_runner import check_batchable
+
+        check_batchable(configs)
+    # SweepInterrupted goes to the CLI: one line, exit 130/143/1.
+    result = run_sweep(configs, out, sweep_options(args, configs[0].trainer), reporter)
     runs = load_records([out], skip_invalid=True, warn=sys.stderr)
     if runs:
         document = leaderboard.build(runs)

@@ -29,10 +29,13 @@ class PerfConfig:
     Attributes:
         seconds: Measurement window per figure [s], > 0.
         train_steps: Env steps per training measurement [steps], > learning starts (100).
+        sweep_steps: Env steps per run of the trainers' 10-run throughput sweeps [steps],
+            > learning starts (100); 0 leaves the trainer figures out.
     """
 
     seconds: float = 3.0
     train_steps: int = 1500
+    sweep_steps: int = 1000
 
 
 def rate(step: Callable[[], int], seconds: float) -> float:
@@ -209,6 +212,10 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         figures[name] = _safe(measure)
         value = figures[name]
         log(f"{name:48s} {'—' if value is None else f'{value:,.0f}'}")
+    if config.sweep_steps > 0:
+        from hfbench.trainer_perf import SWEEPS, trainer_figures
+
+        figures.update(trainer_figures(config.sweep_steps, config.seconds, log))
     ratios = {}
     sb3 = figures["reference_sb3_sac_pendulum_steps_per_s"]
     highway = figures["reference_highway_env_lane_keeping_steps_per_s"]
@@ -220,6 +227,15 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         )
         if reference:
             ratios[f"{name}_vs_reference"] = value / reference
+    if config.sweep_steps > 0:
+        for scenario, obs in SWEEPS:
+            stem = f"sweep_{scenario}_{obs}"
+            batched, reference = (
+                figures[f"{stem}_batched_steps_per_s"],
+                figures[f"{stem}_sb3_steps_per_s"],
+            )
+            if batched and reference:
+                ratios[f"{stem}_batched_vs_sb3"] = batched / reference
     for name, value in ratios.items():
         log(f"{name:64s} {value:.2f}x")
     return {
@@ -227,6 +243,7 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         "config": {
             "seconds": config.seconds,
             "train_steps": config.train_steps,
+            "sweep_steps": config.sweep_steps,
             "torch_threads": 1,
         },
         "machine": machine(),

@@ -1,91 +1,52 @@
-"""``--backend ray``: the sweep's runs as Ray tasks, on an existing cluster or a local Ray.
+"""``--backend ray``: a sweep's work units as Ray tasks, on an existing cluster or a local Ray.
 
-Each task runs in a fresh worker process (``max_calls=1``), as libsumo needs; the driver
-writes each run file atomically as its task returns (and, before it, the policy zip the
-task sends back), so workers need no shared disk.
-Progress comes back through a Ray queue (``ray.util.queue.Queue``) as ``(run_id, steps)``,
-as the local backend's manager queue does. TensorBoard logs are written by the worker to
-``tensorboard_dir`` on the machine it runs on: on a local Ray that is this machine; on a
-cluster, give a folder every node shares.
+The same units as the local pool (``sweep.WorkUnit``: one run for the sb3 trainer, a batch
+for the batched one). Each task runs in a fresh worker process (``max_calls=1``), as libsumo
+needs, and returns its runs' outputs; the driver writes each run file (and, before it, the
+policy zip) as its task returns, so workers need no shared disk for results. A batch's
+checkpoint is written by its task to the sweep folder it is given (give a folder every node
+shares to resume on a cluster).
+Progress comes back through a Ray queue (``ray.util.queue.Queue``) as ``(unit key, steps)``,
+as the local pool's manager queue does. TensorBoard logs are written by the worker to the
+folder named on the machine it runs on: on a local Ray that is this machine; on a cluster,
+give a folder every node shares.
 """
 
 from __future__ import annotations
 
 import queue
-from collections.abc import Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hfbench.config import RunConfig
-from hfbench.policies import write_policy
+from hfbench.process_pool import POLL_SECONDS, ProgressTally
 from hfbench.progress import Reporter
-from hfbench.runfile import write_json_atomic
 from hfbench.scenarios.errors import UserError
-from hfbench.sweep import (
-    RunFailed,
-    interrupted,
-    os_error_reason,
-    run_path,
-    train_and_write,
-)
-
-POLL_SECONDS = 0.5
+from hfbench.sweep import Outcome, SweepResult, WorkUnit, finish_unit, interrupted
 
 
-def _remote_execute(
-    config: dict[str, Any],
-    out: str,
-    progress_queue: Any,
-    tensorboard_dir: str | None,
-    save_policy: bool = True,
-) -> tuple[dict[str, Any], bytes | None] | RunFailed:
-    """The task: train one run; its record and policy zip (or None), or the ``RunFailed``
-    (returned, not raised, so the driver gets the one-line reason rather than Ray's wrapped
-    remote traceback)."""
-    run_config = RunConfig.from_dict(config)
-    run_id = run_config.run_id()
-
-    def report(steps: int) -> None:
-        progress_queue.put_nowait((run_id, steps))
-
-    policy: list[bytes] = []
-    try:
-        _, document = train_and_write(
-            run_config, Path(out), report, tensorboard_dir, False, save_policy, policy
-        )
-    except RunFailed as failure:
-        return failure
-    return document, (policy[0] if policy else None)
-
-
-def _drain(progress_queue: Any, steps_by_run: dict[str, int], finished: set[str]) -> None:
-    while True:
-        try:
-            run_id, steps = progress_queue.get_nowait()
-        except queue.Empty:
-            return
-        if run_id not in finished:
-            steps_by_run[run_id] = steps
+def _remote(
+    function: Callable[..., list[Outcome]], args: tuple[Any, ...], progress_queue: Any
+) -> list[Outcome]:
+    """The task: one unit's outcomes (a failed run comes back as its ``RunFailed``)."""
+    return function(*args, progress_queue)
 
 
 def run_on_ray(
-    todo: list[RunConfig],
+    units: list[WorkUnit],
     out: Path,
     address: str | None,
     reporter: Reporter,
-    tensorboard_dir: Path | None = None,
-    save_policy: bool = True,
-) -> Iterator[Path | RunFailed]:
-    """Run ``todo`` as Ray tasks; yields each run file as it is written, or its failure.
+    result: SweepResult,
+) -> None:
+    """Run every unit as a Ray task, delivering each unit's runs as its task returns.
 
     Args:
-        todo: Runs to do.
+        units: The sweep's units still to do.
         out: Sweep folder.
         address: Ray cluster address, or None to start (or join) a local Ray.
-        reporter: Progress display: ``advance`` with the env steps done over all runs, and
-            ``run_done`` per finished run.
-        tensorboard_dir: TensorBoard logs of every run go there (on the worker's machine).
-        save_policy: Save each run's final policy to ``out/policies/`` (before its file).
+        reporter: Progress display.
+        result: Where written and failed runs are recorded.
 
     Raises:
         UserError: Ray is not installed or the cluster cannot be reached.
@@ -100,45 +61,27 @@ def run_on_ray(
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     except (ConnectionError, RuntimeError, ValueError) as error:
         raise UserError(f"cannot reach the Ray cluster at {address}: {error}") from None
-    task = ray.remote(num_cpus=1, max_calls=1)(_remote_execute)
+    task = ray.remote(num_cpus=1, max_calls=1)(_remote)
     progress_queue = Queue()
-    board = str(tensorboard_dir) if tensorboard_dir is not None else None
-    pending = {
-        task.remote(c.to_dict(), str(out), progress_queue, board, save_policy): c for c in todo
-    }
-    steps_by_run: dict[str, int] = {}
-    finished: set[str] = set()
-    finished_steps = 0
-    complete = 0
+    pending = {task.remote(u.function, u.args, progress_queue): u for u in units}
+    tally = ProgressTally(reporter)
     try:
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_SECONDS)
             for ref in done:
-                config = pending.pop(ref)
-                outcome = ray.get(ref)
-                finished.add(config.run_id())
-                steps_by_run.pop(config.run_id(), None)
-                finished_steps += config.steps
-                if isinstance(outcome, RunFailed):
-                    yield outcome
-                    continue
-                outcome, policy = outcome
-                path = run_path(out, config)
+                unit = pending.pop(ref)
+                outcomes = ray.get(ref)
+                tally.unit_done(unit)
+                finish_unit(unit, outcomes, out, result, reporter)
+            while True:
                 try:
-                    if policy is not None:
-                        write_policy(out, config, policy)
-                    write_json_atomic(path, outcome)
-                except OSError as error:
-                    yield RunFailed(path.name.removesuffix(".json"), os_error_reason(error))
-                    continue
-                complete += 1
-                reporter.run_done(outcome)
-                yield path
-            _drain(progress_queue, steps_by_run, finished)
-            reporter.advance(finished_steps + sum(steps_by_run.values()))
+                    tally.report(*progress_queue.get_nowait())
+                except queue.Empty:
+                    break
+            tally.show()
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (Terminated)
         for ref in pending:
             ray.cancel(ref, force=True)
-        raise interrupted(error, complete) from None
+        raise interrupted(error, result.complete) from None
     finally:
         progress_queue.shutdown()

@@ -164,9 +164,19 @@ def ensure_writable(folder: Path) -> None:
         raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
 
 
+PARTIAL_FOLDERS = (
+    RUNS_FOLDER,
+    "checkpoints",
+    "policies",
+)  # where a sweep writes through temp files
+
+
 def remove_partial_files(out: Path) -> int:
-    """Delete temp files left by an interrupted sweep; returns how many there were."""
-    stale = list(runs_dir(out).glob(f"*{TEMP_SUFFIX}")) + list(out.glob(f"*{TEMP_SUFFIX}"))
+    """Delete temp files left by an interrupted sweep (a worker killed while it wrote a
+    checkpoint, say) in the sweep folder and its run, checkpoint and policy folders; returns
+    how many there were."""
+    stale = [p for folder in PARTIAL_FOLDERS for p in (out / folder).glob(f"*{TEMP_SUFFIX}")]
+    stale += list(out.glob(f"*{TEMP_SUFFIX}"))
     for path in stale:
         path.unlink(missing_ok=True)
     return len(stale)

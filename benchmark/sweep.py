@@ -1,16 +1,24 @@
-"""What the sweep backends (local process pool, Ray) share: where a run's file goes, how a
-worker trains and writes it, and how a sweep or one of its runs stops.
+"""What every sweep backend (process pool, this process, Ray) and both trainers share: the
+work unit a worker runs, what it sends back, how the sweep's process writes it, and how a
+sweep or one of its runs stops.
 
-Both ``runner`` and ``ray_backend`` import this module at the top; it imports neither.
+A work unit is a list of runs trained together by one call in one worker: a single run for
+the sb3 trainer, a batch for the batched one. The worker returns a ``RunOutput`` (the run
+file's content and the policy's zip bytes) or a ``RunFailed`` per run and writes no run file;
+the sweep's process writes them (``deliver``), so the local pool and Ray workers need no
+shared disk for results. ``runner``, ``process_pool``, ``ray_backend`` and
+``batched_runner`` import this module; it imports none of them.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple, Protocol
 
 from hfbench.config import RunConfig
+from hfbench.progress import Reporter
 from hfbench.runfile import runs_dir, write_json_atomic
 from hfbench.scenarios.errors import UserError
 
@@ -96,70 +104,230 @@ def os_error_reason(error: OSError) -> str:
     return f"cannot write{where}: {error.strerror or one_line(str(error))}"
 
 
-def train_and_write(
+class RunOutput(NamedTuple):
+    """What a worker sends back for a finished run; the sweep's process writes it.
+
+    Attributes:
+        file_name: The run file's name (``RunConfig.file_name()``).
+        document: The run file's content (``RunRecord.to_dict()``).
+        policy: The final policy in SB3's zip format (``policies.policy_bytes``), or None
+            when it is not kept (``--no-save-policy``).
+    """
+
+    file_name: str
+    document: dict[str, Any]
+    policy: bytes | None
+
+
+Outcome = RunOutput | RunFailed
+
+
+class ProgressQueue(Protocol):
+    """Where a worker reports ``(unit key, env steps done over the unit's runs)``."""
+
+    def put(self, item: tuple[str, int]) -> None:
+        """Report one progress tuple."""
+
+
+@dataclass(frozen=True)
+class WorkUnit:
+    """Runs one worker trains together in one call.
+
+    Attributes:
+        key: Unique in the sweep (the run id, or the batch id); progress tuples carry it.
+        function: A module-level function (picklable by reference), called in the worker
+            as ``function(*args, progress_queue)``, returning one ``Outcome`` per run.
+        args: Its arguments before the queue (plain data: they cross process boundaries).
+        runs: Runs in the unit, >= 1.
+        steps: Their env-step budgets summed [env steps].
+        checkpoint: The unit's checkpoint file, removed once its runs are written, or None.
+    """
+
+    key: str
+    function: Callable[..., list[Outcome]]
+    args: tuple[Any, ...]
+    runs: int
+    steps: int
+    checkpoint: Path | None = None
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """How a sweep trains and what it keeps, beyond its runs' configs.
+
+    Attributes:
+        workers: Local worker processes (sb3: runs at a time; batched: batches per scenario
+            and protocol), >= 1; None: the CPU count for sb3, 1 for batched.
+        backend: ``"local"`` (this machine) or ``"ray"`` (Ray tasks).
+        address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
+        tensorboard_dir: TensorBoard logs of every run go there, or None (sb3 trainer).
+        save_policy: Save each run's final policy to ``DIR/policies/``.
+        record_transitions: Keep every step of each run beside its run file (sb3, local).
+        device: ``"cpu"`` or ``"cuda"`` (batched trainer).
+        checkpoint_every: Env steps per run between a batch's checkpoints, >= 1, or None
+            for the default (batched trainer).
+    """
+
+    workers: int | None = None
+    backend: str = "local"
+    address: str | None = None
+    tensorboard_dir: Path | None = None
+    save_policy: bool = True
+    record_transitions: bool = False
+    device: str = "cpu"
+    checkpoint_every: int | None = None
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did.
+
+    Attributes:
+        completed: Run files written by this sweep.
+        skipped: Run files that were already complete.
+        failed: Runs that ended without a file (``RunFailed``), in the order they failed.
+    """
+
+    completed: list[Path] = field(default_factory=list)
+    skipped: list[Path] = field(default_factory=list)
+    failed: list[RunFailed] = field(default_factory=list)
+
+    @property
+    def complete(self) -> int:
+        """Run files complete in the sweep folder: written or skipped."""
+        return len(self.completed) + len(self.skipped)
+
+
+def report_failure(result: SweepResult, failure: RunFailed) -> None:
+    """Record a failed run and say so in one line on stderr."""
+    import sys
+
+    result.failed.append(failure)
+    print(f"hfbench: error: {failure}", file=sys.stderr, flush=True)
+
+
+def deliver(out: Path, outcome: Outcome, result: SweepResult, reporter: Reporter) -> bool:
+    """Write one run's policy, then its run file (atomically), or report its failure.
+
+    Returns:
+        Whether the run file was written.
+    """
+    from hfbench.policies import write_policy
+
+    if isinstance(outcome, RunFailed):
+        report_failure(result, outcome)
+        return False
+    path = runs_dir(out) / outcome.file_name
+    try:
+        if outcome.policy is not None:
+            from hfbench.config import RunConfig
+
+            write_policy(out, RunConfig.from_dict(outcome.document["config"]), outcome.policy)
+        write_json_atomic(path, outcome.document)
+    except OSError as error:
+        report_failure(result, RunFailed(path.name.removesuffix(".json"), os_error_reason(error)))
+        return False
+    result.completed.append(path)
+    reporter.run_done(outcome.document)
+    return True
+
+
+def finish_unit(
+    unit: WorkUnit, outcomes: list[Outcome], out: Path, result: SweepResult, reporter: Reporter
+) -> None:
+    """Deliver every outcome of a unit; then drop its checkpoint unless a write failed (a
+    rerun then resumes there instead of training again)."""
+    written = [deliver(out, outcome, result, reporter) for outcome in outcomes]
+    writes = [ok for ok, o in zip(written, outcomes, strict=True) if isinstance(o, RunOutput)]
+    if unit.checkpoint is not None and all(writes):
+        unit.checkpoint.unlink(missing_ok=True)
+
+
+def train_run(
     config: RunConfig,
     out: Path,
     progress: Callable[[int], None] | None = None,
     tensorboard_dir: str | None = None,
-    write: bool = True,
     save_policy: bool = True,
-    policy_out: list[bytes] | None = None,
     record_transitions: bool = False,
-) -> tuple[Path, dict[str, Any]]:
-    """Train one run and (with ``write``) write its file atomically; for both backends.
+) -> RunOutput:
+    """Train one run with the sb3 trainer (``run.execute``); its output, not yet written.
 
     Args:
         config: The run.
-        out: Sweep folder.
+        out: Sweep folder (transitions are written below it).
         progress: Called with the env steps done so far, or None.
         tensorboard_dir: TensorBoard log folder, or None.
-        write: Write the run file here (False: the caller writes it, as the Ray driver does).
-        save_policy: Keep the final policy (``hfbench.policies``): written to
-            ``out/policies/`` before the run file, or appended to ``policy_out``.
-        policy_out: Where the policy's zip bytes go instead of the disk (the Ray driver
-            writes them), or None.
+        save_policy: Keep the final policy's zip bytes (``hfbench.policies``).
         record_transitions: Write every executed step to
-            ``out/transitions/<run file stem>.npz`` (``hfbench.transitions``) before the run
-            file, which names it (``transitions_file``); for the local backend only.
-
-    Returns:
-        The run file's path and its content.
+            ``out/transitions/<run file stem>.npz`` (``hfbench.transitions``), which the
+            record names (``transitions_file``); for the local backend only.
 
     Raises:
-        RunFailed: The run met a user error or its file (or TensorBoard log) could not be
-            written; the message names the run.
+        RunFailed: The run met a user error or a file (transitions, TensorBoard log) could
+            not be written; the message names the run.
     """
-    from hfbench.policies import policy_bytes, policy_file, write_policy
+    from hfbench.policies import policy_bytes, policy_file
     from hfbench.run import execute
     from hfbench.transitions import transitions_path
 
     path = run_path(out, config)
     name = path.name.removesuffix(".json")
+    kept: list[bytes] = []
 
     def keep(model: Any) -> str:
-        data = policy_bytes(model)
-        if policy_out is not None:
-            policy_out.append(data)
-            return policy_file(config)
-        return write_policy(out, config, data)
+        kept.append(policy_bytes(model))
+        return policy_file(config)
 
     try:
-        keep_policy = keep if save_policy else None
         transitions = transitions_path(out, path.name) if record_transitions else None
         record = execute(
             config,
             progress,
             tensorboard_dir,
             transitions_file=transitions,
-            keep_policy=keep_policy,
+            keep_policy=keep if save_policy else None,
         )
         if transitions is not None:
             record.extras["transitions_file"] = transitions.relative_to(out).as_posix()
-        document = record.to_dict()
-        if write:
-            write_json_atomic(path, document)
     except OSError as error:
         raise RunFailed(name, os_error_reason(error)) from None
     except UserError as error:
         raise RunFailed(name, one_line(str(error))) from None
-    return path, document
+    return RunOutput(path.name, record.to_dict(), kept[0] if kept else None)
+
+
+def train_sb3_unit(
+    config: dict[str, Any],
+    out: str,
+    tensorboard_dir: str | None,
+    save_policy: bool,
+    record_transitions: bool,
+    progress_queue: ProgressQueue | None,
+) -> list[Outcome]:
+    """Worker entry point of an sb3 unit (one run): its ``RunOutput``, or its ``RunFailed``
+    (returned, not raised, so Ray hands back the one-line reason, not a remote traceback).
+
+    Args:
+        config: ``RunConfig.to_dict()`` of the run.
+        out: Sweep folder.
+        tensorboard_dir: TensorBoard log folder, or None.
+        save_policy: Keep the final policy.
+        record_transitions: Also write every step to ``out/transitions/<run stem>.npz``.
+        progress_queue: Where ``(run_id, steps_done)`` go, or None.
+    """
+    run_config = RunConfig.from_dict(config)
+    run_id = run_config.run_id()
+
+    def report(steps: int) -> None:
+        if progress_queue is not None:
+            progress_queue.put((run_id, steps))
+
+    try:
+        return [
+            train_run(
+                run_config, Path(out), report, tensorboard_dir, save_policy, record_transitions
+            )
+        ]
+    except RunFailed as failure:
+        return [failure]

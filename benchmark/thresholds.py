@@ -35,6 +35,7 @@ from hfbench.progress import LogReporter
 from hfbench.records import load_records
 from hfbench.run_setup import make_env
 from hfbench.runner import run_sweep
+from hfbench.sweep import SweepOptions
 
 THRESHOLDS_FILE = Path(__file__).resolve().parent.parent / "results" / "thresholds.toml"
 MEASURE_SEEDS = 10
@@ -163,7 +164,9 @@ def measure(out_root: Path, workers: int | None = None) -> str:
     ]
     for budget in BUDGETS:
         folder = out_root / f"{budget.scenario}-{budget.obs}-{budget.steps}"
-        run_sweep(budget.configs(MEASURE_SEEDS), folder, workers, LogReporter())
+        run_sweep(
+            budget.configs(MEASURE_SEEDS), folder, SweepOptions(workers=workers), LogReporter()
+        )
         returns = per_seed_returns(folder)
         random_return = random_policy_return(budget.configs(1)[0])
         for condition in budget.conditions:

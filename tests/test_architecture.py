@@ -26,10 +26,6 @@ FORBIDDEN = {
     "hfbench.encoders": ("hfbench", "hfbench.human"),
     "hfbench.human": ("hfbench",),
 }
-# Import edges of a cycle still to be removed: batched_ray imports execute_batch and _collect
-# back from batched_runner, which dispatches to it (branch batched: move those two into a
-# module both import, then delete this entry; the test fails once the edge is gone).
-KNOWN_CYCLE_EDGES = (("hfbench.batched_ray", "hfbench.batched_runner"),)
 # Where condition names may be written as strings.
 CONDITION_LITERALS_ALLOWED = ("conditions.py", "cli.py", "cmd_*.py")
 # (file, string) pairs that spell a condition name but mean something else.
@@ -130,11 +126,6 @@ def test_the_cycle_check_finds_a_cycle():
 
 def test_no_import_cycles():
     graph = dict(GRAPH)
-    for importer, imported in KNOWN_CYCLE_EDGES:
-        assert imported in graph[importer], (
-            f"{importer} no longer imports {imported}: remove it from KNOWN_CYCLE_EDGES"
-        )
-        graph[importer] = graph[importer] - {imported}
     cycle = _cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
 

@@ -13,14 +13,15 @@ import numpy as np
 import pytest
 from stable_baselines3 import SAC
 
-from hfbench.batched_runner import execute_batch, run_batched_sweep
 from hfbench.batched_trainer import BatchTrainer
 from hfbench.cli import main
 from hfbench.config import RunConfig, SACConfig
 from hfbench.oracles.pendulum_lqr import PendulumLQR
 from hfbench.oracles.quantizer import Quantizer
 from hfbench.runfile import load_run
+from hfbench.runner import run_sweep
 from hfbench.scenarios.pendulum import make_pendulum_env
+from hfbench.sweep import SweepOptions
 
 SMALL = SACConfig(learning_starts=50, batch_size=32, net_arch=(32, 32))
 TIMING_FIELDS = ("wall_seconds", "steps_per_second")
@@ -86,14 +87,14 @@ def test_buffer_holds_the_expert_actions_and_counters_add_up():
 def test_same_seeds_give_identical_run_files(tmp_path):
     configs = small_runs(steps=200, window=100)
     for name in ("a", "b"):
-        execute_batch([c.to_dict() for c in configs], str(tmp_path / name), save_policies=False)
+        run_sweep(configs, tmp_path / name, SweepOptions(save_policy=False))
     first, second = comparable(tmp_path / "a"), comparable(tmp_path / "b")
     assert len(first) == 4 and first == second
     returns = {name: d["episodes"]["returns"] for name, d in first.items()}
     assert len({json.dumps(r) for r in returns.values()}) == 4, "seeds and conditions differ"
 
 
-def test_a_non_finite_policy_stops_only_its_run(tmp_path, capsys):
+def test_a_non_finite_policy_stops_only_its_run(tmp_path):
     configs = small_runs(steps=120, window=100)
     trainer = BatchTrainer(configs)
     with np.errstate(all="ignore"):
@@ -101,8 +102,7 @@ def test_a_non_finite_policy_stops_only_its_run(tmp_path, capsys):
     trainer.train()
     assert trainer.runs[1].error is not None
     assert all(r.error is None for i, r in enumerate(trainer.runs) if i != 1)
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and configs[1].file_name() in err[0] and "not finite" in err[0]
+    assert "not finite" in trainer.runs[1].error
     trainer.close()
 
 
@@ -110,9 +110,10 @@ def _sweep_script(out: Path, checkpoint_every: int) -> str:
     return (
         "from pathlib import Path\n"
         "from tests.test_batched_trainer import small_runs\n"
-        "from hfbench.batched_runner import run_batched_sweep\n"
-        f"run_batched_sweep(small_runs(steps=300, window=200), Path({str(out)!r}),\n"
-        f"    checkpoint_every={checkpoint_every}, save_policies=False)\n"
+        "from hfbench.runner import run_sweep\n"
+        "from hfbench.sweep import SweepOptions\n"
+        f"run_sweep(small_runs(steps=300, window=200), Path({str(out)!r}),\n"
+        f"    SweepOptions(checkpoint_every={checkpoint_every}, save_policy=False))\n"
     )
 
 
@@ -139,17 +140,17 @@ def test_kill_9_then_rerun_resumes_from_the_checkpoint_with_identical_files(tmp_
         lambda self, path: (loaded.append(path), original(self, path)),
     )
     configs = small_runs(steps=300, window=200)
-    result = run_batched_sweep(configs, killed, checkpoint_every=100, save_policies=False)
+    result = run_sweep(configs, killed, SweepOptions(checkpoint_every=100, save_policy=False))
     assert len(loaded) == 1 and len(result.completed) == 4
     assert not list(checkpoints.glob("*.pt")), "a finished batch leaves no checkpoint"
     monkeypatch.setattr(BatchTrainer, "load_checkpoint", original)
-    run_batched_sweep(configs, reference, checkpoint_every=10_000, save_policies=False)
+    run_sweep(configs, reference, SweepOptions(checkpoint_every=10_000, save_policy=False))
     assert comparable(killed) == comparable(reference)
 
 
 def test_saved_policy_loads_in_sb3_and_runs_an_episode(tmp_path):
     configs = small_runs(("oracle-discrete",), seeds=(0,), steps=120, window=100)
-    result = run_batched_sweep(configs, tmp_path)
+    result = run_sweep(configs, tmp_path)
     (path,) = result.completed
     record = load_run(path)
     assert record is not None and record["config"]["trainer"] == "batched"

@@ -143,8 +143,12 @@ CASES = {
     ),
     "ctrl-c-while-importing": Case(PENDULUM, code=130, interrupt=importing_torch),
     "ctrl-c-while-workers-start": Case(
-        # sb3 path: the batched pool's children can still print a traceback here (open).
         (*PENDULUM, "--trainer", "sb3", "--workers", "2"),
+        code=130,
+        interrupt=child_starting,
+    ),
+    "ctrl-c-while-batched-workers-start": Case(
+        (*PENDULUM, "--trainer", "batched", "--workers", "2"),
         code=130,
         interrupt=child_starting,
     ),

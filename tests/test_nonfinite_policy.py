@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from hfbench.config import RunConfig
-from hfbench.sweep import RunFailed, train_and_write
+from hfbench.sweep import RunFailed, train_run
 from hfbench.trainer import FeedbackSAC
 
 
@@ -20,7 +20,7 @@ def test_nan_policy_fails_its_run_in_one_line(tmp_path, monkeypatch):
     config = RunConfig("pendulum", "sac", 0, steps=150, eval_episodes=0)
     config = RunConfig(**{**config.__dict__, "sac": config.sac.__class__(learning_starts=10)})
     with pytest.raises(RunFailed) as failure:
-        train_and_write(config, tmp_path, save_policy=False)
+        train_run(config, tmp_path, save_policy=False)
     message = str(failure.value)
     assert config.file_name().removesuffix(".json") in message and "not finite" in message
     assert len(message.splitlines()) == 1

@@ -10,6 +10,7 @@ import pytest
 from hfbench.config import RunConfig
 from hfbench.runfile import read_run
 from hfbench.runner import run_sweep
+from hfbench.sweep import SweepOptions
 
 ray = pytest.importorskip("ray")
 
@@ -49,9 +50,8 @@ def test_ray_sweep_reports_progress_and_writes_tensorboard(tmp_path: Path) -> No
     reporter = RecordingReporter()
     board = tmp_path / "tb"
     try:
-        result = run_sweep(
-            [config], tmp_path / "out", reporter=reporter, backend="ray", tensorboard_dir=board
-        )
+        options = SweepOptions(backend="ray", tensorboard_dir=board)
+        result = run_sweep([config], tmp_path / "out", options, reporter)
     finally:
         ray.shutdown()
     assert len(result.completed) == 1 and not result.failed

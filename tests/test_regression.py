@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hfbench.runner import run_sweep
+from hfbench.sweep import SweepOptions
 from hfbench.thresholds import (
     Budget,
     budget_of,
@@ -39,7 +40,7 @@ def returns_of(tmp_path_factory):
             folder = tmp_path_factory.mktemp(f"{budget.scenario}-{condition}")
             seeds = budget.configs(budget.test_seeds)
             configs = [c for c in seeds if c.condition == condition]
-            run_sweep(configs, folder, workers=2)
+            run_sweep(configs, folder, SweepOptions(workers=2))
             _returns[key] = per_seed_returns(folder)[condition]
         assert len(_returns[key]) == budget.test_seeds
         return _returns[key]

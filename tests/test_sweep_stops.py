@@ -1,5 +1,7 @@
-"""A sweep that is stopped from outside (SIGTERM) or whose disk fills up: finished runs are
-kept, every process of the sweep is gone, and the user reads one line per event."""
+"""A sweep that is stopped from outside (SIGTERM) or whose disk fills up: finished runs (and
+a batch's checkpoint) are kept, every process of the sweep is gone, and the user reads one
+line per event. On both trainers: sb3 (one process per run) and batched (one batch in this
+process, or batches in a pool)."""
 
 from __future__ import annotations
 
@@ -17,8 +19,6 @@ from hfbench.runfile import read_run
 
 from .test_cli_errors import with_group_gone
 
-# The sb3 runner's stops (SIGTERM 143, one failed write per run); the batched trainer's are
-# still open.
 SWEEP = [
     "run",
     "--trainer",
@@ -38,12 +38,31 @@ SWEEP = [
     "--no-save-policy",  # the run files alone are what this test fills the small disk with
     "--quiet",
 ]
+BATCHED_SWEEP = [
+    "run",
+    "--trainer",
+    "batched",
+    "--scenario",
+    "pendulum",
+    "--seeds",
+    "1",
+    "--steps",
+    "600",
+    "--feedback-steps",
+    "100",
+    "--eval-episodes",
+    "0",
+    "--checkpoint-every",
+    "50",
+    "--no-save-policy",
+    "--quiet",
+]
 FIRST_FILE_DEADLINE = 240.0  # [s] a loaded machine needs long for torch's first import
 
 
-def _start(out: Path) -> subprocess.Popen:
+def _start(out: Path, sweep: list[str] = SWEEP) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "hfbench.cli", *SWEEP, "--out", str(out)],
+        [sys.executable, "-m", "hfbench.cli", *sweep, "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -119,3 +138,64 @@ def test_disk_full_mid_sweep_fails_those_runs_in_one_line_each(small_disk: Path)
     for name in (p.name.removesuffix(".json") for p in kept):
         assert not any(name in line for line in failed)
     assert not list((out / "runs").glob("*.partial"))
+
+
+def _wait_for_checkpoint(process: subprocess.Popen, out: Path) -> None:
+    deadline = time.monotonic() + FIRST_FILE_DEADLINE
+    while time.monotonic() < deadline and process.poll() is None:
+        if list((out / "checkpoints").glob("*.pt")):
+            return
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    raise AssertionError(f"no checkpoint within {FIRST_FILE_DEADLINE} s: {process.stderr.read()}")
+
+
+@pytest.mark.parametrize("workers", ["1", "2"], ids=["in-process", "pool"])
+def test_sigterm_stops_a_batched_sweep_and_a_rerun_resumes_it(tmp_path: Path, workers) -> None:
+    out = tmp_path / "out"
+    sweep = [*BATCHED_SWEEP, "--workers", workers]
+    process = _start(out, sweep)
+    _wait_for_checkpoint(process, out)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=60)
+    with_group_gone(process.pid)
+    assert process.returncode == 143, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hfbench: terminated: 0 runs complete"), err
+    assert not list((out / "runs").glob("*.json"))
+    kept = list((out / "checkpoints").glob("*"))
+    assert kept and all(p.suffix == ".pt" for p in kept), kept  # no half-written checkpoint
+
+    rerun = _start(out, sweep)
+    _, err = rerun.communicate(timeout=FIRST_FILE_DEADLINE)
+    assert rerun.returncode == 0, err
+    assert len(list((out / "runs").glob("*.json"))) == 3
+    assert not list((out / "checkpoints").glob("*")), "finished batches leave no checkpoint"
+
+
+@pytest.fixture
+def larger_disk(tmp_path: Path):
+    """A 64 MiB tmpfs: room for a batch's checkpoint (networks, optimisers, buffers)."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(mount)])
+    if done.returncode != 0:
+        pytest.skip("mount -t tmpfs is not permitted here: no disk to fill")
+    yield mount
+    subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def test_disk_full_during_a_batched_sweep_fails_its_runs_in_one_line_each(larger_disk) -> None:
+    out = larger_disk / "out"
+    process = _start(out, [*BATCHED_SWEEP, "--workers", "1"])
+    _wait_for_checkpoint(process, out)
+    _fill(larger_disk)
+    _, err = process.communicate(timeout=FIRST_FILE_DEADLINE)
+    with_group_gone(process.pid)
+    assert process.returncode == 1, err
+    assert "Traceback" not in err
+    assert all(line.startswith("hfbench: error: ") for line in err.strip().splitlines()), err
+    failed = [line for line in err.splitlines() if " failed: " in line]
+    assert len(failed) == 3 and all("No space left on device" in line for line in failed), err
+    assert not list((out / "runs").glob("*.json"))
+    assert not list((out / "checkpoints").glob("*.partial"))
