@@ -17,8 +17,6 @@ which restores env, expert and their random streams exactly without pickling eit
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -34,6 +32,7 @@ from hfbench.feedback import FeedbackSchedule
 from hfbench.oracles.expert import Expert
 from hfbench.records import EpisodeLog
 from hfbench.run_setup import make_env, make_expert
+from hfbench.scenarios.atomic_file import atomic_open
 from hfbench.seeds import expert_rng
 from hfbench.trainer import TRAJECTORY_STRIDE
 
@@ -390,17 +389,8 @@ class BatchTrainer:
             "runs": [r.bookkeeping() for r in self.runs],
             "obs": [torch.from_numpy(np.asarray(r.obs, dtype=np.float32)) for r in self.runs],
         }
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, temp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".partial")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                torch.save(state, f)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(temp, path)
-        except BaseException:
-            Path(temp).unlink(missing_ok=True)
-            raise
+        with atomic_open(path) as f:
+            torch.save(state, f)
 
     def load_checkpoint(self, path: Path) -> None:
         """Continue from a checkpoint: replay the envs, then restore everything else.

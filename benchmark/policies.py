@@ -11,12 +11,11 @@ then rename), so a complete run file never names a half-written policy.
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from hfbench.scenarios.atomic_file import atomic_open
 from hfbench.scenarios.errors import UserError
 
 if TYPE_CHECKING:
@@ -27,13 +26,6 @@ if TYPE_CHECKING:
 
 POLICIES_FOLDER = "policies"
 POLICY_SUFFIX = ".zip"
-
-
-def default_file_mode() -> int:
-    """Permission bits of a new file under the process's umask (``mkstemp`` makes 0600)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
 
 
 def policy_file(config: RunConfig) -> str:
@@ -58,19 +50,8 @@ def write_policy(out: Path, config: RunConfig, data: bytes) -> str:
         data: ``policy_bytes`` of the trained model.
     """
     relative = policy_file(config)
-    path = out / relative
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".partial")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(temp, default_file_mode())
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    with atomic_open(out / relative) as f:
+        f.write(data)
     return relative
 
 

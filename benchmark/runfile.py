@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import tempfile
 from functools import cache
 from importlib import resources
@@ -12,10 +11,10 @@ from typing import Any, TextIO
 
 import jsonschema
 
+from hfbench.scenarios.atomic_file import TEMP_SUFFIX, atomic_open
 from hfbench.scenarios.errors import UserError
 
 RUNS_FOLDER = "runs"
-TEMP_SUFFIX = ".partial"
 
 
 @cache
@@ -36,18 +35,9 @@ def validate(document: dict[str, Any], name: str) -> None:
 
 def write_json_atomic(path: Path, document: dict[str, Any]) -> None:
     """Write JSON so that ``path`` is either absent or complete: temp file, fsync, rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=TEMP_SUFFIX)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(document, f, indent=1, allow_nan=False)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "w") as f:
+        json.dump(document, f, indent=1, allow_nan=False)
+        f.write("\n")
 
 
 def runs_dir(out: Path) -> Path:

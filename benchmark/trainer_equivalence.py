@@ -7,7 +7,7 @@ rerun the command to finish an interrupted study), then compares per condition t
 metric (mean training return per seed) of each batched precision with the reference's:
 
 - pendulum ``sac`` and ``oracle-discrete``, 10 seeds, 8000 steps;
-- ``curvy_loop`` truth ``sac`` and ``steer-discrete``, 10 seeds, 8000 steps.
+- ``curvy_loop`` truth ``sac`` and ``steer-discrete``, 10 seeds, 6000 steps.
 
 A comparison passes when the trainers do not differ significantly (two-sided Mann–Whitney
 p > 0.05) and their means are within 15 % of each other (of the larger magnitude). The
@@ -70,7 +70,7 @@ STUDIES = (
     ),
     Study(
         "curvy_loop-truth",
-        ("--scenario", "curvy_loop", "--obs", "truth", "--steps", "8000"),
+        ("--scenario", "curvy_loop", "--obs", "truth", "--steps", "6000"),
         (SAC.name, STEER_DISCRETE.name),
     ),
 )

@@ -13,14 +13,14 @@ The last episode of a run is usually cut by the step budget: it then ends with n
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+
+from hfbench.scenarios.atomic_file import atomic_open
 
 TRANSITIONS_FOLDER = "transitions"
 TRANSITIONS_SUFFIX = ".npz"
@@ -132,17 +132,8 @@ def transitions_path(out: Path, run_file_name: str) -> Path:
 
 def write_transitions(path: Path, log: TransitionLog) -> None:
     """Write the log as a compressed ``.npz``, atomically (temp file, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".partial")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **log.arrays())
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path) as f:
+        np.savez_compressed(f, **log.arrays())
 
 
 def read_transitions(path: Path) -> dict[str, np.ndarray]:

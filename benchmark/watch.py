@@ -34,10 +34,11 @@ import numpy as np
 
 from hfbench.conditions import ORACLE_CONTINUOUS, STEER_CONTINUOUS, get_condition
 from hfbench.config import RunConfig
-from hfbench.policies import default_file_mode, load_policy
+from hfbench.policies import load_policy
 from hfbench.records import RunRecord
 from hfbench.run_setup import make_env, make_expert, track_of
 from hfbench.runfile import RUNS_FOLDER
+from hfbench.scenarios.atomic_file import default_file_mode
 from hfbench.scenarios.errors import UserError
 from hfbench.seeds import eval_seed, expert_rng
 

@@ -19,14 +19,13 @@ dt, the run's config, the session's summary and more (``HumanSession.write``).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from hfbench.scenarios.atomic_file import atomic_path
 from hfbench.scenarios.errors import UserError
 
 SESSION_FORMAT = 1
@@ -80,15 +79,8 @@ def write_session(path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) 
     table = pa.table(columns, schema=SCHEMA)
     text = json.dumps({"format": SESSION_FORMAT, **meta}, allow_nan=False)
     table = table.replace_schema_metadata({META_KEY: text.encode()})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".partial")
-    os.close(fd)
-    try:
+    with atomic_path(path) as temp:
         pq.write_table(table, temp)
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
 
 
 def read_session(path: Path) -> tuple[pa.Table, dict[str, Any]]:
