@@ -12,7 +12,6 @@ normalisation is relative to the sweep: adding a condition can move the others' 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Hashable, Mapping, Sequence
 from typing import Any
 
@@ -113,13 +112,7 @@ class AggregateStats:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict: Python numbers, non-finite values as None."""
-        out: dict[str, Any] = {}
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, float | np.floating):
-                value = float(value) if math.isfinite(value) else None
-            out[field.name] = value
-        return out
+        return statistics.json_safe_fields(self)
 
 
 def aggregate(

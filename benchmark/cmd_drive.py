@@ -15,21 +15,16 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from hfbench.arguments import non_negative_int, positive_int
+from hfbench.arguments import add_road_arguments, non_negative_int, positive_int
 from hfbench.drive import FrameRecorder, drive_spec, run_drive
 from hfbench.oracles.driving_expert import ORACLES
 from hfbench.oracles.encodings import CHANNELS, ENCODINGS
-from hfbench.scenarios.lane_route import DEFAULT_VCLASS
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``drive``."""
     p = sub.add_parser("drive", help="let the simulated human drive a scenario (no learning)")
-    where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--scenario", help="driving scenario (hfbench list)")
-    where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
-    p.add_argument("--route", help="comma-separated edge ids of the route on --net")
-    p.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
+    add_road_arguments(p, "driving scenario (hfbench list)")
     p.add_argument("--oracle", choices=ORACLES, default="lqr", help="steering oracle")
     p.add_argument("--channel", choices=CHANNELS, default="steer", help="feedback channel")
     p.add_argument("--encoding", choices=ENCODINGS, default="continuous", help="encoding")

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from hfbench import leaderboard
+from hfbench.arguments import add_skip_invalid
 from hfbench.records import load_records
 from hfbench.scenarios.errors import UserError
 
@@ -19,11 +20,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("leaderboard", help="merge run folders into a leaderboard")
     p.add_argument("dirs", nargs="+", type=Path, metavar="DIR", help="sweep folders")
     p.add_argument("--format", choices=FORMATS, default="table")
-    p.add_argument(
-        "--skip-invalid",
-        action="store_true",
-        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
-    )
+    add_skip_invalid(p)
     p.set_defaults(handler=main)
 
 

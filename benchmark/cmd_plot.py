@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hfbench.arguments import add_skip_invalid
 from hfbench.plots import PLOTS_FOLDER, plot_folder
 
 
@@ -13,11 +14,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="draw learning curves, improvement bars and trajectories")
     p.add_argument("dir", type=Path, metavar="DIR", help="sweep folder (with runs/*.json)")
     p.add_argument("--out", type=Path, help=f"where the figures go (default: DIR/{PLOTS_FOLDER})")
-    p.add_argument(
-        "--skip-invalid",
-        action="store_true",
-        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
-    )
+    add_skip_invalid(p)
     p.set_defaults(handler=main)
 
 

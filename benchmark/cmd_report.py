@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hfbench.arguments import add_skip_invalid
 from hfbench.report import write_report
 from hfbench.report_html import HTML_FILE
 
@@ -18,11 +19,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help=f"also write DIR/{HTML_FILE}: one self-contained page (figures and videos inlined)",
     )
-    p.add_argument(
-        "--skip-invalid",
-        action="store_true",
-        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
-    )
+    add_skip_invalid(p)
     p.set_defaults(handler=main)
 
 

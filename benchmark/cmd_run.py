@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from hfbench import leaderboard
-from hfbench.arguments import non_negative_int, positive_int
+from hfbench.arguments import add_road_arguments, non_negative_int, positive_int
 from hfbench.conditions import BASELINE
 from hfbench.config import RunConfig
 from hfbench.presets import DEFAULT_PRESET, load_preset, preset_names
@@ -32,11 +32,7 @@ HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``run``."""
     p = sub.add_parser("run", help="train SAC with and without feedback, write the leaderboard")
-    where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--scenario", help="scenario name (hfbench list)")
-    where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
-    p.add_argument("--route", help="comma-separated edge ids of the route on --net")
-    p.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
+    add_road_arguments(p, "scenario name (hfbench list)")
     p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
     p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
     budget = p.add_mutually_exclusive_group()

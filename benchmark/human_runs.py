@@ -25,8 +25,7 @@ from hfbench.human.sources import (
     parse_device,
 )
 from hfbench.oracles.channels import HeadChannelConfig, SteerChannelConfig
-from hfbench.oracles.driving_expert import make_steer_oracle
-from hfbench.oracles.pure_pursuit import PurePursuit
+from hfbench.oracles.driving_expert import make_steer_and_gaze
 from hfbench.progress import describe_run
 from hfbench.runfile import load_run, write_json_atomic
 from hfbench.runner import SweepResult, run_path
@@ -84,8 +83,7 @@ def make_source(config: RunConfig, device: DeviceSpec, profile: str | None) -> S
         return OpenTrackSource(load_profile(profile or "opentrack"), device.host, device.port)
     params = dict(config.channel_params)
     oracle = config.steer_oracle if channel == "steer" else config.head_oracle
-    steer_oracle = make_steer_oracle(oracle)
-    gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
+    steer_oracle, gaze = make_steer_and_gaze(oracle)
     return SimulatedSource(
         channel,
         steer_oracle,
@@ -113,7 +111,7 @@ def make_session(
     """
     channel, encoding = _channel(config), get_condition(config.condition).encoding
     head = HeadChannelConfig(**dict(config.channel_params)) if channel == "head" else None
-    steer_oracle = make_steer_oracle(config.steer_oracle)
+    steer_oracle, gaze = make_steer_and_gaze(config.steer_oracle)
     return HumanSession(
         source if source is not None else make_source(config, device, profile),
         channel=channel,
@@ -123,7 +121,7 @@ def make_session(
         window_steps=config.feedback_steps,
         realtime_factor=realtime_factor,
         steer_oracle=steer_oracle,
-        gaze=steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit(),
+        gaze=gaze,
         seed=config.seed,
         meta={
             "device": str(device),

@@ -103,6 +103,12 @@ def _seeds_text(counts: set[int]) -> str:
     return f"{text} seed" if counts == {1} else f"{text} seeds"
 
 
+def _over(scenarios: list[str], n_runs: set[int]) -> str:
+    """``over 2 scenario(s) (a, b), 10 runs each`` for the aggregate figures' titles."""
+    runs = _seeds_text(n_runs).replace("seed", "run")
+    return f"over {len(scenarios)} scenario(s) ({', '.join(scenarios)}), {runs} each"
+
+
 def plot_learning_curves(
     scenario: str, by_condition: dict[str, list[RunRecord]], out: Path, stem: str
 ) -> list[Path]:
@@ -200,10 +206,9 @@ def plot_aggregates(summary: dict[str, Any], out: Path, stem: str) -> list[Path]
         ax.set_xlim(-0.02, 1.02)
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(y, [r["condition"] for r in rows])
-    tasks = ", ".join(t["scenario"] for t in summary["tasks"])
-    runs = _seeds_text({r["n_runs"] for r in rows}).replace("seed", "run")
+    scenarios = [t["scenario"] for t in summary["tasks"]]
     figure.suptitle(
-        f"driving, aggregate over {len(summary['tasks'])} scenario(s) ({tasks}), {runs} each: "
+        f"driving, aggregate {_over(scenarios, {r['n_runs'] for r in rows})}: "
         f"point and 95 % CI\n{summary['normalisation']}",
         fontsize="small",
     )
@@ -247,9 +252,7 @@ def plot_performance_profiles(
     ax.legend(fontsize="small", loc="lower left")
     n_runs = {m.shape[0] for m in matrices.values()}
     ax.set_title(
-        f"driving: performance profiles over {len(tasks)} scenario(s) ({', '.join(tasks)}),\n"
-        f"{_seeds_text(n_runs).replace('seed', 'run')} each, 95 % CI bands",
-        fontsize="small",
+        f"driving: performance profiles {_over(tasks, n_runs)},\n95 % CI bands", fontsize="small"
     )
     return _save(figure, out, stem)
 

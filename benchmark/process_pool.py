@@ -145,6 +145,14 @@ class ProgressTally:
         self.running.pop(unit.key, None)
         self.finished_steps += unit.steps
 
+    def drain(self, progress_queue: Any) -> None:
+        """Take every report waiting in a queue (``get_nowait`` until ``queue.Empty``)."""
+        while True:
+            try:
+                self.report(*progress_queue.get_nowait())
+            except queue.Empty:
+                return
+
     def show(self) -> None:
         """Pass the total to the reporter."""
         self.reporter.advance(self.finished_steps + sum(self.running.values()))
@@ -210,11 +218,7 @@ def run_in_pool(
                 outcomes = future.result()
                 tally.unit_done(unit)
                 finish_unit(unit, outcomes, out, result, reporter)
-            while True:
-                try:
-                    tally.report(*progress_queue.get_nowait())
-                except queue.Empty:
-                    break
+            tally.drain(progress_queue)
             tally.show()
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (Terminated)
         if executor is not None:

@@ -14,7 +14,6 @@ give a folder every node shares.
 
 from __future__ import annotations
 
-import queue
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -73,11 +72,7 @@ def run_on_ray(
                 outcomes = ray.get(ref)
                 tally.unit_done(unit)
                 finish_unit(unit, outcomes, out, result, reporter)
-            while True:
-                try:
-                    tally.report(*progress_queue.get_nowait())
-                except queue.Empty:
-                    break
+            tally.drain(progress_queue)
             tally.show()
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (Terminated)
         for ref in pending:

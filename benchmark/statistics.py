@@ -328,6 +328,20 @@ def median_or_none(values: Iterable[float | None]) -> float | None:
     return float(np.median(np.asarray(present, dtype=float)))
 
 
+def json_safe_fields(record: Any) -> dict[str, Any]:
+    """A dataclass's fields as a JSON-safe dict: numpy scalars as Python numbers, NaN and
+    ±inf as None."""
+    out: dict[str, Any] = {}
+    for field in dataclasses.fields(record):
+        value = getattr(record, field.name)
+        if isinstance(value, float | np.floating):
+            value = float(value) if math.isfinite(value) else None
+        elif isinstance(value, np.integer):
+            value = int(value)
+        out[field.name] = value
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class ConditionStats:
     """Statistics of one (scenario, condition) over seeds, as shown on the leaderboard."""
@@ -359,15 +373,7 @@ class ConditionStats:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict of all fields: Python ints/floats, NaN and ±inf turned into None."""
-        out: dict[str, Any] = {}
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, float | np.floating):
-                value = float(value) if math.isfinite(value) else None
-            elif isinstance(value, np.integer):
-                value = int(value)
-            out[field.name] = value
-        return out
+        return json_safe_fields(self)
 
 
 def summarize(

@@ -151,6 +151,18 @@ def make_steer_oracle(oracle: str) -> LateralLQR | PurePursuit:
     raise ValueError(f"unknown oracle {oracle!r} (choose from: {', '.join(ORACLES)})")
 
 
+def make_steer_and_gaze(oracle: str) -> tuple[LateralLQR | PurePursuit, PurePursuit]:
+    """The steering oracle named ``oracle`` and the pure pursuit whose look-ahead point the
+    head channel's driver looks at (the steering oracle itself when it is a pure pursuit).
+
+    Raises:
+        ValueError: Unknown name.
+    """
+    steer_oracle = make_steer_oracle(oracle)
+    gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
+    return steer_oracle, gaze
+
+
 def make_driving_expert(
     channel: str,
     encoding: str,
@@ -173,8 +185,7 @@ def make_driving_expert(
     Raises:
         ValueError: Unknown channel, encoding or oracle, or bins < 1.
     """
-    steer_oracle = make_steer_oracle(oracle)
-    gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
+    steer_oracle, gaze = make_steer_and_gaze(oracle)
     return DrivingExpert(
         channel,
         encoding,
