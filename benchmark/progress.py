@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any, Protocol
+from typing import Protocol
 
 from rich.console import Console
 from rich.progress import (
@@ -16,20 +16,21 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from hfbench.records import RunRecord
+
 LOG_EVERY = 30.0  # seconds between plain progress lines
 
 
-def describe_run(run: dict[str, Any]) -> str:
+def describe_run(run: RunRecord) -> str:
     """One line for a finished run."""
-    s = run["summary"]
-    train = s["train_mean_return"]
-    evaluation = s["eval_mean_return"]
+    s = run.summary
+    train, evaluation = s.train_mean_return, s.eval_mean_return
     return (
-        f"{run['scenario']} {run['condition']} seed {run['seed']}: "
+        f"{run.scenario} {run.condition} seed {run.seed}: "
         f"train return {'—' if train is None else f'{train:.1f}'}, "
         f"eval {'—' if evaluation is None else f'{evaluation:.1f}'}, "
-        f"expert steps {s['expert_steps']} "
-        f"({run['wall_seconds']:.0f} s, {run['steps_per_second'] or 0:.0f} steps/s)"
+        f"expert steps {s.expert_steps} "
+        f"({run.wall_seconds:.0f} s, {run.steps_per_second or 0:.0f} steps/s)"
     )
 
 
@@ -38,7 +39,7 @@ class Reporter(Protocol):
 
     def start(self, total_runs: int, skipped: int, total_steps: int) -> None: ...
     def advance(self, steps_done: int) -> None: ...
-    def run_done(self, run: dict[str, Any]) -> None: ...
+    def run_done(self, run: RunRecord) -> None: ...
     def close(self) -> None: ...
 
 
@@ -51,7 +52,7 @@ class QuietReporter:
     def advance(self, steps_done: int) -> None:
         """Ignore."""
 
-    def run_done(self, run: dict[str, Any]) -> None:
+    def run_done(self, run: RunRecord) -> None:
         """Ignore."""
 
     def close(self) -> None:
@@ -90,7 +91,7 @@ class LogReporter:
             f"{rate:.0f} steps/s, ETA {eta / 60:.1f} min"
         )
 
-    def run_done(self, run: dict[str, Any]) -> None:
+    def run_done(self, run: RunRecord) -> None:
         """One line per finished run."""
         self.done += 1
         self._print(f"[{self.done}/{self.total}] {describe_run(run)}")
@@ -135,7 +136,7 @@ class LiveReporter:
         rate = steps_done / max(time.monotonic() - self.started, 1e-9)
         self.progress.update(self.task, completed=steps_done, rate=f"{rate:.0f}")
 
-    def run_done(self, run: dict[str, Any]) -> None:
+    def run_done(self, run: RunRecord) -> None:
         """Print the run's line above the bar."""
         self.done += 1
         self.progress.update(self.task, runs=f"{self.done}/{self.total}")

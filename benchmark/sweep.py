@@ -228,7 +228,9 @@ def deliver(out: Path, outcome: Outcome, result: SweepResult, reporter: Reporter
         report_failure(result, RunFailed(path.name.removesuffix(".json"), os_error_reason(error)))
         return False
     result.completed.append(path)
-    reporter.run_done(outcome.document)
+    from hfbench.records import RunRecord
+
+    reporter.run_done(RunRecord.from_dict(outcome.document))
     return True
 
 

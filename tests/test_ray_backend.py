@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from hfbench.config import RunConfig
+from hfbench.records import RunRecord
 from hfbench.runfile import read_run
 from hfbench.runner import run_sweep
 from hfbench.sweep import SweepOptions
@@ -22,7 +22,7 @@ class RecordingReporter:
 
     def __init__(self) -> None:
         self.advances: list[int] = []
-        self.done: list[dict[str, Any]] = []
+        self.done: list[RunRecord] = []
 
     def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
         self.total_steps = total_steps
@@ -30,7 +30,7 @@ class RecordingReporter:
     def advance(self, steps_done: int) -> None:
         self.advances.append(steps_done)
 
-    def run_done(self, run: dict[str, Any]) -> None:
+    def run_done(self, run: RunRecord) -> None:
         self.done.append(run)
 
     def close(self) -> None:
