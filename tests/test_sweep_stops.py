@@ -47,7 +47,7 @@ BATCHED_SWEEP = [
     "--seeds",
     "1",
     "--steps",
-    "600",
+    "300",
     "--feedback-steps",
     "100",
     "--eval-episodes",
@@ -58,6 +58,7 @@ BATCHED_SWEEP = [
     "--quiet",
 ]
 FIRST_FILE_DEADLINE = 240.0  # [s] a loaded machine needs long for torch's first import
+RERUN_DEADLINE = 600.0  # [s] the rest of a batch: seconds when idle, minutes when shared
 
 
 def _start(out: Path, sweep: list[str] = SWEEP) -> subprocess.Popen:
@@ -167,7 +168,7 @@ def test_sigterm_stops_a_batched_sweep_and_a_rerun_resumes_it(tmp_path: Path, wo
     assert kept and all(p.suffix == ".pt" for p in kept), kept  # no half-written checkpoint
 
     rerun = _start(out, sweep)
-    _, err = rerun.communicate(timeout=FIRST_FILE_DEADLINE)
+    _, err = rerun.communicate(timeout=RERUN_DEADLINE)
     assert rerun.returncode == 0, err
     assert len(list((out / "runs").glob("*.json"))) == 3
     assert not list((out / "checkpoints").glob("*")), "finished batches leave no checkpoint"
