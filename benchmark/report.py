@@ -5,19 +5,21 @@ files."""
 
 from __future__ import annotations
 
+import json
 import os
 import shlex
 from collections import defaultdict
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from hfbench import leaderboard, plots
+from hfbench import leaderboard, plots, trainer_equivalence
 from hfbench.conditions import Track, channels_of, condition_order, find
 from hfbench.config import RunConfig
 from hfbench.plots import PLOTS_FOLDER, load_sweep
 from hfbench.records import RunRecord
 from hfbench.report_html import write_html
 from hfbench.runfile import ensure_writable, runs_dir
+from hfbench.scenarios.errors import UserError
 
 REPORT_FILE = "report.md"
 BASELINE = leaderboard.BASELINE
@@ -372,6 +374,23 @@ def _figures(folder: Path, pngs: list[Path]) -> list[str]:
     return lines
 
 
+def _trainer_equivalence(folder: Path) -> list[str]:
+    """The trainer-equivalence section, where ``folder`` holds its JSON (and figure)."""
+    path = folder / trainer_equivalence.JSON_FILE
+    if not path.is_file():
+        return []
+    try:
+        document = json.loads(path.read_text())
+        text = trainer_equivalence.section(document)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise UserError(f"{path} is not a trainer-equivalence file: {error}") from None
+    lines = ["## Trainer equivalence: `--trainer batched` against `sb3`", "", text]
+    png = folder / PLOTS_FOLDER / f"{trainer_equivalence.PLOT_STEM}.png"
+    if png.is_file():
+        lines += [f"![{png.stem}]({PLOTS_FOLDER}/{png.name})", ""]
+    return lines
+
+
 def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
     """Versions, machines, commits and run count; machines from the leaderboard without runs."""
     lines = []
@@ -489,6 +508,7 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "## Across driving scenarios (rliable)",
         "",
         aggregate_table(document),
+        *_trainer_equivalence(folder),
         "## Figures",
         "",
         *(

@@ -1,0 +1,46 @@
+"""The equivalence verdict of the two trainers: it passes on equal samples and fails on a
+shifted one, and the report shows it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from hfbench import trainer_equivalence as te
+from hfbench.report import _trainer_equivalence
+
+
+def _document(shift: float) -> dict:
+    rng = np.random.default_rng(3)
+    reference = list(500 + 40 * rng.standard_normal(10))
+    batched = [x * shift for x in 500 + 40 * rng.standard_normal(10)]
+    entry = {t: te.scores_entry(batched) for t in te.TRAINERS if t != te.REFERENCE}
+    entry[te.REFERENCE] = te.scores_entry(reference)
+    entry["against_" + te.REFERENCE] = {
+        t: te.compare(batched, reference) for t in te.TRAINERS if t != te.REFERENCE
+    }
+    studies = {"pendulum": {"command": "...", "conditions": {"sac": entry}}}
+    verdicts = [v["passes"] for v in entry["against_" + te.REFERENCE].values()]
+    return {
+        "command": "python -m hfbench.trainer_equivalence --seeds 10",
+        "studies": studies,
+        "complete": True,
+        "all_pass": all(verdicts),
+    }
+
+
+def test_equal_samples_pass_and_a_shift_of_a_quarter_fails():
+    assert _document(1.0)["all_pass"]
+    shifted = _document(1.25)
+    assert not shifted["all_pass"]
+    comparison = shifted["studies"]["pendulum"]["conditions"]["sac"]["against_sb3"]
+    assert all(c["mann_whitney_p"] < 0.05 and c["relative_gap"] > 0.15 for c in comparison.values())
+
+
+def test_the_report_has_the_section_where_the_folder_holds_the_json(tmp_path):
+    assert _trainer_equivalence(tmp_path) == []
+    (tmp_path / te.JSON_FILE).write_text(json.dumps(_document(1.25)))
+    text = "\n".join(_trainer_equivalence(tmp_path))
+    assert "| pendulum | sac | 10 |" in text and "**no**" in text
+    assert "some comparison fails" in text
