@@ -155,23 +155,29 @@ def load_trainer_runs(folder: Path) -> dict[str, list[RunRecord]]:
 def summarise(out: Path, seeds: int) -> dict[str, Any]:
     """The JSON document of the study from the run files under ``out``.
 
-    A study is left out until every trainer has run every one of its conditions.
+    A study appears once the reference and one batched precision have run every one of its
+    conditions at ``seeds`` seeds; ``complete`` says whether every trainer has.
     """
     studies: dict[str, Any] = {}
+    complete = True
     for study in STUDIES:
         runs = {t: load_trainer_runs(out / study.name / t) for t in TRAINERS}
-        if any(c not in runs[t] for t in TRAINERS for c in study.conditions):
+        done = [
+            t for t in TRAINERS if all(len(runs[t].get(c, [])) == seeds for c in study.conditions)
+        ]
+        complete = complete and len(done) == len(TRAINERS)
+        if REFERENCE not in done or len(done) < 2:
             continue
         conditions = {}
         for condition in study.conditions:
-            scores = {t: [_score(r) for r in runs[t][condition]] for t in TRAINERS}
-            entry: dict[str, Any] = {t: scores_entry(scores[t]) for t in TRAINERS}
-            for t in TRAINERS:
+            scores = {t: [_score(r) for r in runs[t][condition]] for t in done}
+            entry: dict[str, Any] = {t: scores_entry(scores[t]) for t in done}
+            for t in done:
                 entry[t]["steps_per_second_per_run"] = float(
                     np.mean([r.steps_per_second or 0.0 for r in runs[t][condition]])
                 )
             entry["against_" + REFERENCE] = {
-                t: compare(scores[t], scores[REFERENCE]) for t in TRAINERS if t != REFERENCE
+                t: compare(scores[t], scores[REFERENCE]) for t in done if t != REFERENCE
             }
             conditions[condition] = entry
         studies[study.name] = {
@@ -195,8 +201,8 @@ def summarise(out: Path, seeds: int) -> dict[str, Any]:
         "command": f"python -m hfbench.trainer_equivalence --seeds {seeds}",
         "seeds": seeds,
         "studies": studies,
-        "complete": len(studies) == len(STUDIES),
-        "all_pass": len(studies) == len(STUDIES) and all(verdicts),
+        "complete": complete,
+        "all_pass": complete and all(verdicts),
         "machine": machine(),
         "git_commit": git_commit(),
     }
@@ -226,6 +232,9 @@ def section(document: dict[str, Any]) -> str:
             against = entry["against_" + REFERENCE]
             cells = [name, condition, str(entry[REFERENCE]["n"]), _cell(entry[REFERENCE])]
             for t in batched:
+                if t not in against:
+                    cells += ["not run", "", ""]
+                    continue
                 p = against[t]["mann_whitney_p"]
                 cells += [
                     _cell(entry[t]),
@@ -235,7 +244,16 @@ def section(document: dict[str, Any]) -> str:
             cells.append("yes" if all(v["passes"] for v in against.values()) else "**no**")
             lines.append("| " + " | ".join(cells) + " |")
     if not document["complete"]:
-        verdict = "incomplete (some study has not run on every trainer)"
+        passed = all(
+            v["passes"]
+            for study in document["studies"].values()
+            for entry in study["conditions"].values()
+            for v in entry["against_" + REFERENCE].values()
+        )
+        verdict = (
+            f"incomplete (some study has not run on every trainer); every comparison made "
+            f"{'passes' if passed else '**does not pass**'}"
+        )
     else:
         verdict = "every comparison passes" if document["all_pass"] else "**some comparison fails**"
     lines += ["", f"Verdict: {verdict}.", ""]
@@ -279,11 +297,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--plots", type=Path, default=Path("results/plots"))
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--only", choices=[s.name for s in STUDIES], action="append")
+    parser.add_argument(
+        "--trainer", choices=list(TRAINERS), action="append", help="run only these (repeatable)"
+    )
     args = parser.parse_args(argv)
     for study in STUDIES:
         if args.only and study.name not in args.only:
             continue
-        for trainer in TRAINERS:
+        for trainer in args.trainer or TRAINERS:
             command = sweep_command(study, trainer, args.seeds, args.out)
             print(" ".join(command[2:]), flush=True)
             code = subprocess.run(command, check=False).returncode
