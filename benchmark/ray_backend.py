@@ -14,6 +14,7 @@ give a folder every node shares.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -57,7 +58,12 @@ def run_on_ray(
     except ImportError:
         raise UserError("--backend ray needs Ray: pip install 'hfbench[ray]'") from None
     try:
-        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+        ray.init(
+            address=address,
+            ignore_reinit_error=True,
+            log_to_driver=False,
+            logging_level=logging.ERROR,  # its INFO lines are not the sweep's output
+        )
     except (ConnectionError, RuntimeError, ValueError) as error:
         raise UserError(f"cannot reach the Ray cluster at {address}: {error}") from None
     task = ray.remote(num_cpus=1, max_calls=1)(_remote)
