@@ -99,16 +99,20 @@ def test_sigterm_to_the_parent_stops_the_sweep_cleanly(tmp_path: Path) -> None:
     assert not list((out / "runs").glob("*.partial"))
 
 
-@pytest.fixture
-def small_disk(tmp_path: Path):
-    """A 1 MiB tmpfs: the sweep's disk, filled up on purpose mid-sweep."""
+def _tmpfs(tmp_path: Path, size: str):
     mount = tmp_path / "disk"
     mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)])
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mount)])
     if done.returncode != 0:
         pytest.skip("mount -t tmpfs is not permitted here: no disk to fill")
     yield mount
     subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path):
+    """A 1 MiB tmpfs: the sweep's disk, filled up on purpose mid-sweep."""
+    yield from _tmpfs(tmp_path, "1m")
 
 
 def _fill(disk: Path) -> None:
@@ -177,13 +181,7 @@ def test_sigterm_stops_a_batched_sweep_and_a_rerun_resumes_it(tmp_path: Path, wo
 @pytest.fixture
 def larger_disk(tmp_path: Path):
     """A 64 MiB tmpfs: room for a batch's checkpoint (networks, optimisers, buffers)."""
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(mount)])
-    if done.returncode != 0:
-        pytest.skip("mount -t tmpfs is not permitted here: no disk to fill")
-    yield mount
-    subprocess.run(["umount", "-l", str(mount)], check=False)
+    yield from _tmpfs(tmp_path, "64m")
 
 
 def test_disk_full_during_a_batched_sweep_fails_its_runs_in_one_line_each(larger_disk) -> None:
