@@ -265,7 +265,10 @@ def plot(out: Path, plots: Path) -> list[Path]:
     from hfbench import curves
     from hfbench.plots import CURVE_POINTS, _new_figure, _save
 
-    panels = [(s, c) for s in STUDIES for c in s.conditions]
+    present = [s for s in STUDIES if any(load_trainer_runs(out / s.name / t) for t in TRAINERS)]
+    panels = [(s, c) for s in present for c in s.conditions]
+    if not panels:
+        return []
     figure = _new_figure(4.2 * len(panels), 3.4)
     axes = figure.subplots(1, len(panels), squeeze=False)[0]
     for ax, (study, condition) in zip(axes, panels, strict=True):
@@ -292,7 +295,7 @@ def plot(out: Path, plots: Path) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     """Run the missing sweeps, then summarise, plot and write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("results/runs/trainer-equivalence"))
+    parser.add_argument("--out", type=Path, default=Path("results/trainer-equivalence"))
     parser.add_argument("--json", type=Path, default=Path("results") / JSON_FILE)
     parser.add_argument("--plots", type=Path, default=Path("results/plots"))
     parser.add_argument("--seeds", type=int, default=10)
