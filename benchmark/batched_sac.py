@@ -121,6 +121,16 @@ def _linear_init(generator: torch.Generator, n_in: int, n_out: int) -> tuple[Ten
     return w, b
 
 
+def _step(
+    optimizer: torch.optim.Optimizer, params: list[Tensor], grads: tuple[Tensor, ...]
+) -> None:
+    """One optimiser step with gradients computed by ``torch.autograd.grad``."""
+    optimizer.zero_grad()
+    for p, g in zip(params, grads, strict=True):
+        p.grad = g
+    optimizer.step()
+
+
 def mlp(x: Tensor, weights: list[Tensor], biases: list[Tensor]) -> Tensor:
     """Stacked MLP with ReLU between layers, none after the last.
 
@@ -468,10 +478,7 @@ class BatchedSAC:
             critic_loss = 0.5 * ((current_q - target_q.transpose(1, 2)) ** 2).mean(dim=2).sum(1)
             critic_params = self.critic_params()
             grads = torch.autograd.grad(critic_loss.sum(), critic_params)
-        self.critic_optimizer.zero_grad()
-        for p, g in zip(critic_params, grads, strict=True):
-            p.grad = g
-        self.critic_optimizer.step()
+        _step(self.critic_optimizer, critic_params, grads)
 
         with self._autocast():
             q_pi = self.q_values(self.critic_w, self.critic_b, batch.observations, actions_pi)
@@ -480,10 +487,7 @@ class BatchedSAC:
             actor_params = self.actor_params()
             # Only the actor's gradient: SB3 also fills the critic's, then zeroes it unused.
             grads = torch.autograd.grad(actor_loss.sum(), actor_params)
-        self.actor_optimizer.zero_grad()
-        for p, g in zip(actor_params, grads, strict=True):
-            p.grad = g
-        self.actor_optimizer.step()
+        _step(self.actor_optimizer, actor_params, grads)
 
         with torch.no_grad():  # common/utils.py::polyak_update, every step
             targets = [*self.target_w, *self.target_b]

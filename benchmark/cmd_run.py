@@ -236,24 +236,20 @@ def _trainer_fields(args: argparse.Namespace) -> dict[str, str]:
 
 
 def sweep_options(args: argparse.Namespace, trainer: str) -> SweepOptions:
-    """The sweep's options from the command line."""
-    if trainer != "batched":
-        return SweepOptions(
-            workers=args.workers,
-            backend=args.backend,
-            address=args.address,
-            tensorboard_dir=args.tensorboard,
-            save_policy=not args.no_save_policy,
-            record_transitions=args.record_transitions,
-        )
-    from hfbench.batched_sac import resolve_device
+    """The sweep's options from the command line (each trainer reads the fields it has)."""
+    device = "cpu"
+    if trainer == "batched":
+        from hfbench.batched_sac import resolve_device
 
+        device = resolve_device(args.device).type
     return SweepOptions(
         workers=args.workers,
         backend=args.backend,
         address=args.address,
+        tensorboard_dir=args.tensorboard,
         save_policy=not args.no_save_policy,
-        device=resolve_device(args.device).type,
+        record_transitions=args.record_transitions,
+        device=device,
         checkpoint_every=args.checkpoint_every,
     )
 

@@ -32,7 +32,7 @@ def _mean_std(values: list[float | None]) -> dict[str, Any]:
     return {"mean": mean, "std": std, "n": len(present)}
 
 
-def _train_scores(runs: list[RunRecord]) -> list[float]:
+def train_scores(runs: list[RunRecord]) -> list[float]:
     """Per-seed paper metric; a run with no finished episode scores 0."""
     return [
         r.summary.train_mean_return if r.summary.train_mean_return is not None else 0.0
@@ -43,8 +43,8 @@ def _train_scores(runs: list[RunRecord]) -> list[float]:
 def _entry(runs: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str, Any]:
     first = runs[0]
     config = first.config
-    scores = _train_scores(runs)
-    baseline_scores = _train_scores(baseline) if baseline else None
+    scores = train_scores(runs)
+    baseline_scores = train_scores(baseline) if baseline else None
     stats = statistics.summarize(scores, baseline_scores, BOOTSTRAP_SEED).to_dict()
     first_success = [statistics.first_success_episode(r.episodes.successes) for r in runs]
     rates = [r.steps_per_second for r in runs if r.steps_per_second is not None]
@@ -94,7 +94,7 @@ def driving_tasks(runs: list[RunRecord]) -> dict[tuple[str, str], dict[str, list
             tasks[(run.scenario, run.protocol_id)][run.condition].append(run)
     return {
         key: {
-            c: _train_scores(by_condition[c])
+            c: train_scores(by_condition[c])
             for c in sorted(by_condition, key=conditions.condition_order)
         }
         for key, by_condition in sorted(tasks.items())

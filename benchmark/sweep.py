@@ -12,6 +12,7 @@ shared disk for results. ``runner``, ``process_pool``, ``ray_backend`` and
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +20,7 @@ from typing import Any, NamedTuple, Protocol
 
 from hfbench.config import RunConfig
 from hfbench.progress import Reporter
+from hfbench.records import RunRecord
 from hfbench.runfile import runs_dir, write_json_atomic
 from hfbench.scenarios.errors import UserError
 
@@ -200,8 +202,6 @@ class SweepResult:
 
 def report_failure(result: SweepResult, failure: RunFailed) -> None:
     """Record a failed run and say so in one line on stderr."""
-    import sys
-
     result.failed.append(failure)
     print(f"hfbench: error: {failure}", file=sys.stderr, flush=True)
 
@@ -218,19 +218,16 @@ def deliver(out: Path, outcome: Outcome, result: SweepResult, reporter: Reporter
         report_failure(result, outcome)
         return False
     path = runs_dir(out) / outcome.file_name
+    record = RunRecord.from_dict(outcome.document)
     try:
         if outcome.policy is not None:
-            from hfbench.config import RunConfig
-
-            write_policy(out, RunConfig.from_dict(outcome.document["config"]), outcome.policy)
+            write_policy(out, record.config, outcome.policy)
         write_json_atomic(path, outcome.document)
     except OSError as error:
         report_failure(result, RunFailed(path.name.removesuffix(".json"), os_error_reason(error)))
         return False
     result.completed.append(path)
-    from hfbench.records import RunRecord
-
-    reporter.run_done(RunRecord.from_dict(outcome.document))
+    reporter.run_done(record)
     return True
 
 

@@ -30,9 +30,10 @@ import numpy as np
 
 from hfbench import statistics
 from hfbench.conditions import ORACLE_DISCRETE, SAC, STEER_DISCRETE
+from hfbench.leaderboard import train_scores
 from hfbench.provenance import git_commit, machine
-from hfbench.records import RunRecord
-from hfbench.runfile import load_runs, write_json_atomic
+from hfbench.records import RunRecord, load_records
+from hfbench.runfile import write_json_atomic
 
 JSON_FILE = "trainer_equivalence.json"
 PLOT_STEM = "trainer_equivalence"
@@ -136,24 +137,28 @@ def compare(scores: list[float], reference: list[float]) -> dict[str, Any]:
     }
 
 
-def _score(run: RunRecord) -> float:
-    value = run.summary.train_mean_return
-    return float(value) if value is not None else 0.0
+# Per study name, per trainer, per condition: the run records, seeds in order.
+StudyRuns = dict[str, dict[str, dict[str, list[RunRecord]]]]
 
 
-def load_trainer_runs(folder: Path) -> dict[str, list[RunRecord]]:
-    """The run records of one sweep folder by condition, seeds in order."""
-    by_condition: dict[str, list[RunRecord]] = {}
-    for document in load_runs([folder], skip_invalid=False, warn=sys.stderr):
-        record = RunRecord.from_dict(document)
-        by_condition.setdefault(record.condition, []).append(record)
-    for runs in by_condition.values():
-        runs.sort(key=lambda r: r.seed)
-    return by_condition
+def load_study_runs(out: Path) -> StudyRuns:
+    """Every run file of every study and trainer under ``out`` (each invalid one is named on
+    stderr, then ``InvalidRunFiles`` is raised)."""
+    loaded: StudyRuns = {}
+    for study in STUDIES:
+        for trainer in TRAINERS:
+            records = load_records(
+                [out / study.name / trainer], skip_invalid=False, warn=sys.stderr
+            )
+            by_condition: dict[str, list[RunRecord]] = {}
+            for record in sorted(records, key=lambda r: r.seed):
+                by_condition.setdefault(record.condition, []).append(record)
+            loaded.setdefault(study.name, {})[trainer] = by_condition
+    return loaded
 
 
-def summarise(out: Path, seeds: int) -> dict[str, Any]:
-    """The JSON document of the study from the run files under ``out``.
+def summarise(loaded: StudyRuns, seeds: int) -> dict[str, Any]:
+    """The JSON document of the study from its run records (``load_study_runs``).
 
     A study appears once the reference and one batched precision have run every one of its
     conditions at ``seeds`` seeds; ``complete`` says whether every trainer has.
@@ -161,7 +166,7 @@ def summarise(out: Path, seeds: int) -> dict[str, Any]:
     studies: dict[str, Any] = {}
     complete = True
     for study in STUDIES:
-        runs = {t: load_trainer_runs(out / study.name / t) for t in TRAINERS}
+        runs = loaded[study.name]
         done = [
             t for t in TRAINERS if all(len(runs[t].get(c, [])) == seeds for c in study.conditions)
         ]
@@ -170,7 +175,7 @@ def summarise(out: Path, seeds: int) -> dict[str, Any]:
             continue
         conditions = {}
         for condition in study.conditions:
-            scores = {t: [_score(r) for r in runs[t][condition]] for t in done}
+            scores = {t: train_scores(runs[t][condition]) for t in done}
             entry: dict[str, Any] = {t: scores_entry(scores[t]) for t in done}
             for t in done:
                 entry[t]["steps_per_second_per_run"] = float(
@@ -260,12 +265,12 @@ def section(document: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def plot(out: Path, plots: Path) -> list[Path]:
-    """Learning curves of both trainers, one panel per (study, condition)."""
+def plot(loaded: StudyRuns, plots: Path) -> list[Path]:
+    """Learning curves of every trainer, one panel per (study, condition) that has runs."""
     from hfbench import curves
     from hfbench.plots import CURVE_POINTS, _new_figure, _save
 
-    present = [s for s in STUDIES if any(load_trainer_runs(out / s.name / t) for t in TRAINERS)]
+    present = [s for s in STUDIES if any(loaded[s.name].values())]
     panels = [(s, c) for s in present for c in s.conditions]
     if not panels:
         return []
@@ -273,7 +278,7 @@ def plot(out: Path, plots: Path) -> list[Path]:
     axes = figure.subplots(1, len(panels), squeeze=False)[0]
     for ax, (study, condition) in zip(axes, panels, strict=True):
         for trainer, colour in zip(TRAINERS, ("tab:blue", "tab:green", "tab:orange"), strict=True):
-            runs = load_trainer_runs(out / study.name / trainer).get(condition, [])
+            runs = loaded[study.name][trainer].get(condition, [])
             if not runs:
                 continue
             budget = runs[0].config.steps
@@ -314,9 +319,10 @@ def main(argv: list[str] | None = None) -> int:
             if code != 0:
                 print(f"hfbench: error: the sweep exited {code}", file=sys.stderr)
                 return code
-    document = summarise(args.out, args.seeds)
+    loaded = load_study_runs(args.out)
+    document = summarise(loaded, args.seeds)
     write_json_atomic(args.json, document)
-    plot(args.out, args.plots)
+    plot(loaded, args.plots)
     print(section(document))
     print(f"figures: {args.json}, {args.plots / PLOT_STEM}.png")
     return 0 if document["all_pass"] else 1

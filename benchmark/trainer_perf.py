@@ -136,10 +136,10 @@ def sweep_rate(scenario: str, obs: str, trainer: str, precision: str, steps: int
     from hfbench.sweep import SweepOptions
 
     configs = sweep_configs(scenario, obs, trainer, precision, steps)
-    workers = (os.cpu_count() or 1) if trainer == "sb3" else 1
     with tempfile.TemporaryDirectory(prefix="hfbench-perf-") as folder:
         start = time.perf_counter()
-        result = run_sweep(configs, Path(folder), SweepOptions(workers=workers, save_policy=False))
+        # The runner's default workers: one process per core for sb3, one batch for batched.
+        result = run_sweep(configs, Path(folder), SweepOptions(save_policy=False))
         seconds = time.perf_counter() - start
     if result.failed or len(result.completed) != len(configs):
         raise RuntimeError(f"the {trainer} sweep of {scenario} {obs} did not finish")
