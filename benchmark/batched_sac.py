@@ -15,7 +15,6 @@ What follows SB3 (``stable_baselines3/sac/sac.py::SAC.train``, ``sac/policies.py
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -601,11 +600,3 @@ class BatchedSAC:
                         ws[k][2 * agent + q].copy_(w)
                         bs[k][2 * agent + q].copy_(b)
             self.log_ent_coef[agent, 0] = log_ent_coef
-
-
-def default_threads() -> int:
-    """Torch threads for a batch: every core of this process's CPU set."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:
-        return max(1, os.cpu_count() or 1)

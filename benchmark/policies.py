@@ -55,11 +55,6 @@ def write_policy(out: Path, config: RunConfig, data: bytes) -> str:
     return relative
 
 
-def save_policy(model: BaseAlgorithm, out: Path, config: RunConfig) -> str:
-    """``write_policy(out, config, policy_bytes(model))``."""
-    return write_policy(out, config, policy_bytes(model))
-
-
 def load_policy(path: Path) -> SAC:
     """Load a saved policy on the CPU.
 
