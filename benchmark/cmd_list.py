@@ -29,7 +29,7 @@ def catalogue() -> dict:
                 "kind": s.kind,
                 "env_id": s.env_id,
                 "description": s.description,
-                "conditions": [c.name for c in conditions_of(s.kind)],
+                "conditions": [c.name for c in conditions_of(s.kind, every=True)],
                 "observations": list(s.observations),
             }
             for s in list_scenarios()

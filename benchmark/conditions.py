@@ -20,6 +20,7 @@ Track = Literal["pendulum", "driving"]
 ExpertKind = Literal["pendulum_lqr", "driving_human"]
 Encoding = Literal["continuous", "discrete"]
 TRACKS: tuple[Track, ...] = ("pendulum", "driving")
+COMBINED_CHANNEL = "head+steer"  # both driving channels at once (oracles.driving_expert)
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,8 @@ class Condition:
             paper's Table 2 for the column this condition reproduces (the CARLA columns for
             every driving scenario), or None where the paper has none.
         help: One line for ``hfbench list``.
+        in_default_sweep: Whether ``hfbench run`` without ``--conditions`` trains it (False
+            for the study's extra conditions, which only an explicit ``--conditions`` runs).
     """
 
     name: str
@@ -51,6 +54,7 @@ class Condition:
     colour: str
     paper_improvement_pct: float | None
     help: str
+    in_default_sweep: bool = True
 
     @property
     def is_baseline(self) -> bool:
@@ -128,6 +132,17 @@ HEAD_DISCRETE = Condition(
     paper_improvement_pct=62.9,
     help="head-direction channel, bins",
 )
+HEAD_STEER_DISCRETE = Condition(
+    name="head-steer-discrete",
+    tracks=("driving",),
+    expert="driving_human",
+    channel=COMBINED_CHANNEL,
+    encoding="discrete",
+    colour="tab:olive",
+    paper_improvement_pct=None,
+    help="head and steering together (the paper's future work): mean of both, in bins",
+    in_default_sweep=False,
+)
 
 # The table, in the paper's order: the baseline first, then the pendulum, then driving.
 CONDITIONS: tuple[Condition, ...] = (
@@ -138,6 +153,7 @@ CONDITIONS: tuple[Condition, ...] = (
     STEER_DISCRETE,
     HEAD_CONTINUOUS,
     HEAD_DISCRETE,
+    HEAD_STEER_DISCRETE,
 )
 BASELINE = SAC
 UNKNOWN_COLOUR = "tab:gray"
@@ -157,9 +173,10 @@ def get_condition(name: str) -> Condition:
     return _BY_NAME[name]
 
 
-def conditions_of(track: Track) -> tuple[Condition, ...]:
-    """The conditions that apply to a track, the baseline first, in table order."""
-    return tuple(c for c in CONDITIONS if track in c.tracks)
+def conditions_of(track: Track, every: bool = False) -> tuple[Condition, ...]:
+    """The conditions of a track's default sweep (``every``: also those outside it, e.g.
+    ``head-steer-discrete``), the baseline first, in table order."""
+    return tuple(c for c in CONDITIONS if track in c.tracks and (every or c.in_default_sweep))
 
 
 def find(track: Track, channel: str, encoding: str) -> Condition | None:

@@ -12,7 +12,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from hfbench import leaderboard, plots, trainer_equivalence
+from hfbench import leaderboard, open_questions, plots, trainer_equivalence
 from hfbench.conditions import Track, channels_of, condition_order, find
 from hfbench.config import RunConfig
 from hfbench.plots import PLOTS_FOLDER, load_sweep
@@ -391,6 +391,18 @@ def _trainer_equivalence(folder: Path) -> list[str]:
     return lines
 
 
+def _open_questions(folder: Path) -> list[str]:
+    """The open-questions section, where ``folder`` holds its JSON (figures in plots/)."""
+    path = folder / open_questions.JSON_FILE
+    if not path.is_file():
+        return []
+    try:
+        text = open_questions.section(json.loads(path.read_text()))
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise UserError(f"{path} is not an open-questions file: {error}") from None
+    return ["## The paper's open questions (its Sec. 9)", "", text]
+
+
 def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
     """Versions, machines, commits and run count; machines from the leaderboard without runs."""
     lines = []
@@ -509,6 +521,7 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "",
         aggregate_table(document),
         *_trainer_equivalence(folder),
+        *_open_questions(folder),
         "## Figures",
         "",
         *(

@@ -11,6 +11,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
 
@@ -87,6 +88,9 @@ def train(
         verbose=0,
         tensorboard_log=tensorboard_dir,
     )
+    if tensorboard_dir is None:
+        # SB3's default logger makes an empty folder in the temp directory for every run.
+        model.set_logger(Logger(folder=None, output_formats=[]))
     log = EpisodeLog()
     callbacks: list[BaseCallback] = [EpisodeRecorder(log, progress, max_episodes=config.episodes)]
     if record_transitions:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import gymnasium as gym
 
-from hfbench.conditions import Condition, Track, conditions_of, get_condition
+from hfbench.conditions import COMBINED_CHANNEL, Condition, Track, conditions_of, get_condition
 from hfbench.config import RunConfig
 from hfbench.oracles.expert import Expert, OracleExpert
 from hfbench.oracles.pendulum_lqr import PendulumLQR
@@ -35,9 +35,10 @@ def track_of(config: RunConfig) -> Track:
     return get_scenario(config.scenario).kind
 
 
-def conditions_for(config: RunConfig) -> tuple[Condition, ...]:
-    """The conditions that apply to the config's scenario, the baseline first."""
-    return conditions_of(track_of(config))
+def conditions_for(config: RunConfig, every: bool = False) -> tuple[Condition, ...]:
+    """The conditions of the config's scenario's default sweep (``every``: also those
+    outside it), the baseline first."""
+    return conditions_of(track_of(config), every)
 
 
 def validate(config: RunConfig) -> None:
@@ -46,7 +47,7 @@ def validate(config: RunConfig) -> None:
     Raises:
         UserError: Unknown scenario, condition or observation mode, or a bad number.
     """
-    known = conditions_for(config)
+    known = conditions_for(config, every=True)
     if config.condition not in {c.name for c in known}:
         raise UserError(
             f"condition {config.condition!r} does not apply to {config.scenario!r} "
@@ -105,6 +106,8 @@ def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Ex
     from hfbench.oracles.driving_expert import make_driving_expert
 
     assert condition.channel is not None and condition.encoding is not None
+    if condition.channel == COMBINED_CHANNEL:
+        return _combined_expert(condition, config)
     oracle = config.steer_oracle if condition.channel == "steer" else config.head_oracle
     steer = head = None
     if config.channel_params:  # a person's twin (--channel-profile) for this channel
@@ -116,6 +119,14 @@ def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Ex
     return make_driving_expert(
         condition.channel, condition.encoding, oracle, config.bins, steer, head
     )
+
+
+def _combined_expert(condition: Condition, config: RunConfig) -> Expert:
+    from hfbench.oracles.driving_expert import CombinedDrivingExpert, make_driving_expert
+
+    steer = make_driving_expert("steer", condition.encoding, config.steer_oracle, config.bins)
+    head = make_driving_expert("head", condition.encoding, config.head_oracle, config.bins)
+    return CombinedDrivingExpert(steer, head, Quantizer(-1.0, 1.0, config.bins))
 
 
 # The builder of each kind of expert a condition may name (``Condition.expert``).

@@ -12,7 +12,8 @@
   matters, and the two head experts drive alike. That keeps the head channel's gain,
   tuned to that distance, right for both;
 
-then the steering command is encoded (``encodings.encode``: continuous or 50 bins). The
+then the steering command is encoded (``encodings.encode``: continuous or 50 bins);
+``CombinedDrivingExpert`` runs both channels at once and gives their binned mean. The
 throttle is the ``SpeedKeeper``'s in every condition and is not encoded: the paper's
 human fed back the steering only, so the conditions differ in the steering channel alone.
 """
@@ -134,6 +135,52 @@ class DrivingExpert:
         state = env.privileged_state()
         action = np.array([self.steer(state), self.speed.throttle(state)], dtype=np.float32)
         raw = np.array([self._last_raw, action[1]], dtype=np.float32)
+        self.last_command = ExpertCommand(raw, action.copy())
+        return action
+
+
+class CombinedDrivingExpert:
+    """Head and steering feedback together (the paper's future work, Sec. 9).
+
+    The driver steers the wheel and turns the head at once; both channels run every step
+    (each with its own delay, lag and noise) and are each encoded in ``--bins`` bins; the
+    feedback is their mean, snapped back to the bins, so the car still receives one of
+    the discrete commands (a tie between two bins goes to the one nearer zero). Where the two
+    agree the command is theirs; where one lags or jitters, the other halves its error.
+
+    Args:
+        steer: The steer-channel expert (discrete encoding).
+        head: The head-channel expert (discrete encoding).
+        quantizer: The bins the mean is snapped to (those of both experts).
+    """
+
+    def __init__(self, steer: DrivingExpert, head: DrivingExpert, quantizer: Quantizer) -> None:
+        self.steer_expert = steer
+        self.head_expert = head
+        self.quantizer = quantizer
+        self.last_command: ExpertCommand | None = None
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start an episode on both channels; ``rng`` drives all the noise."""
+        self.steer_expert.reset(rng)
+        self.head_expert.reset(rng)
+
+    def observe(self, env: gym.Env) -> None:
+        """A policy step: both channels keep running."""
+        self.steer_expert.observe(env)
+        self.head_expert.observe(env)
+
+    def act(self, env: gym.Env) -> np.ndarray:
+        """``[steer, throttle]`` (float32): the binned mean of both channels' commands."""
+        steer = self.steer_expert.act(env)
+        head = self.head_expert.act(env)
+        mean = 0.5 * (float(steer[0]) + float(head[0]))
+        # Two centres an odd number of bins apart average to a bin edge: the tie goes to
+        # the bin nearer zero (the gentler command), not always to the upper bin.
+        nudged = mean - math.copysign(1e-6 * self.quantizer.width, mean)
+        action = steer.copy()
+        action[0] = float(self.quantizer(nudged))
+        raw = np.array([mean, action[1]], dtype=np.float32)
         self.last_command = ExpertCommand(raw, action.copy())
         return action
 

@@ -187,3 +187,42 @@ def test_head_channel_alone_drives_a_lap_but_worse_than_the_wheel(
     print(f"curvy_loop {encoding}: head {head[2]:.3f} m, steer {wheel[2]:.3f} m")
     assert head[:2] == (1, 0) and wheel[:2] == (1, 0)
     assert head[2] > 1.5 * wheel[2]  # imperfect, yet on the road for the whole lap
+
+
+def test_combined_condition_is_opt_in_and_builds_both_channels() -> None:
+    from hfbench.conditions import HEAD_STEER_DISCRETE, conditions_of
+    from hfbench.oracles.driving_expert import CombinedDrivingExpert
+
+    assert HEAD_STEER_DISCRETE not in conditions_of("driving")
+    assert HEAD_STEER_DISCRETE in conditions_of("driving", every=True)
+    expert = expert_for_condition(HEAD_STEER_DISCRETE.name, "lqr", "pure_pursuit", 20)
+    assert isinstance(expert, CombinedDrivingExpert)
+    assert (expert.steer_expert.channel, expert.head_expert.channel) == ("steer", "head")
+    assert expert.steer_expert.encoding == expert.head_expert.encoding == "discrete"
+    assert expert.quantizer.bins == 20
+
+
+def test_combined_expert_gives_the_binned_mean_of_both_channels() -> None:
+    from hfbench.conditions import HEAD_STEER_DISCRETE
+    from hfbench.scenarios.driving_env import DrivingEnv
+
+    env = DrivingEnv(load_spec("curvy_loop"))
+    env.reset(seed=0)
+    expert = expert_for_condition(HEAD_STEER_DISCRETE.name, "lqr", "pure_pursuit", 50)
+    expert.reset(np.random.default_rng(0))
+    centres = expert.quantizer.centres
+    for _ in range(40):
+        action = expert.act(env)
+        steer = expert.steer_expert.last_command.encoded[0]
+        head = expert.head_expert.last_command.encoded[0]
+        assert action.dtype == np.float32 and env.action_space.contains(action)
+        assert np.min(np.abs(centres - action[0])) < 1e-6  # one of the 50 commands
+        assert abs(action[0] - 0.5 * (steer + head)) <= 0.5 * expert.quantizer.width + 1e-6
+        env.step(action)
+
+
+def test_combined_expert_drives_a_lap_of_curvy_loop() -> None:
+    from hfbench.conditions import HEAD_STEER_DISCRETE
+
+    expert = expert_for_condition(HEAD_STEER_DISCRETE.name, "lqr", "pure_pursuit", 50)
+    assert lap_of_curvy_loop(expert)[:2] == (1, 0)

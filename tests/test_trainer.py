@@ -88,3 +88,12 @@ def test_same_seed_gives_identical_episode_returns():
     first = train(small_run("oracle-discrete"))[1]
     second = train(small_run("oracle-discrete"))[1]
     assert first.returns == second.returns and len(first.returns) > 3
+
+
+def test_a_run_leaves_no_logger_folder_in_the_temp_directory(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    train(small_run("sac", steps=100, window=0))
+    assert list(tmp_path.glob("SB3-*")) == []
