@@ -43,7 +43,7 @@ from hfbench.conditions import (
 )
 from hfbench.leaderboard import train_scores
 from hfbench.provenance import git_commit, machine
-from hfbench.records import load_records
+from hfbench.records import RunRecord, load_records
 from hfbench.runfile import write_json_atomic
 from hfbench.trainer_equivalence import mean_ci
 
@@ -110,13 +110,10 @@ def _quality_arms() -> tuple[tuple[Arm, ...], tuple[tuple[str, Arm, Arm], ...]]:
     """Per quality level, the discrete and the continuous arm of its channel."""
     levels: list[tuple[str, str, dict[str, float]]] = [
         ("wheel, default (0.01 noise, 0.2 s)", "steer", {}),
-        ("wheel, 0.05 noise", "steer", {"noise_std": 0.05}),
         ("wheel, 0.1 noise", "steer", {"noise_std": 0.1}),
-        ("wheel, 0.2 noise", "steer", {"noise_std": 0.2}),
-        ("wheel, 0.4 s delay", "steer", {"delay": 0.4}),
+        ("wheel, 0.3 noise", "steer", {"noise_std": 0.3}),
         ("wheel, 0.6 s delay", "steer", {"delay": 0.6}),
         ("head, default (0.3 s lag)", "head", {}),
-        ("head, 0.6 s lag", "head", {"time_constant": 0.6}),
         ("head, 1.0 s lag", "head", {"time_constant": 1.0}),
     ]
     conditions = {
@@ -257,16 +254,31 @@ def run_arms(questions: tuple[Question, ...], out: Path, steps: int, seeds: int)
     return 0
 
 
-def arm_scores(out: Path, arm: Arm, steps: int, seeds: int) -> list[float]:
-    """Per-seed paper metric of an arm's finished runs at ``steps`` and seeds 0..seeds-1
-    (seeds in order; invalid files are named on stderr, then ``InvalidRunFiles`` is
-    raised)."""
+def arm_records(out: Path, arm: Arm, steps: int, seeds: int) -> list[RunRecord]:
+    """An arm's finished runs at ``steps`` and seeds 0..seeds-1, seeds in order (invalid
+    files are named on stderr, then ``InvalidRunFiles`` is raised)."""
     folder = out / arm.folder
     if not folder.is_dir():
         return []
     records = load_records([folder], skip_invalid=False, warn=sys.stderr)
     chosen = [r for r in records if r.config.steps == steps and r.seed < seeds]
-    return train_scores(sorted(chosen, key=lambda r: r.seed))
+    return sorted(chosen, key=lambda r: r.seed)
+
+
+def arm_scores(out: Path, arm: Arm, steps: int, seeds: int) -> list[float]:
+    """Per-seed paper metric (mean training return) of an arm's finished runs."""
+    return train_scores(arm_records(out, arm, steps, seeds))
+
+
+def after_window_mean(records: list[RunRecord]) -> float | None:
+    """Mean over seeds of the return of episodes that started after the window, or None
+    where no seed has such an episode."""
+    values = [
+        r.summary.post_window_mean_return
+        for r in records
+        if r.summary.post_window_mean_return is not None
+    ]
+    return float(np.mean(values)) if values else None
 
 
 def _arm_entry(scores: list[float], baseline: list[float]) -> dict[str, Any]:
@@ -291,10 +303,12 @@ def summarise(out: Path, steps: int, seeds: int) -> dict[str, Any]:
     for question in QUESTIONS:
         arms = []
         for arm in question.arms:
-            scores = arm_scores(out, arm, steps, seeds)
+            records = arm_records(out, arm, steps, seeds)
+            scores = train_scores(records)
             complete = complete and len(scores) == seeds
             arms.append(
                 {
+                    "after_window_mean": after_window_mean(records),
                     "label": arm.label,
                     "group": arm.group,
                     "condition": arm.condition,
@@ -369,8 +383,9 @@ def section(document: dict[str, Any]) -> str:
         f"per run, {protocol['seeds']} seeds per arm, the paper's window "
         f"({protocol['feedback_steps']} steps, alternate steps, 50 bins) unless the arm "
         "changes it. Per arm the mean training return per seed (95 % bootstrap CI), the "
-        "improvement over plain SAC and the "
-        f"Mann–Whitney p against SAC. Plain SAC: {_cell(document['baseline'])}. Made by "
+        "improvement over plain SAC, the Mann–Whitney p against SAC and the mean return of "
+        "the episodes that started after the window (what SAC kept of the feedback; "
+        f"docs/design-notes.md, Metrics). Plain SAC: {_cell(document['baseline'])}. Made by "
         f"`{document['command']}`.",
         "",
     ]
@@ -382,15 +397,17 @@ def section(document: dict[str, Any]) -> str:
             "",
             f"![{name}](plots/{PLOT_PREFIX}{name}.png)",
             "",
-            "| arm | condition | seeds | return | vs SAC | p |",
-            "|---|---|---|---|---|---|",
+            "| arm | condition | seeds | return | vs SAC | p | after window |",
+            "|---|---|---|---|---|---|---|",
         ]
         for arm in question["arms"]:
             label = f"{arm['label']} ({arm['group']})" if arm["group"] else arm["label"]
             gain = arm.get("improvement_pct")
+            after = arm["after_window_mean"]
             lines.append(
                 f"| {label} | {arm['condition']} | {arm['n']} | {_cell(arm)} | "
-                f"{'—' if gain is None else f'{gain:+.1f} %'} | {_p(arm.get('p_vs_sac'))} |"
+                f"{'—' if gain is None else f'{gain:+.1f} %'} | {_p(arm.get('p_vs_sac'))} | "
+                f"{'—' if after is None else f'{after:.1f}'} |"
             )
         if question["discrete_vs_continuous"]:
             lines += [
