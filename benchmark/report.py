@@ -452,6 +452,13 @@ HOW_TO_READ = """\
 - The paper's numbers come from 10 seeds, a human driver in CARLA (steer, head) and an
   algorithmic expert on the pendulum; our driving scenarios are SUMO tracks with oracle experts,
   so compare the direction and order of the effects, not their size.
+- **The paper's pendulum figures are not episode returns.** An InvertedPendulum episode pays 1
+  per step for at most 1000 steps, so no episode returns more than 1000, yet the paper reports
+  946.9 (SAC), 1360.1 (continuous) and 1656 (discrete); its pendulum metric must sum over more
+  than one episode, and the paper does not say how. hfbench's pendulum metric is the same as
+  its driving one, the mean return per training episode (at most 1000), so only the
+  improvement percentages, not the returns, can be set beside the paper's; they also depend
+  on the budget: the shorter it is, the lower SAC's mean and the larger the relative gain.
 """
 
 

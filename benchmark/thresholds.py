@@ -1,12 +1,19 @@
 """Reward thresholds: measured from a distribution over seeds, checked by regression tests.
 
 ``results/thresholds.toml`` holds, per (scenario, condition, obs, budget), the minimum mean
-episode return (the paper's metric, averaged over the test's seeds) and the orderings the
-study is about. Each minimum is ``mean - 3 * std / sqrt(k)`` of the per-seed returns of
-``MEASURE_SEEDS`` seeds, where k is the number of seeds the test averages: the test fails
-when the average of its k seeds falls more than three standard errors below the measured
-mean. Beside each threshold the file keeps the uniform-random policy's return; a threshold
-at or below it could not catch a broken learner, and the measurement refuses it.
+training return (the paper's metric, averaged over the test's seeds) and the orderings the
+study is about. Each minimum is ``mean - 3 * std / sqrt(k)`` of the per-seed returns of the
+``CALIBRATION_SEEDS``, where k is the number of seeds the test averages: the test fails when
+the average of its k seeds falls more than three standard errors below the measured mean.
+The tests train seeds from ``TEST_FIRST_SEED`` on, disjoint from the calibration's.
+
+The measurement refuses a threshold that could not catch what the suite is for: one at or
+below the uniform-random policy's return (kept beside it), and, for a feedback condition,
+one at or below plain SAC's measured mean at the same budget: a feedback path that silently
+stops working (the expert never acts) trains plain SAC, so it must fail the threshold. An
+ordering (one condition's mean above another's) is tested only where the calibration shows
+it with a two-sided Mann–Whitney p < 0.05 and a gap of at least three standard errors of
+the test's k-seed difference, so that a correct build fails it rarely.
 
 Re-measure with ``python -m hfbench.thresholds`` (about 30 minutes on 2 cores).
 """
@@ -22,13 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
+from hfbench import statistics
 from hfbench.conditions import (
     BASELINE,
     HEAD_DISCRETE,
-    ORACLE_CONTINUOUS,
-    ORACLE_DISCRETE,
     STEER_DISCRETE,
     conditions_of,
+    get_condition,
 )
 from hfbench.config import RunConfig
 from hfbench.progress import LogReporter
@@ -38,9 +45,12 @@ from hfbench.runner import run_sweep
 from hfbench.sweep import SweepOptions
 
 THRESHOLDS_FILE = Path(__file__).resolve().parent.parent / "results" / "thresholds.toml"
-MEASURE_SEEDS = 10
+CALIBRATION_SEEDS = 10  # seeds 0..9 measure the thresholds
+TEST_FIRST_SEED = 100  # the regression tests train seeds 100, 101, ...: never calibrated on
 RANDOM_EPISODES = 20
 STANDARD_ERRORS = 3.0
+ORDERING_MAX_P = 0.05
+TRAINER = "batched"  # the default trainer, which the published sweeps use
 
 
 @dataclass(frozen=True)
@@ -52,11 +62,11 @@ class Budget:
         obs: Observation mode.
         steps: Training budget [env steps].
         feedback_steps: Feedback window [env steps].
-        conditions: Conditions trained; the first pair of ``orderings`` compares two of them.
+        conditions: Conditions trained (the baseline among them).
         test_seeds: Seeds the regression test averages (k), >= 1.
         ci_conditions: Conditions checked in the default test run; the others only with
             ``pytest -m regression``.
-        orderings: (better, worse) condition pairs: mean return of better > worse.
+        encoder: Autoencoder of the latent observation (``""`` for truth).
     """
 
     scenario: str
@@ -66,11 +76,19 @@ class Budget:
     conditions: tuple[str, ...]
     test_seeds: int
     ci_conditions: tuple[str, ...]
-    orderings: tuple[tuple[str, str], ...]
+    encoder: str = ""
 
     def configs(self, seeds: int, first_seed: int = 0) -> list[RunConfig]:
         """The runs of this budget for ``seeds`` seeds from ``first_seed`` on (period 2,
-        50 bins, no evaluation)."""
+        50 bins, no evaluation, the batched trainer at this machine's precision)."""
+        from hfbench.batched_sac import resolve_device, resolve_precision
+
+        encoder = ("", "")
+        if self.encoder:
+            from hfbench.encoders.autoencoder import encoder_identity
+
+            encoder = encoder_identity(self.encoder)
+        precision = resolve_precision("auto", resolve_device("cpu"))
         return [
             RunConfig(
                 scenario=self.scenario,
@@ -80,10 +98,20 @@ class Budget:
                 feedback_steps=self.feedback_steps,
                 obs=self.obs,
                 eval_episodes=0,
+                encoder=encoder[0],
+                encoder_sha256=encoder[1],
+                trainer=TRAINER,
+                precision=precision,
             )
             for c in self.conditions
             for s in range(first_seed, first_seed + seeds)
         ]
+
+    def test_configs(self, condition: str) -> list[RunConfig]:
+        """The runs a regression test trains for one condition (seeds from
+        ``TEST_FIRST_SEED``, disjoint from the calibration's)."""
+        configs = self.configs(self.test_seeds, TEST_FIRST_SEED)
+        return [c for c in configs if c.condition == condition]
 
 
 PENDULUM_CONDITIONS = tuple(c.name for c in conditions_of("pendulum"))
@@ -96,17 +124,31 @@ BUDGETS = (
         conditions=PENDULUM_CONDITIONS,
         test_seeds=2,
         ci_conditions=PENDULUM_CONDITIONS,
-        orderings=((ORACLE_DISCRETE.name, BASELINE.name), (ORACLE_CONTINUOUS.name, BASELINE.name)),
     ),
+    # The window covers 5000 of the 6000 steps: the feedback conditions' paper metric
+    # leads sac's by about one std of their seeds, so the test averages 6 seeds.
     Budget(
         scenario="curvy_loop",
         obs="truth",
         steps=6000,
         feedback_steps=5000,
         conditions=(BASELINE.name, STEER_DISCRETE.name, HEAD_DISCRETE.name),
-        test_seeds=2,
+        test_seeds=6,
         ci_conditions=(BASELINE.name, STEER_DISCRETE.name),
-        orderings=((STEER_DISCRETE.name, BASELINE.name), (HEAD_DISCRETE.name, BASELINE.name)),
+    ),
+    # The published observation: the camera through the paper's plain autoencoder. At 4000
+    # steps plain SAC already drives laps in the latent mode (2026-12-12, 10 seeds: sac
+    # 93 ± 40, steer-discrete 161 ± 93); at 2500 (sac 14 ± 24, steer-discrete 79 ± 57) the
+    # minimum clears sac's mean from 8 test seeds on.
+    Budget(
+        scenario="curvy_loop",
+        obs="latent",
+        steps=2500,
+        feedback_steps=2000,
+        conditions=(BASELINE.name, STEER_DISCRETE.name),
+        test_seeds=8,
+        ci_conditions=(BASELINE.name, STEER_DISCRETE.name),
+        encoder="plain",
     ),
 )
 
@@ -127,10 +169,13 @@ def random_policy_return(config: RunConfig, episodes: int = RANDOM_EPISODES) -> 
     return total / episodes
 
 
-def per_seed_returns(folder: Path) -> dict[str, list[float]]:
-    """Per-seed mean training return of each condition in a sweep folder."""
+def per_seed_returns(folder: Path, configs: list[RunConfig]) -> dict[str, list[float]]:
+    """Per-seed mean training return of each condition among the runs of ``configs`` in a
+    sweep folder (other run files there are left out), seeds in order."""
+    wanted = {c.run_id() for c in configs}
+    records = [r for r in load_records([folder]) if r.run_id in wanted]
     returns: dict[str, list[float]] = {}
-    for run in load_records([folder]):
+    for run in sorted(records, key=lambda r: r.seed):
         returns.setdefault(run.condition, []).append(run.summary.train_mean_return)
     return returns
 
@@ -139,81 +184,123 @@ def _toml_value(value: object) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
-        return f"{value:.3f}"
+        # Small p-values keep their digits: 0.000 would read as p = 0.
+        return f"{value:.3e}" if 0.0 < abs(value) < 0.01 else f"{value:.3f}"
     if isinstance(value, str):
         return f'"{value}"'
     return str(value)
 
 
-def measure(out_root: Path, workers: int | None = None) -> str:
-    """Train every budget at ``MEASURE_SEEDS`` seeds and return the thresholds file text.
+def ordering_gap_in_standard_errors(
+    better: list[float] | np.ndarray, worse: list[float] | np.ndarray, test_seeds: int
+) -> float:
+    """The calibrated gap of two conditions' means in standard errors of the difference of
+    two ``test_seeds``-seed means (pooled per-seed std); 0 when there is no spread."""
+    b, w = np.asarray(better, dtype=float), np.asarray(worse, dtype=float)
+    pooled = math.sqrt((b.var(ddof=1) + w.var(ddof=1)) / 2.0)
+    if pooled == 0.0:
+        return math.inf if b.mean() > w.mean() else 0.0
+    return float((b.mean() - w.mean()) / (pooled * math.sqrt(2.0 / test_seeds)))
 
-    A condition whose threshold would not sit above the random policy's return gets no
-    threshold (a comment says why); its orderings are still checked.
+
+def _entry_lines(kind: str, entry: dict) -> list[str]:
+    return [f"[[{kind}]]", *(f"{k} = {_toml_value(v)}" for k, v in entry.items()), ""]
+
+
+def budget_text(budget: Budget, returns: dict[str, list[float]], random_return: float) -> str:
+    """The thresholds and orderings of one budget from its calibration returns.
+
+    Args:
+        budget: The budget measured.
+        returns: Per condition, the per-seed mean training return of the calibration seeds.
+        random_return: Mean episode return of the uniform-random policy in the budget's env.
     """
-    today = datetime.date.today().isoformat()
-    lines = [
-        "# Reward thresholds of the regression tests (tests/test_regression.py).",
-        f"# Measured {today} by: python -m hfbench.thresholds --out {out_root}",
-        f"# min_return = mean - {STANDARD_ERRORS:g} * std / sqrt(test_seeds) of the per-seed mean",
-        f"# training return over {MEASURE_SEEDS} seeds (seeds 0..{MEASURE_SEEDS - 1});",
-        "# random_return = uniform-random policy, same env. Regenerate, never edit by hand.",
-        '# Calibrated with the sb3 trainer (RunConfig.trainer = "sb3"), which the regression '
-        "tests use.",
-        "",
-    ]
-    for budget in BUDGETS:
-        folder = out_root / f"{budget.scenario}-{budget.obs}-{budget.steps}"
-        run_sweep(
-            budget.configs(MEASURE_SEEDS), folder, SweepOptions(workers=workers), LogReporter()
-        )
-        returns = per_seed_returns(folder)
-        random_return = random_policy_return(budget.configs(1)[0])
-        for condition in budget.conditions:
-            values = np.asarray(returns[condition])
-            mean, std = float(values.mean()), float(values.std(ddof=1))
-            minimum = mean - STANDARD_ERRORS * std / math.sqrt(budget.test_seeds)
-            if minimum <= random_return:
-                # A threshold at or below random play could not fail: leave it out, say so.
-                lines.append(
-                    f"# {budget.scenario} {condition}: no threshold, mean - 3 SE = "
-                    f"{minimum:.1f} is not above the random policy's {random_return:.1f}"
-                )
-                lines.append("")
+    lines: list[str] = []
+    where = {
+        "scenario": budget.scenario,
+        "obs": budget.obs,
+        "encoder": budget.encoder,
+        "steps": budget.steps,
+        "feedback_steps": budget.feedback_steps,
+        "test_seeds": budget.test_seeds,
+    }
+    baseline_mean = float(np.mean(returns[BASELINE.name]))
+    for condition in budget.conditions:
+        values = np.asarray(returns[condition])
+        mean, std = float(values.mean()), float(values.std(ddof=1))
+        minimum = mean - STANDARD_ERRORS * std / math.sqrt(budget.test_seeds)
+        refusal = None
+        if minimum <= random_return:
+            refusal = f"not above the random policy's {random_return:.1f}"
+        elif not get_condition(condition).is_baseline and minimum <= baseline_mean:
+            refusal = f"not above the mean of {BASELINE.name}, {baseline_mean:.1f}"
+        if refusal is not None:
+            # A threshold that the failure it is for could pass: leave it out, say so.
+            lines += [
+                f"# {budget.scenario} {budget.obs} {condition}: no threshold, mean - 3 SE = "
+                f"{minimum:.1f} is {refusal}",
+                "",
+            ]
+            continue
+        entry = {
+            **where,
+            "condition": condition,
+            "ci": condition in budget.ci_conditions,
+            "min_return": minimum,
+            "random_return": random_return,
+            "baseline_mean": baseline_mean,
+            "measured_mean": mean,
+            "measured_std": std,
+            "measured_seeds": len(values),
+        }
+        lines += _entry_lines("threshold", entry)
+    for better in budget.conditions:
+        for worse in budget.conditions:
+            if better == worse or np.mean(returns[better]) <= np.mean(returns[worse]):
+                continue
+            p = statistics.mann_whitney_p(returns[better], returns[worse])
+            gap = ordering_gap_in_standard_errors(
+                returns[better], returns[worse], budget.test_seeds
+            )
+            if not (p < ORDERING_MAX_P and gap >= STANDARD_ERRORS):
                 continue
             entry = {
-                "scenario": budget.scenario,
-                "condition": condition,
-                "obs": budget.obs,
-                "steps": budget.steps,
-                "feedback_steps": budget.feedback_steps,
-                "test_seeds": budget.test_seeds,
-                "ci": condition in budget.ci_conditions,
-                "min_return": minimum,
-                "random_return": random_return,
-                "measured_mean": mean,
-                "measured_std": std,
-                "measured_seeds": MEASURE_SEEDS,
-            }
-            lines.append("[[threshold]]")
-            lines += [f"{k} = {_toml_value(v)}" for k, v in entry.items()]
-            lines.append("")
-        for better, worse in budget.orderings:
-            lines.append("[[ordering]]")
-            entry = {
-                "scenario": budget.scenario,
-                "obs": budget.obs,
-                "steps": budget.steps,
-                "feedback_steps": budget.feedback_steps,
-                "test_seeds": budget.test_seeds,
+                **where,
                 "ci": {better, worse} <= set(budget.ci_conditions),
                 "better": better,
                 "worse": worse,
                 "measured_better_mean": float(np.mean(returns[better])),
                 "measured_worse_mean": float(np.mean(returns[worse])),
+                "mann_whitney_p": p,
+                "gap_standard_errors": gap,
             }
-            lines += [f"{k} = {_toml_value(v)}" for k, v in entry.items()]
-            lines.append("")
+            lines += _entry_lines("ordering", entry)
+    return "\n".join(lines)
+
+
+def measure(out_root: Path) -> str:
+    """Train every budget at the calibration seeds and return the thresholds file text."""
+    today = datetime.date.today().isoformat()
+    lines = [
+        "# Reward thresholds of the regression tests (tests/test_regression.py).",
+        f"# Measured {today} by: python -m hfbench.thresholds",
+        f"# min_return = mean - {STANDARD_ERRORS:g} * std / sqrt(test_seeds) of the per-seed mean",
+        f"# training return over the calibration seeds 0..{CALIBRATION_SEEDS - 1}; the tests train",
+        f"# seeds {TEST_FIRST_SEED}.. (disjoint). random_return = uniform-random policy, same env;",
+        "# baseline_mean = sac's measured mean (a feedback minimum sits above it). Orderings:",
+        f"# Mann-Whitney p < {ORDERING_MAX_P} and a gap >= {STANDARD_ERRORS:g} standard errors of "
+        "the test's difference.",
+        f"# Trainer: {TRAINER}. Regenerate, never edit by hand.",
+        "",
+    ]
+    for budget in BUDGETS:
+        name = f"{budget.scenario}-{budget.obs}{'-' + budget.encoder if budget.encoder else ''}"
+        folder = out_root / f"{name}-{budget.steps}"
+        configs = budget.configs(CALIBRATION_SEEDS)
+        run_sweep(configs, folder, SweepOptions(workers=1), LogReporter())
+        returns = per_seed_returns(folder, configs)
+        random_return = random_policy_return(configs[0])
+        lines.append(budget_text(budget, returns, random_return))
     return "\n".join(lines)
 
 
@@ -242,9 +329,10 @@ def threshold_failure(entry: dict, returns: list[float]) -> str | None:
 def budget_of(entry: dict) -> Budget:
     """The budget a threshold or ordering entry was measured at."""
     for budget in BUDGETS:
-        if (budget.scenario, budget.obs, budget.steps) == (
+        if (budget.scenario, budget.obs, budget.encoder, budget.steps) == (
             entry["scenario"],
             entry["obs"],
+            entry.get("encoder", ""),
             entry["steps"],
         ):
             return budget
@@ -255,9 +343,8 @@ def main() -> None:
     """Measure every budget and write ``results/thresholds.toml``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results/runs/thresholds"))
-    parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args()
-    text = measure(args.out, args.workers)
+    text = measure(args.out)
     THRESHOLDS_FILE.write_text(text)
     print(f"wrote {THRESHOLDS_FILE}")
 

@@ -1,5 +1,6 @@
 """Reward-threshold regression: train at the budgets of results/thresholds.toml with the real
-stack and assert every threshold and ordering. Entries with ``ci = true`` run by default;
+stack (the batched trainer, the seeds from ``TEST_FIRST_SEED`` on, never calibrated on) and
+assert every threshold and ordering. Entries with ``ci = true`` run by default;
 ``pytest -m regression`` runs them all."""
 
 from __future__ import annotations
@@ -7,9 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hfbench.conditions import get_condition
 from hfbench.runner import run_sweep
 from hfbench.sweep import SweepOptions
 from hfbench.thresholds import (
+    BUDGETS,
+    CALIBRATION_SEEDS,
+    TEST_FIRST_SEED,
     Budget,
     budget_of,
     load_thresholds,
@@ -26,7 +31,8 @@ def _params(kind: str) -> list:
     for entry in THRESHOLDS[kind]:
         marks = [pytest.mark.regression] + ([] if entry["ci"] else [pytest.mark.slow])
         name = entry.get("condition") or f"{entry['better']}>{entry['worse']}"
-        params.append(pytest.param(entry, marks=marks, id=f"{entry['scenario']}-{name}"))
+        ident = f"{entry['scenario']}-{entry['obs']}-{name}"
+        params.append(pytest.param(entry, marks=marks, id=ident))
     return params
 
 
@@ -37,11 +43,14 @@ def returns_of(tmp_path_factory):
     def get(budget: Budget, condition: str) -> list[float]:
         key = (budget, condition)
         if key not in _returns:
-            folder = tmp_path_factory.mktemp(f"{budget.scenario}-{condition}")
-            seeds = budget.configs(budget.test_seeds)
-            configs = [c for c in seeds if c.condition == condition]
-            run_sweep(configs, folder, SweepOptions(workers=2))
-            _returns[key] = per_seed_returns(folder)[condition]
+            # The CI conditions of a budget train together, as one batch.
+            together = budget.ci_conditions if condition in budget.ci_conditions else ()
+            conditions = together or (condition,)
+            folder = tmp_path_factory.mktemp(f"{budget.scenario}-{budget.obs}-{condition}")
+            configs = [c for name in conditions for c in budget.test_configs(name)]
+            run_sweep(configs, folder, SweepOptions(workers=1))
+            for name, returns in per_seed_returns(folder, configs).items():
+                _returns[(budget, name)] = returns
         assert len(_returns[key]) == budget.test_seeds
         return _returns[key]
 
@@ -63,3 +72,20 @@ def test_ordering(entry, returns_of):
     assert better > worse, (
         f"{entry['better']} ({better:.1f}) not above {entry['worse']} ({worse:.1f})"
     )
+
+
+def test_the_thresholds_defend_the_claims():
+    """Every budget's feedback conditions have a threshold above plain SAC's mean there, the
+    test seeds are not the calibration's, and the published latent observation is covered."""
+    thresholds = THRESHOLDS["threshold"]
+    assert TEST_FIRST_SEED >= CALIBRATION_SEEDS
+    assert all(e["measured_seeds"] == CALIBRATION_SEEDS for e in thresholds)
+    for budget in BUDGETS:
+        for condition in budget.conditions:
+            entries = [
+                e for e in thresholds if budget_of(e) == budget and e["condition"] == condition
+            ]
+            assert len(entries) == 1, f"{budget.scenario} {budget.obs} {condition}: no threshold"
+            if not get_condition(condition).is_baseline:
+                assert entries[0]["min_return"] > entries[0]["baseline_mean"]
+    assert any(e["obs"] == "latent" and e["ci"] for e in thresholds)

@@ -1,25 +1,43 @@
 """The regression suite can fail in the way that matters: a feedback path that silently stops
-working (the expert never acts) drops a feedback condition below its threshold."""
+working (the expert never acts) trains plain SAC, and every feedback condition of the CI
+budgets then falls below its threshold (``pytest -m regression`` checks every budget)."""
 
 from __future__ import annotations
 
 import pytest
 
-from hfbench import run
-from hfbench.conditions import ORACLE_DISCRETE
-from hfbench.thresholds import budget_of, load_thresholds, threshold_failure
+from hfbench import batched_trainer
+from hfbench.conditions import get_condition
+from hfbench.runner import run_sweep
+from hfbench.sweep import SweepOptions
+from hfbench.thresholds import budget_of, load_thresholds, per_seed_returns, threshold_failure
 
 pytestmark = pytest.mark.regression
-
-
-def test_threshold_fails_when_the_expert_never_acts(monkeypatch):
-    entry = next(
-        e for e in load_thresholds()["threshold"] if e["condition"] == ORACLE_DISCRETE.name
+FEEDBACK_CI_THRESHOLDS = [
+    e
+    for e in load_thresholds()["threshold"]
+    if e["ci"] and not get_condition(e["condition"]).is_baseline
+]
+BUDGETS = list(dict.fromkeys(budget_of(e) for e in FEEDBACK_CI_THRESHOLDS))
+# The default run checks the pendulum's budget; ``pytest -m regression`` checks every one.
+PARAMS = [
+    pytest.param(
+        b,
+        id=f"{b.scenario}-{b.obs}",
+        marks=[] if b.scenario == "pendulum" else [pytest.mark.slow],
     )
-    budget = budget_of(entry)
-    configs = [c for c in budget.configs(budget.test_seeds) if c.condition == entry["condition"]]
-    monkeypatch.setattr(run, "make_expert", lambda config, env: None)  # the mutation
-    records = [run.execute(config) for config in configs]
-    assert all(r.summary.expert_steps == 0 for r in records)
-    failure = threshold_failure(entry, [r.summary.train_mean_return for r in records])
-    assert failure is not None, "the threshold passed with the expert disabled"
+    for b in BUDGETS
+]
+
+
+@pytest.mark.parametrize("budget", PARAMS)
+def test_thresholds_fail_when_the_expert_never_acts(budget, monkeypatch, tmp_path):
+    entries = [e for e in FEEDBACK_CI_THRESHOLDS if budget_of(e) == budget]
+    configs = [c for e in entries for c in budget.test_configs(e["condition"])]
+    monkeypatch.setattr(batched_trainer, "make_expert", lambda config, env: None)  # the mutation
+    result = run_sweep(configs, tmp_path, SweepOptions(workers=1))
+    assert len(result.completed) == len(configs)
+    returns = per_seed_returns(tmp_path, configs)
+    for entry in entries:
+        failure = threshold_failure(entry, returns[entry["condition"]])
+        assert failure is not None, f"{entry['condition']} passed with the expert disabled"
