@@ -265,11 +265,6 @@ def arm_records(out: Path, arm: Arm, steps: int, seeds: int) -> list[RunRecord]:
     return sorted(chosen, key=lambda r: r.seed)
 
 
-def arm_scores(out: Path, arm: Arm, steps: int, seeds: int) -> list[float]:
-    """Per-seed paper metric (mean training return) of an arm's finished runs."""
-    return train_scores(arm_records(out, arm, steps, seeds))
-
-
 def after_window_mean(records: list[RunRecord]) -> float | None:
     """Mean over seeds of the return of episodes that started after the window, or None
     where no seed has such an episode."""
@@ -297,13 +292,20 @@ def summarise(out: Path, steps: int, seeds: int) -> dict[str, Any]:
     """The JSON document of every question from the run files under ``out``.
 
     An arm appears once it has runs; ``complete`` says whether every arm has ``seeds``."""
-    baseline = arm_scores(out, BASELINE_ARM, steps, seeds)
+    loaded: dict[str, list[RunRecord]] = {}  # per folder: arms share folders, load once
+
+    def records_of(arm: Arm) -> list[RunRecord]:
+        if arm.folder not in loaded:
+            loaded[arm.folder] = arm_records(out, arm, steps, seeds)
+        return loaded[arm.folder]
+
+    baseline = train_scores(records_of(BASELINE_ARM))
     complete = len(baseline) == seeds
     questions: dict[str, Any] = {}
     for question in QUESTIONS:
         arms = []
         for arm in question.arms:
-            records = arm_records(out, arm, steps, seeds)
+            records = records_of(arm)
             scores = train_scores(records)
             complete = complete and len(scores) == seeds
             arms.append(
@@ -320,8 +322,8 @@ def summarise(out: Path, steps: int, seeds: int) -> dict[str, Any]:
             )
         comparisons = []
         for label, discrete, continuous in question.comparisons:
-            d = arm_scores(out, discrete, steps, seeds)
-            c = arm_scores(out, continuous, steps, seeds)
+            d = train_scores(records_of(discrete))
+            c = train_scores(records_of(continuous))
             if not d or not c:
                 continue
             p = statistics.mann_whitney_p(d, c)
