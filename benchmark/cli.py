@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 from typing import NoReturn
 
 from hfbench.scenarios.errors import UserError
@@ -53,6 +55,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _parser_stopped_by_ctrl_c() -> argparse.ArgumentParser:
+    """``build_parser``, where a Ctrl-C during the imports stops the command even if an
+    imported library swallows the ``KeyboardInterrupt`` (a bare ``except:`` around an
+    optional import): the signal is noted, and raised again once the imports are done."""
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
+        return build_parser()
+    seen: list[int] = []
+
+    def note_and_raise(signum: int, frame: object) -> None:
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, note_and_raise)
+    try:
+        parser = build_parser()
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if seen:
+        raise KeyboardInterrupt
+    return parser
+
+
 def _error(message: object) -> None:
     text = " ".join(str(message).split())  # one line, whatever the exception held
     print(f"hfbench: error: {text}", file=sys.stderr, flush=True)
@@ -74,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(argv: list[str] | None) -> int:
     from hfbench.sweep import SweepInterrupted
 
-    parser = build_parser()  # imports every command (seconds): Ctrl-C here is caught too
+    parser = _parser_stopped_by_ctrl_c()  # imports every command (seconds)
     args = parser.parse_args(argv)
     try:
         return args.handler(args)

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager, suppress
+from multiprocessing import resource_tracker
 from multiprocessing.managers import SyncManager
 from pathlib import Path
 from typing import Any
@@ -55,12 +56,18 @@ def signals_blocked() -> Iterator[None]:
     A spawned child inherits the blocked mask, so a Ctrl-C that reaches the whole process
     group while a child is still starting (before it can ignore SIGINT) cannot print a
     ``KeyboardInterrupt`` traceback there; the executor's manager thread, started inside,
-    keeps the mask for the workers it spawns later. Python's resource tracker is started
-    the same way. Signals that arrive meanwhile are delivered when the block ends.
+    keeps the mask for the workers it spawns later. Signals that arrive meanwhile are
+    delivered when the block ends.
+
+    Python's resource tracker is started first, outside the block: starting it unblocks
+    SIGINT and SIGTERM in the calling thread (``resource_tracker.ensure_running`` blocks
+    them around its own spawn, then unblocks them whatever the mask was before), which
+    would leave every child spawned after it unprotected.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    resource_tracker.ensure_running()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
         yield

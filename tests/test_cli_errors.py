@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -100,10 +101,10 @@ def importing_torch(pid: int) -> bool:
 def child_starting(pid: int) -> bool:
     """A child of the sweep (manager or worker) is importing its modules: Python is up in it
     but it has not yet reached the code that ignores SIGINT."""
-    try:
-        children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
-    except OSError:
-        return False
+    children = []  # a pool's own thread spawns the workers that replace finished ones
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with suppress(OSError):
+            children += (task / "children").read_text().split()
     return any(
         _spawned(int(child)) and "_multiarray_umath" in _maps(int(child)) for child in children
     )

@@ -198,3 +198,36 @@ def test_disk_full_during_a_batched_sweep_fails_its_runs_in_one_line_each(larger
     assert len(failed) == 3 and all("No space left on device" in line for line in failed), err
     assert not list((out / "runs").glob("*.json"))
     assert not list((out / "checkpoints").glob("*.partial"))
+
+
+CHILD_MASK_SCRIPT = """
+import multiprocessing, signal, sys
+from hfbench.process_pool import signals_blocked
+
+def blocked_signals(sender):
+    status = open('/proc/self/status').read()
+    sender.send(int(status.split('SigBlk:')[1].split()[0], 16))
+
+if __name__ == '__main__':
+    context = multiprocessing.get_context('spawn')
+    receiver, sender = context.Pipe(duplex=False)  # a pipe: no resource tracker before the block
+    with signals_blocked():
+        child = context.Process(target=blocked_signals, args=(sender,))
+        child.start()
+    print(receiver.recv())
+    child.join()
+"""
+
+
+def test_children_start_with_ctrl_c_blocked(tmp_path: Path) -> None:
+    """A child spawned in ``signals_blocked`` starts with SIGINT and SIGTERM blocked, also
+    when that spawn is the one that starts Python's resource tracker (which unblocks both in
+    the spawning thread): a Ctrl-C to the group cannot raise in a child still importing."""
+    script = tmp_path / "child_mask.py"
+    script.write_text(CHILD_MASK_SCRIPT)
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=True
+    )
+    mask = int(done.stdout.split()[-1])
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        assert mask & (1 << (signum - 1)), f"{signum.name} not blocked in the child: {mask:#x}"
