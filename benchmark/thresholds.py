@@ -2,18 +2,20 @@
 
 ``results/thresholds.toml`` holds, per (scenario, condition, obs, budget), the minimum mean
 training return (the paper's metric, averaged over the test's seeds) and the orderings the
-study is about. Each minimum is ``mean - 3 * std / sqrt(k)`` of the per-seed returns of the
-``CALIBRATION_SEEDS``, where k is the number of seeds the test averages: the test fails when
-the average of its k seeds falls more than three standard errors below the measured mean.
-The tests train seeds from ``TEST_FIRST_SEED`` on, disjoint from the calibration's.
+study is about, measured on the ``CALIBRATION_SEEDS``; k is the number of seeds a test
+averages, and SE = std / sqrt(k) the standard error of a k-seed mean. The tests train seeds
+from ``TEST_FIRST_SEED`` on, disjoint from the calibration's.
 
-The measurement refuses a threshold that could not catch what the suite is for: one at or
-below the uniform-random policy's return (kept beside it), and, for a feedback condition,
-one at or below plain SAC's measured mean at the same budget: a feedback path that silently
-stops working (the expert never acts) trains plain SAC, so it must fail the threshold. An
-ordering (one condition's mean above another's) is tested only where the calibration shows
-it with a two-sided Mann–Whitney p < 0.05 and a gap of at least three standard errors of
-the test's k-seed difference, so that a correct build fails it rarely.
+- Plain SAC's minimum is ``mean - 3 SE``: a correct build falls below it rarely. It is
+  refused where it is not above the uniform-random policy's return.
+- A feedback condition's minimum must also catch the failure the suite is for: a feedback
+  path that silently stops working (the expert never acts) trains plain SAC. Its minimum
+  sits midway between its own ``mean - 3 SE`` and plain SAC's ``mean + 3 SE``, so that a
+  correct build and a build whose expert never acts are each misjudged rarely; where the
+  first is not above the second the threshold is refused, with the k it would need.
+- An ordering (one condition's mean above another's) is tested only where the calibration
+  shows it with a two-sided Mann–Whitney p < 0.05 and a gap of at least three standard
+  errors of the test's k-seed difference, so that a correct build fails it rarely.
 
 Re-measure with ``python -m hfbench.thresholds`` (about 30 minutes on 2 cores).
 """
@@ -126,27 +128,28 @@ BUDGETS = (
         ci_conditions=PENDULUM_CONDITIONS,
     ),
     # The window covers 5000 of the 6000 steps: the feedback conditions' paper metric
-    # leads sac's by about one std of their seeds, so the test averages 6 seeds.
+    # leads sac's by about one std of their seeds; telling a working expert from one that
+    # never acts at 3 SE on each side takes 9 seeds (``seeds_to_separate``).
     Budget(
         scenario="curvy_loop",
         obs="truth",
         steps=6000,
         feedback_steps=5000,
         conditions=(BASELINE.name, STEER_DISCRETE.name, HEAD_DISCRETE.name),
-        test_seeds=6,
+        test_seeds=9,
         ci_conditions=(BASELINE.name, STEER_DISCRETE.name),
     ),
     # The published observation: the camera through the paper's plain autoencoder. At 4000
     # steps plain SAC already drives laps in the latent mode (2026-12-12, 10 seeds: sac
-    # 93 ± 40, steer-discrete 161 ± 93); at 2500 (sac 14 ± 24, steer-discrete 79 ± 57) the
-    # minimum clears sac's mean from 8 test seeds on.
+    # 93 ± 40, steer-discrete 161 ± 93); at 2500 (sac 14 ± 24, steer-discrete 79 ± 57)
+    # 14 test seeds separate them at 3 SE on each side.
     Budget(
         scenario="curvy_loop",
         obs="latent",
         steps=2500,
         feedback_steps=2000,
         conditions=(BASELINE.name, STEER_DISCRETE.name),
-        test_seeds=8,
+        test_seeds=14,
         ci_conditions=(BASELINE.name, STEER_DISCRETE.name),
         encoder="plain",
     ),
@@ -203,6 +206,23 @@ def ordering_gap_in_standard_errors(
     return float((b.mean() - w.mean()) / (pooled * math.sqrt(2.0 / test_seeds)))
 
 
+def seeds_to_separate(
+    mean: float, std: float, baseline_mean: float, baseline_std: float
+) -> int | float:
+    """The fewest test seeds k at which a condition's ``mean - 3 std / sqrt(k)`` lies above
+    the baseline's ``mean + 3 std / sqrt(k)`` (returns in the same units); ``math.inf``
+    where its mean is not above the baseline's."""
+    if mean <= baseline_mean:
+        return math.inf
+    root = STANDARD_ERRORS * (std + baseline_std) / (mean - baseline_mean)
+    k = max(1, math.ceil(root**2))
+    while mean - STANDARD_ERRORS * std / math.sqrt(k) <= (
+        baseline_mean + STANDARD_ERRORS * baseline_std / math.sqrt(k)
+    ):
+        k += 1  # ceil of a float square can land on the boundary itself
+    return k
+
+
 def _entry_lines(kind: str, entry: dict) -> list[str]:
     return [f"[[{kind}]]", *(f"{k} = {_toml_value(v)}" for k, v in entry.items()), ""]
 
@@ -224,21 +244,29 @@ def budget_text(budget: Budget, returns: dict[str, list[float]], random_return: 
         "feedback_steps": budget.feedback_steps,
         "test_seeds": budget.test_seeds,
     }
-    baseline_mean = float(np.mean(returns[BASELINE.name]))
+    baseline = np.asarray(returns[BASELINE.name], dtype=float)
+    baseline_mean, baseline_std = float(baseline.mean()), float(baseline.std(ddof=1))
+    baseline_upper = baseline_mean + STANDARD_ERRORS * baseline_std / math.sqrt(budget.test_seeds)
     for condition in budget.conditions:
-        values = np.asarray(returns[condition])
+        values = np.asarray(returns[condition], dtype=float)
         mean, std = float(values.mean()), float(values.std(ddof=1))
-        minimum = mean - STANDARD_ERRORS * std / math.sqrt(budget.test_seeds)
-        refusal = None
-        if minimum <= random_return:
+        lower = mean - STANDARD_ERRORS * std / math.sqrt(budget.test_seeds)
+        minimum, refusal = lower, None
+        if lower <= random_return:
             refusal = f"not above the random policy's {random_return:.1f}"
-        elif not get_condition(condition).is_baseline and minimum <= baseline_mean:
-            refusal = f"not above the mean of {BASELINE.name}, {baseline_mean:.1f}"
+        elif not get_condition(condition).is_baseline:
+            if lower <= baseline_upper:
+                needed = seeds_to_separate(mean, std, baseline_mean, baseline_std)
+                refusal = (
+                    f"not above {BASELINE.name}'s mean + 3 SE, {baseline_upper:.1f} "
+                    f"(separating them needs test_seeds >= {needed})"
+                )
+            minimum = (lower + baseline_upper) / 2.0
         if refusal is not None:
             # A threshold that the failure it is for could pass: leave it out, say so.
             lines += [
                 f"# {budget.scenario} {budget.obs} {condition}: no threshold, mean - 3 SE = "
-                f"{minimum:.1f} is {refusal}",
+                f"{lower:.1f} is {refusal}",
                 "",
             ]
             continue
@@ -249,6 +277,7 @@ def budget_text(budget: Budget, returns: dict[str, list[float]], random_return: 
             "min_return": minimum,
             "random_return": random_return,
             "baseline_mean": baseline_mean,
+            "baseline_upper": baseline_upper,
             "measured_mean": mean,
             "measured_std": std,
             "measured_seeds": len(values),
@@ -284,10 +313,14 @@ def measure(out_root: Path) -> str:
     lines = [
         "# Reward thresholds of the regression tests (tests/test_regression.py).",
         f"# Measured {today} by: python -m hfbench.thresholds",
-        f"# min_return = mean - {STANDARD_ERRORS:g} * std / sqrt(test_seeds) of the per-seed mean",
-        f"# training return over the calibration seeds 0..{CALIBRATION_SEEDS - 1}; the tests train",
-        f"# seeds {TEST_FIRST_SEED}.. (disjoint). random_return = uniform-random policy, same env;",
-        "# baseline_mean = sac's measured mean (a feedback minimum sits above it). Orderings:",
+        "# Per-seed mean training return over the calibration seeds "
+        f"0..{CALIBRATION_SEEDS - 1}; the tests",
+        f"# train seeds {TEST_FIRST_SEED}.. (disjoint). SE = std / sqrt(test_seeds). sac: "
+        f"min_return = mean - {STANDARD_ERRORS:g} SE.",
+        f"# A feedback condition: min_return = midway between its mean - {STANDARD_ERRORS:g} SE "
+        f"and baseline_upper = sac's mean + {STANDARD_ERRORS:g} SE",
+        "# (a build whose expert never acts trains sac). random_return = uniform-random "
+        "policy, same env. Orderings:",
         f"# Mann-Whitney p < {ORDERING_MAX_P} and a gap >= {STANDARD_ERRORS:g} standard errors of "
         "the test's difference.",
         f"# Trainer: {TRAINER}. Regenerate, never edit by hand.",
