@@ -24,13 +24,26 @@ def schema(name: str) -> dict[str, Any]:
     return json.loads(text)
 
 
+@cache
+def _validator(name: str) -> Any:
+    """The checked, compiled validator of a shipped schema (``jsonschema.validate`` checks
+    and compiles the schema on every call: six times the cost of validating a run file)."""
+    shipped = schema(name)
+    validator_class = jsonschema.validators.validator_for(shipped)
+    validator_class.check_schema(shipped)
+    return validator_class(shipped)
+
+
 def validate(document: dict[str, Any], name: str) -> None:
     """Validate a document against a shipped schema.
 
     Raises:
-        jsonschema.ValidationError: It does not conform.
+        jsonschema.ValidationError: It does not conform (the most relevant error, as
+            ``jsonschema.validate`` picks it).
     """
-    jsonschema.validate(document, schema(name))
+    error = jsonschema.exceptions.best_match(_validator(name).iter_errors(document))
+    if error is not None:
+        raise error
 
 
 def write_json_atomic(path: Path, document: dict[str, Any]) -> None:
