@@ -10,8 +10,8 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
-from contextlib import suppress
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,16 +156,32 @@ CASES = {
 }
 
 
+@contextmanager
+def _signals_as_in_a_terminal() -> Iterator[None]:
+    """While the command starts, SIGINT is handled and unblocked here, so that it starts with
+    SIGINT at its default as from an interactive shell. A test run started in the background
+    or under ``nohup`` ignores SIGINT, and a child inherits that (POSIX): the command would
+    then rightly ignore the Ctrl-C this test sends."""
+    previous_handler = signal.signal(signal.SIGINT, signal.default_int_handler)
+    previous_mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous_mask)
+        signal.signal(signal.SIGINT, previous_handler)
+
+
 def _run_interrupted(argv: list[str], moment: Callable[[int], bool]) -> tuple[int, str]:
     """Run the CLI in a new process group and send SIGINT to the whole group (as a terminal's
     Ctrl-C does) once ``moment(pid)`` holds."""
-    process = subprocess.Popen(
-        [sys.executable, "-m", "hfbench.cli", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    with _signals_as_in_a_terminal():
+        process = subprocess.Popen(
+            [sys.executable, "-m", "hfbench.cli", *argv],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
     deadline = time.monotonic() + INTERRUPT_DEADLINE
     while not moment(process.pid) and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.005)
