@@ -392,7 +392,15 @@ def section(document: dict[str, Any]) -> str:
         "",
     ]
     if not document["complete"]:
-        lines += ["Incomplete: some arm has fewer runs than the protocol's seeds.", ""]
+        seeds = protocol["seeds"]
+        arms = {a["folder"]: a["n"] for q in document["questions"].values() for a in q["arms"]}
+        done = sum(n == seeds for n in arms.values())
+        lines += [
+            f"**Incomplete**: {done} of {len(arms)} distinct arms have all {seeds} seeds (plain "
+            f"SAC: {document['baseline']['n']}); the rows with fewer are still to train (the "
+            "same command trains only what is missing).",
+            "",
+        ]
     for name, question in document["questions"].items():
         lines += [
             f"### {question['title']}",
