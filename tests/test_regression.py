@@ -75,8 +75,9 @@ def test_ordering(entry, returns_of):
 
 
 def test_the_thresholds_defend_the_claims():
-    """Every budget's feedback conditions have a threshold above plain SAC's mean there, the
-    test seeds are not the calibration's, and the published latent observation is covered."""
+    """Every budget's feedback conditions have a threshold above plain SAC's mean + 3 SE
+    there, the test seeds are not the calibration's, and the published latent observation is
+    covered."""
     thresholds = THRESHOLDS["threshold"]
     assert TEST_FIRST_SEED >= CALIBRATION_SEEDS
     assert all(e["measured_seeds"] == CALIBRATION_SEEDS for e in thresholds)
@@ -87,5 +88,7 @@ def test_the_thresholds_defend_the_claims():
             ]
             assert len(entries) == 1, f"{budget.scenario} {budget.obs} {condition}: no threshold"
             if not get_condition(condition).is_baseline:
-                assert entries[0]["min_return"] > entries[0]["baseline_mean"]
+                # above sac's mean + 3 SE, hence above its mean: a disabled expert fails
+                assert entries[0]["min_return"] > entries[0]["baseline_upper"]
+                assert entries[0]["baseline_upper"] > entries[0]["baseline_mean"]
     assert any(e["obs"] == "latent" and e["ci"] for e in thresholds)
