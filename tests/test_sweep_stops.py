@@ -201,7 +201,7 @@ def test_disk_full_during_a_batched_sweep_fails_its_runs_in_one_line_each(larger
 
 
 CHILD_MASK_SCRIPT = """
-import multiprocessing, signal, sys
+import multiprocessing
 from hfbench.process_pool import signals_blocked
 
 def blocked_signals(sender):
