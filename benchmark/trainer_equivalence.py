@@ -39,6 +39,7 @@ JSON_FILE = "trainer_equivalence.json"
 PLOT_STEM = "trainer_equivalence"
 MAX_P = 0.05  # a condition passes with Mann–Whitney p above this ...
 MAX_RELATIVE_GAP = 0.15  # ... and means within this fraction of the larger magnitude
+PROTOCOL_SEEDS = 10  # the issue's protocol: every study has at least this many seeds
 BOOTSTRAP_SEED = 0
 REFERENCE = "sb3"
 TRAINERS = {  # each batched precision is compared with the reference
@@ -157,36 +158,49 @@ def load_study_runs(out: Path) -> StudyRuns:
     return loaded
 
 
+def study_seeds(runs: dict[str, dict[str, list[RunRecord]]], study: Study, trainer: str) -> int:
+    """Seeds that ``trainer`` has run of every condition of ``study`` (>= 0)."""
+    return min(len(runs[trainer].get(c, [])) for c in study.conditions)
+
+
 def summarise(loaded: StudyRuns, seeds: int) -> dict[str, Any]:
     """The JSON document of the study from its run records (``load_study_runs``).
 
     A study appears once the reference and one batched precision have run every one of its
-    conditions at ``seeds`` seeds; ``complete`` says whether every trainer has.
+    conditions at ``seeds`` seeds or more; it then compares the first ``n`` seeds of each, n
+    the most seeds all of those trainers have (a study rerun with ``--only NAME --seeds 20``
+    is compared at 20). ``complete`` says whether every trainer has at least ``seeds``.
     """
     studies: dict[str, Any] = {}
     complete = True
+    commands = [f"python -m hfbench.trainer_equivalence --seeds {seeds}"]
     for study in STUDIES:
         runs = loaded[study.name]
-        done = [
-            t for t in TRAINERS if all(len(runs[t].get(c, [])) == seeds for c in study.conditions)
-        ]
+        done = [t for t in TRAINERS if study_seeds(runs, study, t) >= seeds]
         complete = complete and len(done) == len(TRAINERS)
         if REFERENCE not in done or len(done) < 2:
             continue
+        n = min(study_seeds(runs, study, t) for t in done)
+        if n > seeds:
+            commands.append(
+                f"python -m hfbench.trainer_equivalence --only {study.name} --seeds {n}"
+            )
         conditions = {}
         for condition in study.conditions:
-            scores = {t: train_scores(runs[t][condition]) for t in done}
+            chosen = {t: runs[t][condition][:n] for t in done}
+            scores = {t: train_scores(chosen[t]) for t in done}
             entry: dict[str, Any] = {t: scores_entry(scores[t]) for t in done}
             for t in done:
                 entry[t]["steps_per_second_per_run"] = float(
-                    np.mean([r.steps_per_second or 0.0 for r in runs[t][condition]])
+                    np.mean([r.steps_per_second or 0.0 for r in chosen[t]])
                 )
             entry["against_" + REFERENCE] = {
                 t: compare(scores[t], scores[REFERENCE]) for t in done if t != REFERENCE
             }
             conditions[condition] = entry
         studies[study.name] = {
-            "command": " ".join(sweep_command(study, REFERENCE, seeds, Path("OUT"))[3:]),
+            "command": " ".join(sweep_command(study, REFERENCE, n, Path("OUT"))[3:]),
+            "seeds": n,
             "conditions": conditions,
         }
     verdicts = [
@@ -203,7 +217,7 @@ def summarise(loaded: StudyRuns, seeds: int) -> dict[str, Any]:
             f"of the means; a comparison passes with p > {MAX_P} and a gap <= "
             f"{MAX_RELATIVE_GAP:.0%}"
         ),
-        "command": f"python -m hfbench.trainer_equivalence --seeds {seeds}",
+        "command": " && ".join(commands),
         "seeds": seeds,
         "studies": studies,
         "complete": complete,
@@ -303,7 +317,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results/trainer-equivalence"))
     parser.add_argument("--json", type=Path, default=Path("results") / JSON_FILE)
     parser.add_argument("--plots", type=Path, default=Path("results/plots"))
-    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        default=PROTOCOL_SEEDS,
+        help=f"seeds per condition of the studies run (default {PROTOCOL_SEEDS}; more "
+        "for a study whose seeds spread too widely to show a 15 %% gap)",
+    )
     parser.add_argument("--only", choices=[s.name for s in STUDIES], action="append")
     parser.add_argument(
         "--trainer", choices=list(TRAINERS), action="append", help="run only these (repeatable)"
@@ -320,7 +340,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"hfbench: error: the sweep exited {code}", file=sys.stderr)
                 return code
     loaded = load_study_runs(args.out)
-    document = summarise(loaded, args.seeds)
+    document = summarise(loaded, min(args.seeds, PROTOCOL_SEEDS))
     write_json_atomic(args.json, document)
     plot(loaded, args.plots)
     print(section(document))

@@ -8,13 +8,13 @@ update's FLOP rate against the machine's matmul peak.
   evaluation-free. Both are measured back to back, so the ratio holds under the same load.
 - **Update FLOP rate**: SAC's gradient step at SB3's defaults, counted as
   ``4 A + 12 C`` FLOPs per agent (``update_flops``), times the agents' updates per second of
-  ``BatchedSAC.update``, against a large square matmul at the same precision.
+  ``BatchedSAC.update``, against a large square matmul at the same precision, both on the
+  trainer's torch threads.
 """
 
 from __future__ import annotations
 
 import itertools
-import os
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -151,7 +151,8 @@ SWEEPS = (("pendulum", "truth"), ("curvy_loop", "truth"), ("curvy_loop", "latent
 
 def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> dict[str, float]:
     """Every trainer figure: the three sweeps on both trainers, then the update's FLOP rate
-    at fp32 and bf16 on all of this machine's cores.
+    and the matmul peak at fp32 and bf16, both at the trainer's torch threads
+    (``SACConfig.torch_threads``).
 
     Args:
         steps: Env steps per run of each throughput sweep, > learning starts (100).
@@ -171,8 +172,10 @@ def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> d
         for trainer in ("sb3", "batched"):
             value = sweep_rate(scenario, obs, trainer, precision, steps)
             keep(f"sweep_{scenario}_{obs}_{trainer}_steps_per_s", value)
+    # At the trainer's own thread count: two torch threads on this machine's two vCPUs (one
+    # physical core) run the update several times slower than one.
     threads = torch.get_num_threads()
-    torch.set_num_threads(os.cpu_count() or 1)
+    torch.set_num_threads(SACConfig().torch_threads)
     try:
         for p in ("fp32", "bf16"):
             for name, value in update_figures(p, seconds).items():

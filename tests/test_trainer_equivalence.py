@@ -44,3 +44,24 @@ def test_the_report_has_the_section_where_the_folder_holds_the_json(tmp_path):
     text = "\n".join(_trainer_equivalence(tmp_path))
     assert "| pendulum | sac | 10 |" in text and "**no**" in text
     assert "some comparison fails" in text
+
+
+def test_each_study_is_compared_at_the_seeds_every_trainer_has():
+    """A study rerun at more seeds is compared at those; one a trainer lacks is incomplete."""
+    from pathlib import Path
+
+    loaded = te.load_study_runs(Path(__file__).parents[1] / "results" / "trainer-equivalence")
+    curvy = loaded["curvy_loop-truth"]
+    for trainer in te.TRAINERS:  # as if every trainer had run 20 seeds
+        curvy[trainer] = {c: runs + runs for c, runs in curvy[trainer].items()}
+    document = te.summarise(loaded, te.PROTOCOL_SEEDS)
+    assert document["studies"]["pendulum"]["seeds"] == te.PROTOCOL_SEEDS
+    assert document["studies"]["curvy_loop-truth"]["seeds"] == 2 * te.PROTOCOL_SEEDS
+    assert "--only curvy_loop-truth --seeds 20" in document["command"]
+    assert document["complete"]
+
+    curvy["batched-fp32"] = {c: runs[:5] for c, runs in curvy["batched-fp32"].items()}
+    document = te.summarise(loaded, te.PROTOCOL_SEEDS)
+    study = document["studies"]["curvy_loop-truth"]
+    assert not document["complete"] and not document["all_pass"]
+    assert set(study["conditions"]["sac"]["against_sb3"]) == {"batched-bf16"}
