@@ -1,0 +1,167 @@
+"""Peak memory of one batch of the batched trainer at a sweep's full budget, without training
+it to the end.
+
+``python -m hfbench.batch_memory [hfbench run arguments]`` builds every run of the sweep those
+arguments describe (e.g. ``--scenario curvy_loop --preset paper``: 50 latent runs, 90
+episodes) as **one** batch, trains it past the warm-up, then writes to every page of the
+replay buffers and of the executed-action log, both sized for the whole budget, so that the
+process holds what it holds at the last step. It then saves a checkpoint, closes the batch
+and resumes a new one from the checkpoint (the two other moments a long run allocates), and
+reads the process's peak resident set (``VmHWM``). The figures go to ``--json`` (default
+``results/batch_memory.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+JSON_FILE = "batch_memory.json"
+LIMIT_MIB = 4096  # the issue's bound for a 50-run latent batch at the paper budget
+MIB = 2**20
+
+
+def resident_mib() -> tuple[float, float]:
+    """``(VmRSS, VmHWM)`` of this process [MiB] from ``/proc/self/status``."""
+    fields: dict[str, float] = {}
+    with open("/proc/self/status") as f:
+        for line in f:
+            key, _, value = line.partition(":")
+            if key in ("VmRSS", "VmHWM"):
+                fields[key] = int(value.split()[0]) / 1024  # kB
+    return fields["VmRSS"], fields["VmHWM"]
+
+
+def _touch_budget(trainer: Any) -> int:
+    """Write every page of the budget-sized arrays; returns their bytes."""
+    import torch
+
+    agents = trainer.agents
+    buffers = [
+        agents.buf_obs,
+        agents.buf_next_obs,
+        agents.buf_actions,
+        agents.buf_rewards,
+        agents.buf_dones,
+    ]
+    with torch.no_grad():
+        for buffer in buffers:
+            buffer.add_(0.0)
+    trainer.executed += 0.0
+    return sum(b.numel() * b.element_size() for b in buffers) + trainer.executed.nbytes
+
+
+def measure(run_arguments: list[str], train_steps: int, log: Any = print) -> dict[str, Any]:
+    """Build the sweep's runs as one batch and measure its peak memory.
+
+    Args:
+        run_arguments: ``hfbench run`` arguments (without ``run``).
+        train_steps: Env steps trained before the measurement, > the warm-up (learning
+            starts), so that the update's tensors exist.
+        log: Where each phase's figures are printed.
+
+    Returns:
+        The JSON document: the runs, the budget, the buffer bytes and RSS per phase [MiB].
+    """
+    from hfbench.batched_runner import check_batchable
+    from hfbench.batched_trainer import BatchTrainer
+    from hfbench.cli import build_parser
+    from hfbench.cmd_run import build_configs
+
+    args = build_parser().parse_args(["run", *run_arguments])
+    configs = build_configs(args)
+    check_batchable(configs)
+    phases: dict[str, float] = {}
+
+    def phase(name: str) -> None:
+        rss, peak = resident_mib()
+        phases[name] = rss
+        log(f"{name:32s} RSS {rss:8.0f} MiB   peak {peak:8.0f} MiB")
+
+    phase("imports")
+    start = time.perf_counter()
+    trainer = BatchTrainer(configs, precision=configs[0].precision, threads=1)
+    phase("batch built")
+    for _ in range(train_steps):
+        trainer.train_step()
+    phase(f"{train_steps} steps trained")
+    budget_bytes = _touch_budget(trainer)
+    phase("budget-sized arrays written")
+    with tempfile.TemporaryDirectory(prefix="hfbench-memory-") as folder:
+        checkpoint = Path(folder) / "batch.pt"
+        trainer.save_checkpoint(checkpoint)
+        phase("checkpoint saved")
+        checkpoint_bytes = checkpoint.stat().st_size
+        trainer.close()
+        del trainer
+        gc.collect()
+        phase("batch closed")
+        # As a rerun of the command does: a new batch, then the checkpoint's state.
+        trainer = BatchTrainer(configs, precision=configs[0].precision, threads=1)
+        trainer.load_checkpoint(checkpoint)
+        phase("new batch resumed from it")
+    trainer.close()
+    _, peak = resident_mib()
+    first = configs[0]
+    return {
+        "what": (
+            "Peak resident memory (VmHWM) of one batched-trainer process holding every run of "
+            "the sweep as one batch, with its replay buffers and executed-action log written "
+            "to their full budget size, after a checkpoint save and a resume"
+        ),
+        "command": "python -m hfbench.batch_memory " + " ".join(run_arguments),
+        "runs": len(configs),
+        "scenario": first.scenario,
+        "obs": first.obs,
+        "encoder": first.encoder,
+        "steps_per_run": first.steps,
+        "episodes_per_run": first.episodes,
+        "precision": first.precision,
+        "train_steps": train_steps,
+        "budget_arrays_mib": budget_bytes / MIB,
+        "checkpoint_mib": checkpoint_bytes / MIB,
+        "rss_mib": phases,
+        "peak_rss_mib": peak,
+        "limit_mib": LIMIT_MIB,
+        "under_limit": peak < LIMIT_MIB,
+        "seconds": time.perf_counter() - start,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Measure, print and write the JSON."""
+    from hfbench.provenance import git_commit, machine
+    from hfbench.runfile import write_json_atomic
+    from hfbench.scenarios.errors import UserError
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, default=Path("results") / JSON_FILE)
+    parser.add_argument(
+        "--train-steps", type=int, default=150, help="env steps trained first (> 100)"
+    )
+    args, run_arguments = parser.parse_known_args(argv)
+    if args.train_steps < 1:
+        parser.error("--train-steps must be >= 1")
+    try:
+        document = measure(run_arguments, args.train_steps)
+    except UserError as error:
+        print(f"hfbench: error: {error}", file=sys.stderr)
+        return 2
+    document["machine"] = machine()
+    document["git_commit"] = git_commit()
+    write_json_atomic(args.json, document)
+    verdict = "under" if document["under_limit"] else "OVER"
+    print(
+        f"peak {document['peak_rss_mib']:.0f} MiB for {document['runs']} runs: {verdict} "
+        f"{LIMIT_MIB} MiB; {args.json}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
