@@ -1,27 +1,24 @@
 """Peak memory of one batch of the batched trainer at a sweep's full budget, without training
-it to the end.
+it to the end (``hfbench run ... --measure-memory FILE``).
 
-``python -m hfbench.batch_memory [hfbench run arguments]`` builds every run of the sweep those
-arguments describe (e.g. ``--scenario curvy_loop --preset paper``: 50 latent runs, 90
-episodes) as **one** batch, trains it past the warm-up, then writes to every page of the
-replay buffers and of the executed-action log, both sized for the whole budget, so that the
-process holds what it holds at the last step. It then saves a checkpoint, closes the batch
-and resumes a new one from the checkpoint (the two other moments a long run allocates), and
-reads the process's peak resident set (``VmHWM``). The figures go to ``--json`` (default
-``results/batch_memory.json``).
+``measure`` builds every run of a sweep (e.g. ``hfbench run --scenario curvy_loop --preset
+paper``: 50 latent runs, 90 episodes) as **one** batch, trains it past the warm-up, then
+writes to every page of the replay buffers and of the executed-action log, both sized for
+the whole budget, so that the process holds what it holds at the last step. It then saves a
+checkpoint, closes the batch and resumes a new one from the checkpoint (the two other
+moments a long run allocates), and reads the process's peak resident set (``VmHWM``).
 """
 
 from __future__ import annotations
 
-import argparse
 import gc
-import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-JSON_FILE = "batch_memory.json"
+from hfbench.config import RunConfig
+
 LIMIT_MIB = 4096  # the issue's bound for a 50-run latent batch at the paper budget
 MIB = 2**20
 
@@ -56,11 +53,12 @@ def _touch_budget(trainer: Any) -> int:
     return sum(b.numel() * b.element_size() for b in buffers) + trainer.executed.nbytes
 
 
-def measure(run_arguments: list[str], train_steps: int, log: Any = print) -> dict[str, Any]:
+def measure(configs: list[RunConfig], train_steps: int, log: Any = print) -> dict[str, Any]:
     """Build the sweep's runs as one batch and measure its peak memory.
 
     Args:
-        run_arguments: ``hfbench run`` arguments (without ``run``).
+        configs: The sweep's runs (``hfbench run ... --measure-memory FILE``), batchable
+            together.
         train_steps: Env steps trained before the measurement, > the warm-up (learning
             starts), so that the update's tensors exist.
         log: Where each phase's figures are printed.
@@ -70,11 +68,7 @@ def measure(run_arguments: list[str], train_steps: int, log: Any = print) -> dic
     """
     from hfbench.batched_runner import check_batchable
     from hfbench.batched_trainer import BatchTrainer
-    from hfbench.cli import build_parser
-    from hfbench.cmd_run import build_configs
 
-    args = build_parser().parse_args(["run", *run_arguments])
-    configs = build_configs(args)
     check_batchable(configs)
     phases: dict[str, float] = {}
 
@@ -114,8 +108,9 @@ def measure(run_arguments: list[str], train_steps: int, log: Any = print) -> dic
             "the sweep as one batch, with its replay buffers and executed-action log written "
             "to their full budget size, after a checkpoint save and a resume"
         ),
-        "command": "python -m hfbench.batch_memory " + " ".join(run_arguments),
         "runs": len(configs),
+        "conditions": sorted({c.condition for c in configs}),
+        "seeds": sorted({c.seed for c in configs}),
         "scenario": first.scenario,
         "obs": first.obs,
         "encoder": first.encoder,
@@ -131,37 +126,3 @@ def measure(run_arguments: list[str], train_steps: int, log: Any = print) -> dic
         "under_limit": peak < LIMIT_MIB,
         "seconds": time.perf_counter() - start,
     }
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Measure, print and write the JSON."""
-    from hfbench.provenance import git_commit, machine
-    from hfbench.runfile import write_json_atomic
-    from hfbench.scenarios.errors import UserError
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", type=Path, default=Path("results") / JSON_FILE)
-    parser.add_argument(
-        "--train-steps", type=int, default=150, help="env steps trained first (> 100)"
-    )
-    args, run_arguments = parser.parse_known_args(argv)
-    if args.train_steps < 1:
-        parser.error("--train-steps must be >= 1")
-    try:
-        document = measure(run_arguments, args.train_steps)
-    except UserError as error:
-        print(f"hfbench: error: {error}", file=sys.stderr)
-        return 2
-    document["machine"] = machine()
-    document["git_commit"] = git_commit()
-    write_json_atomic(args.json, document)
-    verdict = "under" if document["under_limit"] else "OVER"
-    print(
-        f"peak {document['peak_rss_mib']:.0f} MiB for {document['runs']} runs: {verdict} "
-        f"{LIMIT_MIB} MiB; {args.json}"
-    )
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -26,6 +26,7 @@ DEFAULT_OUT_ROOT = Path("results/runs")
 DEFAULT_TRAINER = "batched"  # human sessions train with sb3 (FeedbackSAC)
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = leaderboard.LEADERBOARD_FILE
+MEMORY_TRAIN_STEPS = 150  # --measure-memory trains this far: past the 100-step warm-up
 HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
 
 
@@ -80,6 +81,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto")
     p.add_argument(
         "--checkpoint-every", type=positive_int, help="batched: checkpoint every STEPS env steps"
+    )
+    p.add_argument(
+        "--measure-memory",
+        type=Path,
+        metavar="FILE",
+        help="train nothing: build the sweep as one batch at its full budget, measure its peak "
+        "memory (buffers filled, a checkpoint saved and resumed) and write it to FILE (JSON)",
     )
     p.add_argument(
         "--no-save-policy",
@@ -263,9 +271,31 @@ def _require_tensorboard() -> None:
         ) from None
 
 
+def _measure_memory(args: argparse.Namespace, configs: list[RunConfig]) -> int:
+    from hfbench.batch_memory import LIMIT_MIB, measure
+    from hfbench.provenance import git_commit, machine
+
+    if configs[0].trainer != "batched":
+        raise UserError("--measure-memory measures the batched trainer's batch (--trainer batched)")
+    path: Path = args.measure_memory
+    ensure_writable(path.parent if str(path.parent) else Path("."))
+    document = measure(configs, train_steps=MEMORY_TRAIN_STEPS)
+    document["machine"] = machine()
+    document["git_commit"] = git_commit()
+    write_json_atomic(path, document)
+    verdict = "under" if document["under_limit"] else "over"
+    print(
+        f"peak {document['peak_rss_mib']:.0f} MiB for {document['runs']} runs as one batch: "
+        f"{verdict} {LIMIT_MIB} MiB; figures: {path}"
+    )
+    return 0
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the sweep, then write and print the leaderboard."""
     configs = build_configs(args)
+    if args.measure_memory is not None:
+        return _measure_memory(args, configs)
     out = args.out or DEFAULT_OUT_ROOT / configs[0].scenario.replace(":", "-")
     ensure_writable(out)
     if args.tensorboard is not None:
