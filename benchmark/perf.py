@@ -236,6 +236,9 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
             )
             if batched and reference:
                 ratios[f"{stem}_batched_vs_sb3"] = batched / reference
+            per_core = figures.get(f"{stem}_batched_per_core_steps_per_s")
+            if per_core and reference:
+                ratios[f"{stem}_batched_per_core_vs_sb3"] = per_core / reference
     for name, value in ratios.items():
         log(f"{name:64s} {value:.2f}x")
     return {

@@ -3,8 +3,9 @@ update's FLOP rate against the machine's matmul peak.
 
 - **Sweep throughput**: the same 10 runs (pendulum: ``sac`` and ``oracle-discrete`` × 5
   seeds; driving: the 5 driving conditions × 2 seeds) swept by ``--trainer sb3`` with one
-  worker process per core, then by ``--trainer batched`` (one batch in this process), into
-  a temporary folder: env steps summed over runs per second of wall time, process starts,
+  worker process per core, then by ``--trainer batched`` (one batch in this process, then
+  ``--workers`` = cores: one batch per core, as sb3 has one run per core), into a temporary
+  folder: env steps summed over runs per second of wall time, process starts,
   evaluation-free. Both are measured back to back, so the ratio holds under the same load.
 - **Update FLOP rate**: SAC's gradient step at SB3's defaults, counted as
   ``4 A + 12 C`` FLOPs per agent (``update_flops``), times the agents' updates per second of
@@ -15,6 +16,7 @@ update's FLOP rate against the machine's matmul peak.
 from __future__ import annotations
 
 import itertools
+import os
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -130,16 +132,22 @@ def sweep_configs(scenario: str, obs: str, trainer: str, precision: str, steps: 
     ]
 
 
-def sweep_rate(scenario: str, obs: str, trainer: str, precision: str, steps: int) -> float:
-    """Env steps/s summed over the 10 runs of one sweep (wall time, process starts included)."""
+def sweep_rate(
+    scenario: str, obs: str, trainer: str, precision: str, steps: int, workers: int | None = None
+) -> float:
+    """Env steps/s summed over the 10 runs of one sweep (wall time, process starts included).
+
+    Args:
+        workers: ``--workers``; None is the runner's default (sb3: one process per core;
+            batched: one batch in this process).
+    """
     from hfbench.runner import run_sweep
     from hfbench.sweep import SweepOptions
 
     configs = sweep_configs(scenario, obs, trainer, precision, steps)
     with tempfile.TemporaryDirectory(prefix="hfbench-perf-") as folder:
         start = time.perf_counter()
-        # The runner's default workers: one process per core for sb3, one batch for batched.
-        result = run_sweep(configs, Path(folder), SweepOptions(save_policy=False))
+        result = run_sweep(configs, Path(folder), SweepOptions(workers=workers, save_policy=False))
         seconds = time.perf_counter() - start
     if result.failed or len(result.completed) != len(configs):
         raise RuntimeError(f"the {trainer} sweep of {scenario} {obs} did not finish")
@@ -168,10 +176,14 @@ def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> d
         figures[name] = value
         log(f"{name:48s} {value:,.2f}")
 
+    cores = os.cpu_count() or 1
     for scenario, obs in SWEEPS:
         for trainer in ("sb3", "batched"):
             value = sweep_rate(scenario, obs, trainer, precision, steps)
             keep(f"sweep_{scenario}_{obs}_{trainer}_steps_per_s", value)
+        if cores > 1:  # batched as sb3 runs: one process (one batch) per core
+            value = sweep_rate(scenario, obs, "batched", precision, steps, workers=cores)
+            keep(f"sweep_{scenario}_{obs}_batched_per_core_steps_per_s", value)
     # At the trainer's own thread count: two torch threads on this machine's two vCPUs (one
     # physical core) run the update several times slower than one.
     threads = torch.get_num_threads()

@@ -47,7 +47,7 @@ BATCHED_SWEEP = [
     "--seeds",
     "1",
     "--steps",
-    "300",
+    "200",
     "--feedback-steps",
     "100",
     "--eval-episodes",
