@@ -29,6 +29,8 @@ SQUASH_EPSILON = 1e-6  # SquashedDiagGaussianDistribution: log(1 - tanh^2 + eps)
 ENT_COEF_INIT = 1.0  # ent_coef="auto": log_ent_coef starts at log(1.0)
 HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 BF16_CPU_FLAGS = ("avx512_bf16", "amx_bf16")
+# The replay buffers, last in the saved state's tensors.
+BUFFER_NAMES = ("buf_obs", "buf_next_obs", "buf_actions", "buf_rewards", "buf_dones")
 
 
 class Batch(NamedTuple):
@@ -518,10 +520,26 @@ class BatchedSAC:
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Inverse of ``state_dict``."""
+        """Inverse of ``state_dict``. The replay buffers become the saved tensors themselves
+        (moved to the device) rather than copies: a resumed batch then holds its buffers
+        once, not twice (the unwritten pages of a new batch's buffers are never touched).
+        ``state`` is taken over: do not use it again.
+
+        Raises:
+            ValueError: A saved tensor's shape is not this batch's.
+        """
+        saved_tensors = state["tensors"]
+        own = self._tensors()
+        if len(saved_tensors) != len(own) or any(
+            t.shape != saved.shape for t, saved in zip(own, saved_tensors, strict=True)
+        ):
+            raise ValueError("the saved state is not of a batch of this shape")
+        learned = len(own) - len(BUFFER_NAMES)
         with torch.no_grad():
-            for t, saved in zip(self._tensors(), state["tensors"], strict=True):
+            for t, saved in zip(own[:learned], saved_tensors[:learned], strict=True):
                 t.copy_(saved)
+        for name, saved in zip(BUFFER_NAMES, saved_tensors[learned:], strict=True):
+            setattr(self, name, saved.to(device=self.device, dtype=torch.float32))
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self.ent_coef_optimizer.load_state_dict(state["ent_coef_optimizer"])
@@ -536,11 +554,7 @@ class BatchedSAC:
             *self.target_w,
             *self.target_b,
             self.log_ent_coef,
-            self.buf_obs,
-            self.buf_next_obs,
-            self.buf_actions,
-            self.buf_rewards,
-            self.buf_dones,
+            *(getattr(self, name) for name in BUFFER_NAMES),
         ]
 
     # ------------------------------------------------------------------ SB3 interop
