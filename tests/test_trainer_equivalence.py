@@ -51,13 +51,15 @@ def test_each_study_is_compared_at_the_seeds_every_trainer_has():
     from pathlib import Path
 
     loaded = te.load_study_runs(Path(__file__).parents[1] / "results" / "trainer-equivalence")
-    curvy = loaded["curvy_loop-truth"]
-    for trainer in te.TRAINERS:  # as if every trainer had run 20 seeds
-        curvy[trainer] = {c: runs + runs for c, runs in curvy[trainer].items()}
+    curvy, pendulum = loaded["curvy_loop-truth"], loaded["pendulum"]
+    for trainer in te.TRAINERS:  # the pendulum at the protocol's seeds, curvy_loop at twice that
+        pendulum[trainer] = {c: r[: te.PROTOCOL_SEEDS] for c, r in pendulum[trainer].items()}
+        curvy[trainer] = {c: (r + r)[: 2 * te.PROTOCOL_SEEDS] for c, r in curvy[trainer].items()}
     document = te.summarise(loaded, te.PROTOCOL_SEEDS)
     assert document["studies"]["pendulum"]["seeds"] == te.PROTOCOL_SEEDS
     assert document["studies"]["curvy_loop-truth"]["seeds"] == 2 * te.PROTOCOL_SEEDS
-    assert "--only curvy_loop-truth --seeds 20" in document["command"]
+    assert f"--only curvy_loop-truth --seeds {2 * te.PROTOCOL_SEEDS}" in document["command"]
+    assert "--only pendulum" not in document["command"]
     assert document["complete"]
 
     curvy["batched-fp32"] = {c: runs[:5] for c, runs in curvy["batched-fp32"].items()}
