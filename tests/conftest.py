@@ -16,9 +16,9 @@ TINY_PENDULUM = [
     "--seeds",
     "1",
     "--steps",
-    "300",
-    "--feedback-steps",
     "200",
+    "--feedback-steps",
+    "150",
     "--eval-episodes",
     "1",
     "--workers",
@@ -39,7 +39,7 @@ def episode_returns(folder: Path) -> dict[str, list[float]]:
 
 @pytest.fixture(scope="session")
 def tiny_sweep(tmp_path_factory) -> Path:
-    """A finished tiny pendulum sweep (3 conditions x 1 seed x 300 steps)."""
+    """A finished tiny pendulum sweep (3 conditions x 1 seed x 200 steps)."""
     out = tmp_path_factory.mktemp("tiny-sweep")
     assert main([*TINY_PENDULUM, "--out", str(out)]) == 0
     return out

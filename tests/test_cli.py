@@ -21,13 +21,13 @@ def test_run_writes_valid_run_files_and_leaderboard(tiny_sweep):
     assert set(by_condition) == {"sac", "oracle-continuous", "oracle-discrete"}
     assert by_condition["sac"]["summary"]["expert_steps"] == 0
     for condition in ("oracle-continuous", "oracle-discrete"):
-        assert by_condition[condition]["summary"]["expert_steps"] == 100
+        assert by_condition[condition]["summary"]["expert_steps"] == 75
     assert by_condition["oracle-discrete"]["versions"]["stable-baselines3"]
     board = json.loads((tiny_sweep / "leaderboard.json").read_text())
     validate(board, "leaderboard")
     entries = {e["condition"]: e for e in board["entries"]}
     assert entries["sac"]["expert_steps"] == 0
-    assert entries["oracle-discrete"]["expert_steps"] == 100
+    assert entries["oracle-discrete"]["expert_steps"] == 75
     assert entries["sac"]["improvement_pct"] is None
     assert entries["oracle-discrete"]["improvement_pct"] is not None
 

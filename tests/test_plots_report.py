@@ -107,7 +107,7 @@ def test_report_has_paper_numbers_conditions_command_and_live_links(sweep_copy):
     assert "includes the expert's actions" in text
     command = (
         "hfbench run --scenario pendulum --conditions sac,oracle-continuous,oracle-discrete "
-        "--seeds 1 --steps 300 --feedback-steps 200 --period 2 --bins 50 --obs truth "
+        "--seeds 1 --steps 200 --feedback-steps 150 --period 2 --bins 50 --obs truth "
         f"--eval-episodes 1 --trainer sb3 --out {sweep_copy}"
     )
     assert command in text
