@@ -163,6 +163,26 @@ def study_seeds(runs: dict[str, dict[str, list[RunRecord]]], study: Study, train
     return min(len(runs[trainer].get(c, [])) for c in study.conditions)
 
 
+def _compared(
+    runs: dict[str, dict[str, list[RunRecord]]], study: Study, done: list[str], n: int
+) -> dict[str, Any]:
+    """Per condition: each trainer's first ``n`` seeds, and each against the reference."""
+    conditions = {}
+    for condition in study.conditions:
+        chosen = {t: runs[t][condition][:n] for t in done}
+        scores = {t: train_scores(chosen[t]) for t in done}
+        entry: dict[str, Any] = {t: scores_entry(scores[t]) for t in done}
+        for t in done:
+            entry[t]["steps_per_second_per_run"] = float(
+                np.mean([r.steps_per_second or 0.0 for r in chosen[t]])
+            )
+        entry["against_" + REFERENCE] = {
+            t: compare(scores[t], scores[REFERENCE]) for t in done if t != REFERENCE
+        }
+        conditions[condition] = entry
+    return conditions
+
+
 def summarise(loaded: StudyRuns, seeds: int) -> dict[str, Any]:
     """The JSON document of the study from its run records (``load_study_runs``).
 
@@ -185,24 +205,13 @@ def summarise(loaded: StudyRuns, seeds: int) -> dict[str, Any]:
             commands.append(
                 f"python -m hfbench.trainer_equivalence --only {study.name} --seeds {n}"
             )
-        conditions = {}
-        for condition in study.conditions:
-            chosen = {t: runs[t][condition][:n] for t in done}
-            scores = {t: train_scores(chosen[t]) for t in done}
-            entry: dict[str, Any] = {t: scores_entry(scores[t]) for t in done}
-            for t in done:
-                entry[t]["steps_per_second_per_run"] = float(
-                    np.mean([r.steps_per_second or 0.0 for r in chosen[t]])
-                )
-            entry["against_" + REFERENCE] = {
-                t: compare(scores[t], scores[REFERENCE]) for t in done if t != REFERENCE
-            }
-            conditions[condition] = entry
         studies[study.name] = {
             "command": " ".join(sweep_command(study, REFERENCE, n, Path("OUT"))[3:]),
             "seeds": n,
-            "conditions": conditions,
+            "conditions": _compared(runs, study, done, n),
         }
+        if n > seeds:  # what the protocol's seeds alone said
+            studies[study.name]["at_protocol_seeds"] = _compared(runs, study, done, seeds)
     verdicts = [
         v["passes"]
         for s in studies.values()
@@ -276,6 +285,27 @@ def section(document: dict[str, Any]) -> str:
     else:
         verdict = "every comparison passes" if document["all_pass"] else "**some comparison fails**"
     lines += ["", f"Verdict: {verdict}.", ""]
+    for name, study in document["studies"].items():
+        early = study.get("at_protocol_seeds")
+        if not early:
+            continue
+        cells = []
+        for condition, entry in early.items():
+            for t, v in entry["against_" + REFERENCE].items():
+                p = v["mann_whitney_p"]
+                means = f"{entry[t]['mean']:.1f} against {entry[REFERENCE]['mean']:.1f}"
+                cells.append(
+                    f"`{condition}` {t} {means}"
+                    f" (gap {v['relative_gap']:.1%}, p {'—' if p is None else f'{p:.2f}'}, "
+                    f"{'passes' if v['passes'] else 'fails'})"
+                )
+        seeds = next(iter(early.values()))[REFERENCE]["n"]
+        lines += [
+            f"{name} at its first {seeds} seeds only (the protocol's count): "
+            + "; ".join(cells)
+            + ".",
+            "",
+        ]
     return "\n".join(lines)
 
 
