@@ -228,11 +228,13 @@ class BatchedSAC:
         self.critic_optimizer = torch.optim.Adam(self.critic_params(), lr=lr, fused=True)
         self.ent_coef_optimizer = torch.optim.Adam([self.log_ent_coef], lr=lr)
         shape = (self.n, buffer_size)
-        self.buf_obs = torch.zeros((*shape, obs_dim), device=dev)
-        self.buf_next_obs = torch.zeros((*shape, obs_dim), device=dev)
-        self.buf_actions = torch.zeros((*shape, act_dim), device=dev)
-        self.buf_rewards = torch.zeros((*shape, 1), device=dev)
-        self.buf_dones = torch.zeros((*shape, 1), device=dev)
+        # Uninitialised: ``sample`` reads only written slots, and a large empty tensor takes
+        # memory page by page as transitions arrive (zeros would fill all of it at once).
+        self.buf_obs = torch.empty((*shape, obs_dim), device=dev)
+        self.buf_next_obs = torch.empty((*shape, obs_dim), device=dev)
+        self.buf_actions = torch.empty((*shape, act_dim), device=dev)
+        self.buf_rewards = torch.empty((*shape, 1), device=dev)
+        self.buf_dones = torch.empty((*shape, 1), device=dev)
         self.pos = 0
         self.full = False
         self.low = torch.as_tensor(spaces.action_low, dtype=torch.float32, device=dev)

@@ -9,8 +9,9 @@ update's FLOP rate against the machine's matmul peak.
   evaluation-free. Both are measured back to back, so the ratio holds under the same load.
 - **Update FLOP rate**: SAC's gradient step at SB3's defaults, counted as
   ``4 A + 12 C`` FLOPs per agent (``update_flops``), times the agents' updates per second of
-  ``BatchedSAC.update``, against a large square matmul at the same precision, both on the
-  trainer's torch threads.
+  ``BatchedSAC.update``, against a large square matmul at the same precision and threads:
+  on every core (one batch in this process gets them all) and on one thread (each batch of
+  ``--workers`` = cores).
 """
 
 from __future__ import annotations
@@ -159,8 +160,7 @@ SWEEPS = (("pendulum", "truth"), ("curvy_loop", "truth"), ("curvy_loop", "latent
 
 def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> dict[str, float]:
     """Every trainer figure: the three sweeps on both trainers, then the update's FLOP rate
-    and the matmul peak at fp32 and bf16, both at the trainer's torch threads
-    (``SACConfig.torch_threads``).
+    and the matmul peak at fp32 and bf16, on every core and on one thread.
 
     Args:
         steps: Env steps per run of each throughput sweep, > learning starts (100).
@@ -184,14 +184,17 @@ def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> d
         if cores > 1:  # batched as sb3 runs: one process (one batch) per core
             value = sweep_rate(scenario, obs, "batched", precision, steps, workers=cores)
             keep(f"sweep_{scenario}_{obs}_batched_per_core_steps_per_s", value)
-    # At the trainer's own thread count: two torch threads on this machine's two vCPUs (one
-    # physical core) run the update several times slower than one.
+    # On every core (what one batch in this process gets, ``batched_runner.batch_units``),
+    # then on one thread (what each batch gets with ``--workers`` = cores).
     threads = torch.get_num_threads()
-    torch.set_num_threads(SACConfig().torch_threads)
     try:
-        for p in ("fp32", "bf16"):
-            for name, value in update_figures(p, seconds).items():
-                keep(name, value)
+        for count, suffix in ((cores, ""), (1, "_one_thread")):
+            if suffix and cores == 1:
+                continue
+            torch.set_num_threads(count)
+            for p in ("fp32", "bf16"):
+                for name, value in update_figures(p, seconds).items():
+                    keep(name + suffix, value)
     finally:
         torch.set_num_threads(threads)
     figures["batched_precision_auto_is_bf16"] = float(precision == "bf16")
