@@ -38,14 +38,9 @@ def _touch_budget(trainer: Any) -> int:
     """Write every page of the budget-sized arrays; returns their bytes."""
     import torch
 
-    agents = trainer.agents
-    buffers = [
-        agents.buf_obs,
-        agents.buf_next_obs,
-        agents.buf_actions,
-        agents.buf_rewards,
-        agents.buf_dones,
-    ]
+    from hfbench.batched_sac import BUFFER_NAMES
+
+    buffers = [getattr(trainer.agents, name) for name in BUFFER_NAMES]
     with torch.no_grad():
         for buffer in buffers:
             buffer.add_(0.0)

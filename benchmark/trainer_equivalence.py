@@ -196,11 +196,12 @@ def summarise(loaded: StudyRuns, seeds: int) -> dict[str, Any]:
     commands = [f"python -m hfbench.trainer_equivalence --seeds {seeds}"]
     for study in STUDIES:
         runs = loaded[study.name]
-        done = [t for t in TRAINERS if study_seeds(runs, study, t) >= seeds]
+        counts = {t: study_seeds(runs, study, t) for t in TRAINERS}
+        done = [t for t in TRAINERS if counts[t] >= seeds]
         complete = complete and len(done) == len(TRAINERS)
         if REFERENCE not in done or len(done) < 2:
             continue
-        n = min(study_seeds(runs, study, t) for t in done)
+        n = min(counts[t] for t in done)
         if n > seeds:
             commands.append(
                 f"python -m hfbench.trainer_equivalence --only {study.name} --seeds {n}"

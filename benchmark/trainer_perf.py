@@ -188,9 +188,8 @@ def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> d
     # then on one thread (what each batch gets with ``--workers`` = cores).
     threads = torch.get_num_threads()
     try:
-        for count, suffix in ((cores, ""), (1, "_one_thread")):
-            if suffix and cores == 1:
-                continue
+        settings = [(cores, "")] + ([(1, "_one_thread")] if cores > 1 else [])
+        for count, suffix in settings:
             torch.set_num_threads(count)
             for p in ("fp32", "bf16"):
                 for name, value in update_figures(p, seconds).items():
