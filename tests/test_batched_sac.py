@@ -116,3 +116,30 @@ def test_update_runs_on_cuda():
         agents.add(np.zeros((2, 4)), np.zeros((2, 1)), np.ones(2), np.zeros((2, 4)), np.zeros(2))
     losses = agents.update()
     assert torch.isfinite(losses.critic).all()
+
+
+def test_a_resume_takes_over_the_saved_buffers_and_learns_on_from_them():
+    """``load_state_dict`` keeps the checkpoint's buffer tensors (held once, not copied into
+    new ones) and the resumed agents then update exactly as the saved ones do."""
+    import io
+
+    sac = SACConfig(learning_starts=0, batch_size=8, net_arch=(16, 16))
+    spaces = AgentSpaces(3, np.array([-1.0]), np.array([1.0]))
+    saved = BatchedSAC(spaces, [0, 1], sac, buffer_size=20)
+    rng = np.random.default_rng(0)
+    for _ in range(12):
+        obs = rng.standard_normal((2, 3))
+        saved.add(obs, rng.uniform(-1, 1, (2, 1)), rng.standard_normal(2), obs, np.zeros(2, bool))
+    saved.update()
+    stream = io.BytesIO()
+    torch.save(saved.state_dict(), stream)
+    stream.seek(0)
+    state = torch.load(stream, weights_only=False)
+    resumed = BatchedSAC(spaces, [0, 1], sac, buffer_size=20)
+    resumed.load_state_dict(state)
+    assert resumed.buf_obs.data_ptr() == state["tensors"][-5].data_ptr()
+    assert resumed.buf_dones.data_ptr() == state["tensors"][-1].data_ptr()
+    a, b = saved.update(), resumed.update()
+    assert torch.equal(a.critic, b.critic) and torch.equal(a.actor, b.actor)
+    with pytest.raises(ValueError, match="not of a batch of this shape"):
+        BatchedSAC(spaces, [0, 1, 2], sac, buffer_size=20).load_state_dict(state)
