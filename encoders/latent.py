@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from hfbench.encoders.autoencoder import load_encoder
-from hfbench.scenarios.camera import RoadRenderer
+from hfbench.scenarios.shared_camera import camera_for
 
 if TYPE_CHECKING:
     from hfbench.scenarios.driving_env import DrivingEnv
@@ -34,7 +34,8 @@ class LatentObservation:
         cfg = env.config
         cam = cfg.camera
         self.encoder = load_encoder(cfg.encoder, (cam.height, cam.width), cfg.latent_size, cam)
-        self.renderer = RoadRenderer(env.road, cam, vehicles_max=env.scenario.vehicles)
+        # Without traffic every env of this road and camera renders from one scene.
+        self.renderer = camera_for(env.road, cam, env.scenario.vehicles)
         self.include_speed = cfg.latent_include_speed
         n = cfg.latent_size
         low = np.full(n + self.include_speed, -1.0, dtype=np.float32)
@@ -64,5 +65,5 @@ class LatentObservation:
         return z.astype(np.float32, copy=False)
 
     def close(self) -> None:
-        """Free the pybullet client."""
+        """Free the pybullet client, or this env's lease on the shared one."""
         self.renderer.close()
