@@ -110,8 +110,9 @@ def sb3_model(trainer: BatchTrainer, index: int) -> Any:
     if run.final is not None:  # stopped by its episode budget: the weights of that moment
         state, log_ent_coef = run.final
     else:
-        state = trainer.agents.sb3_state(index)
-        log_ent_coef = float(trainer.agents.log_ent_coef[index].detach())
+        agent = trainer.agent_of(index)
+        state = trainer.agents.sb3_state(agent)
+        log_ent_coef = float(trainer.agents.log_ent_coef[agent].detach())
     model.policy.load_state_dict(state)
     with torch.no_grad():
         model.log_ent_coef.fill_(log_ent_coef)

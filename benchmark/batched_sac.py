@@ -132,6 +132,25 @@ def _step(
     optimizer.step()
 
 
+def _cut_optimizer(
+    optimizer: torch.optim.Optimizer,
+    params: list[Tensor],
+    rows: Tensor,
+    lr: float,
+    fused: bool = False,
+) -> torch.optim.Adam:
+    """A new Adam over ``params`` with ``optimizer``'s state cut to ``rows`` of each tensor
+    (its moments; the step count is shared)."""
+    saved = optimizer.state_dict()  # its entries are the optimiser's own: build new ones
+    saved["state"] = {
+        index: {name: value[rows] if value.dim() > 0 else value for name, value in entry.items()}
+        for index, entry in saved["state"].items()
+    }
+    cut = torch.optim.Adam(params, lr=lr, fused=fused)
+    cut.load_state_dict(saved)
+    return cut
+
+
 def mlp(x: Tensor, weights: list[Tensor], biases: list[Tensor]) -> Tensor:
     """Stacked MLP with ReLU between layers, none after the last.
 
@@ -235,6 +254,8 @@ class BatchedSAC:
         self.buf_actions = torch.empty((*shape, act_dim), device=dev)
         self.buf_rewards = torch.empty((*shape, 1), device=dev)
         self.buf_dones = torch.empty((*shape, 1), device=dev)
+        # Agent k's replay row: ``retain`` drops agents without moving the buffers.
+        self.buffer_rows = torch.arange(self.n, device=dev)
         self.pos = 0
         self.full = False
         self.low = torch.as_tensor(spaces.action_low, dtype=torch.float32, device=dev)
@@ -398,13 +419,13 @@ class BatchedSAC:
             next_obs: (N, obs_dim): the final observation where an episode ended.
             terminated: (N,) bool.
         """
-        p, dev = self.pos, self.device
+        p, dev, rows = self.pos, self.device, self.buffer_rows
         f32 = torch.float32
-        self.buf_obs[:, p] = torch.as_tensor(obs, dtype=f32, device=dev)
-        self.buf_next_obs[:, p] = torch.as_tensor(next_obs, dtype=f32, device=dev)
-        self.buf_actions[:, p] = torch.as_tensor(scaled_actions, dtype=f32, device=dev)
-        self.buf_rewards[:, p, 0] = torch.as_tensor(rewards, dtype=f32, device=dev)
-        self.buf_dones[:, p, 0] = torch.as_tensor(terminated, dtype=f32, device=dev)
+        self.buf_obs[rows, p] = torch.as_tensor(obs, dtype=f32, device=dev)
+        self.buf_next_obs[rows, p] = torch.as_tensor(next_obs, dtype=f32, device=dev)
+        self.buf_actions[rows, p] = torch.as_tensor(scaled_actions, dtype=f32, device=dev)
+        self.buf_rewards[rows, p, 0] = torch.as_tensor(rewards, dtype=f32, device=dev)
+        self.buf_dones[rows, p, 0] = torch.as_tensor(terminated, dtype=f32, device=dev)
         self.pos += 1
         if self.pos == self.buffer_size:
             self.full, self.pos = True, 0
@@ -418,7 +439,7 @@ class BatchedSAC:
                 for g in self.generators
             ]
         )
-        rows = torch.arange(self.n, device=self.device).unsqueeze(1)
+        rows = self.buffer_rows.unsqueeze(1)
         return Batch(
             self.buf_obs[rows, idx],
             self.buf_actions[rows, idx],
@@ -504,6 +525,43 @@ class BatchedSAC:
             ent_coef.squeeze(1),
         )
 
+    # ------------------------------------------------------------------ shrinking
+
+    def retain(self, agents: list[int]) -> None:
+        """Keep only ``agents`` (indices in the current order, ascending, at least one) and
+        drop the rest, so that updates cost only what the kept agents need.
+
+        Their networks, Adam moments and random streams are carried over unchanged, so each
+        kept agent goes on exactly as it would have in the larger batch. The replay buffers
+        are not moved: the kept agents' rows stay where they are (``buffer_rows``).
+
+        Raises:
+            ValueError: ``agents`` is empty, unsorted, repeats or is out of range.
+        """
+        if not agents or agents != sorted(set(agents)) or not 0 <= agents[0] <= agents[-1] < self.n:
+            raise ValueError(f"cannot retain agents {agents} of a batch of {self.n}")
+        keep = torch.as_tensor(agents, dtype=torch.long, device=self.device)
+        pairs = torch.stack([2 * keep, 2 * keep + 1], dim=1).reshape(-1)  # their critics
+        lr = self.sac.learning_rate
+        actor_layers, critic_layers = len(self.actor_w), len(self.critic_w)
+
+        def cut(params: list[Tensor], rows: Tensor) -> list[Tensor]:
+            return [t.detach()[rows].requires_grad_() for t in params]
+
+        actor, critic = cut(self.actor_params(), keep), cut(self.critic_params(), pairs)
+        (ent,) = cut([self.log_ent_coef], keep)
+        self.actor_optimizer = _cut_optimizer(self.actor_optimizer, actor, keep, lr, fused=True)
+        self.critic_optimizer = _cut_optimizer(self.critic_optimizer, critic, pairs, lr, fused=True)
+        self.ent_coef_optimizer = _cut_optimizer(self.ent_coef_optimizer, [ent], keep, lr)
+        self.actor_w, self.actor_b = actor[:actor_layers], actor[actor_layers:]
+        self.critic_w, self.critic_b = critic[:critic_layers], critic[critic_layers:]
+        self.log_ent_coef = ent
+        self.target_w = [t[pairs] for t in self.target_w]
+        self.target_b = [t[pairs] for t in self.target_b]
+        self.generators = [self.generators[k] for k in agents]
+        self.buffer_rows = self.buffer_rows[keep]
+        self.n = len(agents)
+
     # ------------------------------------------------------------------ state
 
     def state_dict(self) -> dict[str, Any]:
@@ -516,6 +574,7 @@ class BatchedSAC:
             "critic_optimizer": self.critic_optimizer.state_dict(),
             "ent_coef_optimizer": self.ent_coef_optimizer.state_dict(),
             "generators": [g.get_state() for g in self.generators],
+            "buffer_rows": self.buffer_rows.cpu(),
             "pos": self.pos,
             "full": self.full,
             "updates": self.updates,
@@ -528,7 +587,8 @@ class BatchedSAC:
         ``state`` is taken over: do not use it again.
 
         Raises:
-            ValueError: A saved tensor's shape is not this batch's.
+            ValueError: A saved tensor's shape is not this batch's, or the saved state holds
+                other agents (``retain`` this batch to the saved agents first).
         """
         saved_tensors = state["tensors"]
         own = self._tensors()
@@ -536,6 +596,8 @@ class BatchedSAC:
             t.shape != saved.shape for t, saved in zip(own, saved_tensors, strict=True)
         ):
             raise ValueError("the saved state is not of a batch of this shape")
+        if not torch.equal(state["buffer_rows"], self.buffer_rows.cpu()):
+            raise ValueError("the saved state holds other agents than this batch")
         learned = len(own) - len(BUFFER_NAMES)
         with torch.no_grad():
             for t, saved in zip(own[:learned], saved_tensors[:learned], strict=True):
@@ -569,9 +631,12 @@ class BatchedSAC:
         out: dict[str, Tensor] = {}
 
         def put(prefix: str, w: Tensor, b: Tensor) -> None:
-            # SB3's nn.Linear stores weight (out, in); ours is (in, out).
-            out[f"{prefix}.weight"] = w.detach().cpu().T.contiguous()
-            out[f"{prefix}.bias"] = b.detach().cpu().reshape(-1).contiguous()
+            # SB3's nn.Linear stores weight (out, in); ours is (in, out). Copies, never views
+            # of the live parameters: a run's final state must not change with later updates.
+            out[f"{prefix}.weight"] = (
+                w.detach().T.clone(memory_format=torch.contiguous_format).cpu()
+            )
+            out[f"{prefix}.bias"] = b.detach().reshape(-1).clone().cpu()
 
         hidden = len(self.sac.net_arch)
         for k in range(hidden):

@@ -36,7 +36,7 @@ from hfbench.scenarios.atomic_file import atomic_open
 from hfbench.seeds import expert_rng
 from hfbench.trainer import TRAJECTORY_STRIDE
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
 DEFAULT_CHECKPOINT_EVERY = 10_000  # env steps per run between checkpoints (minutes of work)
 PROGRESS_EVERY = 200  # env steps between progress reports
 
@@ -239,6 +239,8 @@ class BatchTrainer:
         self.low = space.low.astype(np.float32)
         self.high = space.high.astype(np.float32)
         self.executed = np.zeros((len(configs), self.steps, spaces.act_dim), dtype=np.float32)
+        # The runs still training, in agent order: agent k of ``self.agents`` is run live[k].
+        self.live = list(range(len(configs)))
         self.step = 0
         self.train_seconds = 0.0
 
@@ -262,7 +264,14 @@ class BatchTrainer:
     def _proposed_actions(self, step: int) -> np.ndarray:
         if step < self.sac.learning_starts:
             return np.stack([r.env.action_space.sample() for r in self.runs]).astype(np.float32)
-        return self.agents.act(np.stack([r.obs for r in self.runs]).astype(np.float32))
+        proposed = np.zeros((len(self.runs), self.agents.spaces.act_dim), dtype=np.float32)
+        live_obs = np.stack([self.runs[i].obs for i in self.live]).astype(np.float32)
+        proposed[self.live] = self.agents.act(live_obs)
+        return proposed
+
+    def agent_of(self, run: int) -> int:
+        """The index in ``self.agents`` of a run that still trains (``run`` indexes runs)."""
+        return self.live.index(run)
 
     def _scale(self, action: np.ndarray) -> np.ndarray:
         return 2.0 * ((action - self.low) / (self.high - self.low)) - 1.0
@@ -327,7 +336,8 @@ class BatchTrainer:
             if budget is not None and len(run.log.returns) >= budget and not replay:
                 # As EpisodeRecorder's False: SB3 stops before storing this step or updating.
                 run.done_at = step + 1
-                run.final = (self.agents.sb3_state(i), float(self.agents.log_ent_coef[i].detach()))
+                k = self.agent_of(i)
+                run.final = (self.agents.sb3_state(k), float(self.agents.log_ent_coef[k].detach()))
         if replay:
             return None
         if latent is not None and frames:
@@ -336,15 +346,27 @@ class BatchTrainer:
                 if not after_reset:
                     next_obs[i] = code
                 self.runs[i].obs = code  # the reset's frame comes after the step's
-        return obs, buffer_actions, rewards, next_obs, terminated
+        rows = self.live
+        return obs[rows], buffer_actions[rows], rewards[rows], next_obs[rows], terminated[rows]
+
+    def _drop_stopped(self) -> None:
+        """Take the runs that stopped out of the batch's agents: stopped runs take no more
+        updates (with episode budgets runs stop at different steps)."""
+        keep = [k for k, i in enumerate(self.live) if not self.runs[i].stopped]
+        if len(keep) == len(self.live):
+            return
+        if keep:
+            self.agents.retain(keep)
+        self.live = [self.live[k] for k in keep]
 
     def train_step(self) -> None:
         """One env step of every run, then (after the warm-up) one update of every agent."""
         transition = self._env_step(self.step)
         assert transition is not None
-        self.agents.add(*transition)
+        self.agents.add(*transition)  # a run that stopped on this step stores it unused
+        self._drop_stopped()
         self.step += 1
-        if self.step > self.sac.learning_starts:
+        if self.live and self.step > self.sac.learning_starts:
             self.agents.update()
 
     def train(
@@ -384,6 +406,7 @@ class BatchTrainer:
             "batch_id": batch_id(self.configs),
             "step": self.step,
             "train_seconds": self.train_seconds,
+            "live": list(self.live),
             "agents": self.agents.state_dict(),
             "executed": torch.from_numpy(self.executed[:, : self.step].copy()),
             "runs": [r.bookkeeping() for r in self.runs],
@@ -418,7 +441,11 @@ class BatchTrainer:
                     f"{path}: the replayed env of {r.config.file_name()} diverged"
                 )
             r.restore(saved)
-        self.agents.load_state_dict(state["agents"])
+        self.live = list(state["live"])
+        if self.live and len(self.live) < self.agents.n:
+            self.agents.retain(self.live)
+        if self.live:
+            self.agents.load_state_dict(state["agents"])
         self.step = steps
         self.train_seconds = state["train_seconds"]
 

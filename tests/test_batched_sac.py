@@ -143,3 +143,57 @@ def test_a_resume_takes_over_the_saved_buffers_and_learns_on_from_them():
     assert torch.equal(a.critic, b.critic) and torch.equal(a.actor, b.actor)
     with pytest.raises(ValueError, match="not of a batch of this shape"):
         BatchedSAC(spaces, [0, 1, 2], sac, buffer_size=20).load_state_dict(state)
+
+
+def _filled(seeds: list[int], rng: np.random.Generator) -> tuple[BatchedSAC, list]:
+    sac = SACConfig(learning_starts=0, batch_size=8, net_arch=(16, 16))
+    spaces = AgentSpaces(3, np.array([-2.0]), np.array([2.0]))
+    agents = BatchedSAC(spaces, seeds, sac, buffer_size=40)
+    transitions = []
+    for _ in range(30):
+        obs = rng.standard_normal((len(seeds), 3))
+        step = (obs, rng.uniform(-1, 1, (len(seeds), 1)), rng.standard_normal(len(seeds)))
+        transitions.append((*step, obs + 0.1, rng.uniform(size=len(seeds)) < 0.1))
+    for t in transitions[:20]:
+        agents.add(*t)
+    for _ in range(3):
+        agents.update()
+    return agents, transitions
+
+
+def test_retained_agents_go_on_exactly_as_in_the_full_batch():
+    """Dropping agent 1 of three leaves agents 0 and 2 updating, acting and storing exactly as
+    they would have beside it (weights, targets, entropy coefficients, Adam moments)."""
+    full, transitions = _filled([0, 1, 2], np.random.default_rng(0))
+    cut, _ = _filled([0, 1, 2], np.random.default_rng(0))
+    cut.retain([0, 2])
+    assert cut.n == 2 and cut.buffer_rows.tolist() == [0, 2]
+    kept = [0, 2]
+    for t in transitions[20:]:
+        full.add(*t)
+        cut.add(*(np.asarray(x)[kept] for x in t))
+        a, b = full.update(), cut.update()
+        assert torch.equal(a.critic[kept], b.critic) and torch.equal(a.actor[kept], b.actor)
+    obs = np.random.default_rng(1).standard_normal((3, 3)).astype(np.float32)
+    assert np.array_equal(full.act(obs)[kept], cut.act(obs[kept]))
+    for agent, row in enumerate(kept):
+        mine, theirs = cut.sb3_state(agent), full.sb3_state(row)
+        assert all(torch.equal(mine[k], theirs[k]) for k in mine), f"agent {row} drifted"
+    moments = full.critic_optimizer.state[full.critic_w[0]]["exp_avg_sq"]
+    assert torch.equal(
+        cut.critic_optimizer.state[cut.critic_w[0]]["exp_avg_sq"], moments[[0, 1, 4, 5]]
+    )
+    assert torch.equal(cut.log_ent_coef, full.log_ent_coef[kept])
+
+
+def test_retain_refuses_what_is_not_a_subset_and_a_resume_needs_the_same_agents():
+    agents, _ = _filled([0, 1, 2], np.random.default_rng(0))
+    for bad in ([], [2, 0], [0, 0], [3]):
+        with pytest.raises(ValueError, match="cannot retain"):
+            agents.retain(bad)
+    agents.retain([1, 2])
+    state = agents.state_dict()
+    other, _ = _filled([0, 1, 2], np.random.default_rng(0))
+    other.retain([0, 1])  # as many agents, other rows
+    with pytest.raises(ValueError, match="other agents"):
+        other.load_state_dict(state)

@@ -183,3 +183,78 @@ def test_traffic_scenarios_are_refused_in_one_line(tmp_path, capsys):
     assert main([*argv, "--trainer", "batched", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "traffic" in err[0]
+
+
+def episode_runs() -> list[RunConfig]:
+    """Runs with an episode budget that end at different steps (the expert's runs balance
+    longer, so their 25 episodes take more steps)."""
+    return [
+        RunConfig(
+            scenario="pendulum",
+            condition=c,
+            seed=s,
+            steps=2000,
+            episodes=25,
+            feedback_steps=150,
+            eval_episodes=0,
+            sac=SMALL,
+            trainer="batched",
+            precision="fp32",
+        )
+        for c in ("sac", "oracle-discrete")
+        for s in (0, 1)
+    ]
+
+
+def _outcome(trainer: BatchTrainer) -> list:
+    return [(r.done_at, r.log.returns, r.expert_steps, r.final[0]) for r in trainer.runs]
+
+
+def _same(a: list, b: list, atol: float = 0.0) -> bool:
+    """Same stops, returns and expert steps; final weights equal within ``atol``."""
+    return all(
+        x[:3] == y[:3] and all(np.allclose(x[3][k], y[3][k], rtol=0, atol=atol) for k in x[3])
+        for x, y in zip(a, b, strict=True)
+    )
+
+
+def test_runs_that_end_leave_the_batch_and_the_others_learn_on_unchanged(monkeypatch):
+    shrinking = BatchTrainer(episode_runs())
+    sizes = []
+    original = shrinking.agents.update
+    monkeypatch.setattr(
+        shrinking.agents, "update", lambda: (sizes.append(shrinking.agents.n), original())[1]
+    )
+    shrinking.train()
+    stops = sorted(r.done_at for r in shrinking.runs)
+    assert len(set(stops)) > 1, "the runs must end at different steps for this test"
+    assert sizes[0] == 4 and sizes[-1] == 1 and sum(sizes) < 4 * len(sizes)
+    assert shrinking.live == []
+    shrinking.live = [0, 2, 3]
+    assert [shrinking.agent_of(r) for r in (0, 2, 3)] == [0, 1, 2]
+    keeping = BatchTrainer(episode_runs())
+    monkeypatch.setattr(keeping, "_drop_stopped", lambda: None)  # every agent to the end
+    keeping.train()
+    # Fused Adam's vector loops split a smaller tensor differently: the last bits may differ
+    # (measured: at most 6e-8), a wrong agent or moment would differ by 1e-2 and more.
+    assert _same(_outcome(shrinking), _outcome(keeping), atol=1e-6)
+    shrinking.close()
+    keeping.close()
+
+
+def test_a_resume_after_a_run_ended_restores_the_smaller_batch(tmp_path):
+    reference = BatchTrainer(episode_runs())
+    reference.train()
+    stops = sorted(r.done_at for r in reference.runs)
+    checkpoint = tmp_path / "batch.pt"
+    interrupted = BatchTrainer(episode_runs())
+    while interrupted.step < (stops[0] + stops[-1]) // 2:
+        interrupted.train_step()
+    assert 0 < len(interrupted.live) < 4, "the checkpoint must fall between the runs' ends"
+    interrupted.save_checkpoint(checkpoint)
+    interrupted.close()
+    resumed = BatchTrainer(episode_runs())
+    resumed.train(checkpoint=checkpoint)
+    assert resumed.live == [] and _same(_outcome(resumed), _outcome(reference))
+    reference.close()
+    resumed.close()
