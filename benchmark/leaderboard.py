@@ -4,6 +4,7 @@ files only (never edited by hand), validated against ``leaderboard.schema.json``
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 from collections import defaultdict
@@ -116,6 +117,87 @@ def aggregates(runs: list[RunRecord]) -> dict[str, Any] | None:
     }
 
 
+@dataclasses.dataclass(frozen=True)
+class EncodingComparison:
+    """Discrete against continuous feedback of one channel, on one (scenario, protocol)."""
+
+    scenario: str
+    protocol_id: str
+    obs: str
+    channel: str
+    """The feedback channel (``steer``, ``head``, ``oracle``)."""
+    discrete: str
+    """The discrete condition's name."""
+    continuous: str
+    """The continuous condition's name."""
+    n_discrete: int
+    n_continuous: int
+    discrete_mean: float
+    """Mean over seeds of the paper's metric [return per episode]."""
+    continuous_mean: float
+    """Mean over seeds of the paper's metric [return per episode]."""
+    difference_pct: float | None
+    """100 (discrete mean - continuous mean) / |continuous mean| [%]."""
+    difference_ci_low: float | None
+    """Lower end of its stratified bootstrap 95 % CI [%]."""
+    difference_ci_high: float | None
+    """Upper end of its stratified bootstrap 95 % CI [%]."""
+    welch_p: float | None
+    """Two-sided Welch t-test p-value."""
+    mann_whitney_p: float | None
+    """Two-sided Mann–Whitney U p-value."""
+    prob_discrete_higher: float | None
+    """P(discrete > continuous) + 0.5 P(equal), over pairs of seeds, in [0, 1]."""
+
+
+def encoding_comparisons(
+    groups: dict[tuple[str, str], dict[str, list[RunRecord]]],
+) -> list[dict[str, Any]]:
+    """The paper's question per (scenario, protocol, channel): the discrete condition's paper
+    metric against the continuous one's, compared as ``statistics.summarize`` compares a
+    condition with ``sac`` (continuous in the baseline's place).
+
+    Args:
+        groups: Runs by (scenario, protocol) and condition.
+
+    Returns:
+        ``EncodingComparison`` dicts, one per channel where both encodings ran.
+    """
+    out = []
+    for (scenario, protocol), by_condition in sorted(groups.items()):
+        track: conditions.Track = "pendulum" if scenario == PENDULUM_SCENARIO else "driving"
+        for channel in conditions.channels_of(track):
+            discrete = conditions.find(track, channel, "discrete")
+            continuous = conditions.find(track, channel, "continuous")
+            if discrete is None or continuous is None:
+                continue
+            d_runs, c_runs = by_condition.get(discrete.name), by_condition.get(continuous.name)
+            if not d_runs or not c_runs:
+                continue
+            d_scores, c_scores = train_scores(d_runs), train_scores(c_runs)
+            stats = statistics.summarize(d_scores, c_scores, BOOTSTRAP_SEED)
+            comparison = EncodingComparison(
+                scenario=scenario,
+                protocol_id=protocol,
+                obs=d_runs[0].config.obs,
+                channel=channel,
+                discrete=discrete.name,
+                continuous=continuous.name,
+                n_discrete=len(d_scores),
+                n_continuous=len(c_scores),
+                discrete_mean=float(np.mean(d_scores)),
+                continuous_mean=float(np.mean(c_scores)),
+                difference_pct=stats.improvement_pct,
+                difference_ci_low=stats.improvement_ci_low,
+                difference_ci_high=stats.improvement_ci_high,
+                welch_p=stats.welch_p,
+                mann_whitney_p=stats.mann_whitney_p,
+                prob_discrete_higher=stats.prob_improvement,
+            )
+            out.append(statistics.json_safe_fields(comparison))
+    return out
+
+
 def build(runs: list[RunRecord]) -> dict[str, Any]:
     """The leaderboard document of a set of run files (any order; duplicates by run id merge).
 
@@ -151,6 +233,7 @@ def build(runs: list[RunRecord]) -> dict[str, Any]:
     summary = aggregates(list(unique.values()))
     if summary is not None:
         document["aggregates"] = summary
+    document["encodings"] = encoding_comparisons(groups)
     validate(document, "leaderboard")
     return document
 

@@ -163,6 +163,36 @@ def significance_table(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def encodings_table(document: dict[str, Any]) -> str:
+    """Discrete against continuous per scenario, protocol and channel (leaderboard
+    ``encodings``): both means, the difference with its CI and the tests."""
+    comparisons = document.get("encodings")
+    if comparisons is None:
+        return (
+            "_This leaderboard was written without the comparison of encodings; rebuild it "
+            "with `hfbench leaderboard` on the run files._\n"
+        )
+    if not comparisons:
+        return "_No channel here ran with both encodings._\n"
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | channel | n seeds (discrete / continuous) | discrete | continuous "
+        "| difference [95 % CI] | Welch p | Mann–Whitney p | P(discrete higher) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in comparisons:
+        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        difference = _pct(c["difference_pct"], c["difference_ci_low"], c["difference_ci_high"])
+        lines.append(
+            f"| {label} | {c['channel']} | {c['n_discrete']} / {c['n_continuous']} "
+            f"| {c['discrete_mean']:.1f} | {c['continuous_mean']:.1f} | {difference} "
+            f"| {_p(c['welch_p'])} | {_p(c['mann_whitney_p'])} "
+            f"| {_fmt(c['prob_discrete_higher'], 2)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def aggregate_table(document: dict[str, Any]) -> str:
     """rliable's aggregates over the driving scenarios: IQM and optimality gap per condition."""
     summary = document.get("aggregates")
@@ -519,6 +549,12 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "## Significance against sac",
         "",
         significance_table(document),
+        "## Discrete against continuous (the paper's question)",
+        "",
+        "The paper's metric of each channel's discrete condition against its continuous one;",
+        "the difference is `100 · (discrete − continuous) / |continuous|`.",
+        "",
+        encodings_table(document),
         "## Returns: training, after the feedback window, evaluation",
         "",
         "Mean ± std over seeds [return per episode].",

@@ -196,3 +196,26 @@ def test_trajectories_take_a_road_and_skip_the_pendulum(sweep_copy, tmp_path):
     paths = plot_trajectories(driving, tmp_path, "road", [1, 3], road)
     assert [p.name for p in paths] == ["road.png", "road.svg"]
     assert_valid_png(paths[0])
+
+
+def test_discrete_is_set_against_continuous_per_channel_where_both_ran(sweep_copy, tmp_path):
+    template = json.loads(next((sweep_copy / "runs").glob("pendulum__sac__*.json")).read_text())
+    folder = tmp_path / "driving"
+    (folder / "runs").mkdir(parents=True)
+    for condition in ("sac", "steer-discrete", "steer-continuous", "head-discrete"):
+        for seed in range(4):
+            run = _driving_run(template, condition, seed)
+            if condition == "steer-discrete":  # 30 above steer-continuous on every seed
+                run["episodes"]["returns"] = [r + 30.0 for r in run["episodes"]["returns"]]
+                run["summary"]["train_mean_return"] += 30.0
+            path = folder / "runs" / f"curvy_loop__{condition}__seed{seed}.json"
+            path.write_text(json.dumps(run))
+    (steer,) = load_sweep(folder)[1]["encodings"]  # head ran with one encoding only
+    assert (steer["channel"], steer["n_discrete"], steer["n_continuous"]) == ("steer", 4, 4)
+    assert steer["discrete_mean"] - steer["continuous_mean"] == pytest.approx(30.0)
+    assert steer["difference_pct"] > 0 and steer["mann_whitney_p"] < 0.05
+    assert steer["prob_discrete_higher"] == 1.0
+    assert main(["report", str(folder)]) == 0
+    text = (folder / "report.md").read_text()
+    section = text.split("## Discrete against continuous")[1].split("##")[0]
+    assert "| curvy_loop | steer | 4 / 4 |" in section and "| head |" not in section
