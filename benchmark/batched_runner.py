@@ -17,6 +17,7 @@ from typing import Any
 
 from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY, BatchTrainer, RunState, batch_id
 from hfbench.config import RunConfig
+from hfbench.provenance import git_commit
 from hfbench.records import RunRecord
 from hfbench.sweep import (
     Outcome,
@@ -164,6 +165,7 @@ def train_batch(
     from hfbench.policies import policy_bytes, policy_file
     from hfbench.run import evaluate
 
+    git_commit()  # the commit this batch trains with, before it trains
     run_configs = [RunConfig.from_dict(c) for c in configs]
     key = batch_id(run_configs)
     trainer = BatchTrainer(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import platform
 import subprocess
 from importlib import metadata
@@ -43,8 +44,11 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
+@functools.cache
 def git_commit() -> str | None:
-    """Commit of the source tree hfbench runs from, if it is a git checkout."""
+    """Commit of the source tree hfbench runs from, if it is a git checkout: read once per
+    process, so a run records the commit its process started training with, not the one
+    checked out when it ends (workers call this before they train)."""
     here = Path(__file__).resolve().parent
     try:
         out = subprocess.run(

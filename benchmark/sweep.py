@@ -20,6 +20,7 @@ from typing import Any, NamedTuple, Protocol
 
 from hfbench.config import RunConfig
 from hfbench.progress import Reporter
+from hfbench.provenance import git_commit
 from hfbench.records import RunRecord
 from hfbench.runfile import runs_dir, write_json_atomic
 from hfbench.scenarios.errors import UserError
@@ -315,6 +316,7 @@ def train_sb3_unit(
         record_transitions: Also write every step to ``out/transitions/<run stem>.npz``.
         progress_queue: Where ``(run_id, steps_done)`` go, or None.
     """
+    git_commit()  # the commit this run trains with, before it trains
     run_config = RunConfig.from_dict(config)
     run_id = run_config.run_id()
 
