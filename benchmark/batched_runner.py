@@ -157,7 +157,7 @@ def train_batch(
         threads: Torch CPU threads, >= 1.
         checkpoint_every: Env steps per run between checkpoints, >= 1.
         save_policies: Keep each finished run's policy (SB3's zip format).
-        progress_queue: Where ``(batch id, env steps done over the batch's runs)`` go, or None.
+        progress_queue: Where ``(batch id, budget used over the batch's runs)`` go, or None.
 
     Returns:
         Per run, in order: its ``RunOutput``, or a ``RunFailed`` where it stopped early.
@@ -172,9 +172,9 @@ def train_batch(
         run_configs, device=device, precision=run_configs[0].precision, threads=threads
     )
 
-    def report(steps: int) -> None:
+    def report(used: int) -> None:
         if progress_queue is not None:
-            progress_queue.put((key, steps * len(run_configs)))
+            progress_queue.put((key, used))
 
     outcomes: list[Outcome] = []
     try:
@@ -232,7 +232,7 @@ def batch_units(
                 options.save_policy,
             ),
             runs=len(batch),
-            steps=sum(c.steps for c in batch),
+            budget=sum(c.budget for c in batch),
             checkpoint=checkpoint_path(out, batch),
         )
         for batch in batches

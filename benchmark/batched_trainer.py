@@ -29,6 +29,7 @@ import torch
 from hfbench.batched_sac import AgentSpaces, BatchedSAC
 from hfbench.config import RunConfig
 from hfbench.feedback import FeedbackSchedule
+from hfbench.held_signals import stop_signals_held
 from hfbench.oracles.expert import Expert
 from hfbench.records import EpisodeLog
 from hfbench.run_setup import make_env, make_expert
@@ -269,6 +270,17 @@ class BatchTrainer:
         proposed[self.live] = self.agents.act(live_obs)
         return proposed
 
+    def budget_used(self) -> int:
+        """The runs' budgets used so far, summed in their unit (``RunConfig.budget_unit``):
+        episodes ended (at most each run's budget) or env steps."""
+        used = 0
+        for run in self.runs:
+            if run.config.episodes is None:
+                used += min(self.step, run.config.steps)
+            else:
+                used += min(len(run.log.returns), run.config.episodes)
+        return used
+
     def agent_of(self, run: int) -> int:
         """The index in ``self.agents`` of a run that still trains (``run`` indexes runs)."""
         return self.live.index(run)
@@ -378,7 +390,7 @@ class BatchTrainer:
         """Train to the budget, resuming from ``checkpoint`` where it exists.
 
         Args:
-            progress: Called with the env steps done per run, every few hundred steps.
+            progress: Called with ``budget_used()`` every few hundred steps.
             checkpoint: File of the batch's checkpoint, or None for none.
             checkpoint_every: Env steps per run between checkpoints, >= 1.
         """
@@ -392,7 +404,7 @@ class BatchTrainer:
                 if not run.stopped or run.done_at == self.step:
                     run.train_seconds = self.train_seconds
             if progress is not None and self.step % PROGRESS_EVERY == 0:
-                progress(self.step)
+                progress(self.budget_used())
             due = self.step % checkpoint_every == 0 and self.step < self.steps
             if checkpoint is not None and due:
                 self.save_checkpoint(checkpoint)
@@ -412,7 +424,7 @@ class BatchTrainer:
             "runs": [r.bookkeeping() for r in self.runs],
             "obs": [torch.from_numpy(np.asarray(r.obs, dtype=np.float32)) for r in self.runs],
         }
-        with atomic_open(path) as f:
+        with stop_signals_held(), atomic_open(path) as f:
             torch.save(state, f)
 
     def load_checkpoint(self, path: Path) -> None:

@@ -5,9 +5,19 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field, fields, replace
+from enum import Enum
 from typing import Any
 
 CONFIG_VERSION = 1
+
+
+class BudgetUnit(Enum):
+    """What a run's budget counts: env steps, or training episodes (``--episodes``)."""
+
+    STEPS = "steps"
+    EPISODES = "episodes"
+
+
 # Fields added after version 1 and their defaults (left out of ``to_dict`` at the default).
 LATER_FIELDS: dict[str, Any] = {
     "channel_params": (),
@@ -144,6 +154,16 @@ class RunConfig:
         """Hash of everything but condition and seed: runs with equal protocol are compared."""
         neutral = replace(self, condition="*", seed=0)
         return neutral.run_id()
+
+    @property
+    def budget_unit(self) -> BudgetUnit:
+        """Episodes with an episode budget, env steps otherwise."""
+        return BudgetUnit.STEPS if self.episodes is None else BudgetUnit.EPISODES
+
+    @property
+    def budget(self) -> int:
+        """The run's budget in ``budget_unit``: ``episodes``, or ``steps`` without them."""
+        return self.steps if self.episodes is None else self.episodes
 
     def file_name(self) -> str:
         """Name of the run's result file, e.g. ``pendulum__sac__seed0__1a2b....json``."""

@@ -15,6 +15,7 @@ import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from hfbench.held_signals import stop_signals_held
 from hfbench.scenarios.atomic_file import atomic_open
 from hfbench.scenarios.errors import UserError
 
@@ -37,7 +38,8 @@ def policy_file(config: RunConfig) -> str:
 def policy_bytes(model: BaseAlgorithm) -> bytes:
     """The model in SB3's zip format (``model.save``), as bytes (to write or send)."""
     buffer = io.BytesIO()
-    model.save(buffer)
+    with stop_signals_held():  # a stop inside SB3's zip writer would read as a crash
+        model.save(buffer)
     return buffer.getvalue()
 
 

@@ -132,25 +132,25 @@ def _stop_manager(manager: SyncManager) -> None:
 
 
 class ProgressTally:
-    """Env steps done over a sweep's units: finished units' budgets plus the latest report
-    of each unit still running."""
+    """Budget used over a sweep's units (env steps or episodes, ``RunConfig.budget_unit``):
+    finished units' budgets plus the latest report of each unit still running."""
 
     def __init__(self, reporter: Reporter) -> None:
         self.reporter = reporter
-        self.finished_steps = 0
+        self.finished_budget = 0
         self.running: dict[str, int] = {}
         self.finished: set[str] = set()
 
-    def report(self, key: str, steps: int) -> None:
-        """A worker's ``(unit key, steps done)``; late reports of finished units are dropped."""
+    def report(self, key: str, used: int) -> None:
+        """A worker's ``(unit key, budget used)``; late reports of finished units are dropped."""
         if key not in self.finished:
-            self.running[key] = steps
+            self.running[key] = used
 
     def unit_done(self, unit: WorkUnit) -> None:
         """A unit has returned: count its whole budget."""
         self.finished.add(unit.key)
         self.running.pop(unit.key, None)
-        self.finished_steps += unit.steps
+        self.finished_budget += unit.budget
 
     def drain(self, progress_queue: Any) -> None:
         """Take every report waiting in a queue (``get_nowait`` until ``queue.Empty``)."""
@@ -162,7 +162,7 @@ class ProgressTally:
 
     def show(self) -> None:
         """Pass the total to the reporter."""
-        self.reporter.advance(self.finished_steps + sum(self.running.values()))
+        self.reporter.advance(self.finished_budget + sum(self.running.values()))
 
 
 class _LocalQueue:

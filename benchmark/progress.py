@@ -16,6 +16,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from hfbench.config import BudgetUnit
 from hfbench.records import RunRecord
 
 LOG_EVERY = 30.0  # seconds between plain progress lines
@@ -35,10 +36,11 @@ def describe_run(run: RunRecord) -> str:
 
 
 class Reporter(Protocol):
-    """Receives the events of a sweep."""
+    """Receives the events of a sweep. Its budget is counted in one ``BudgetUnit``: env
+    steps, or training episodes where the runs have an episode budget."""
 
-    def start(self, total_runs: int, skipped: int, total_steps: int) -> None: ...
-    def advance(self, steps_done: int) -> None: ...
+    def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None: ...
+    def advance(self, used: int) -> None: ...
     def run_done(self, run: RunRecord) -> None: ...
     def close(self) -> None: ...
 
@@ -46,10 +48,10 @@ class Reporter(Protocol):
 class QuietReporter:
     """``--quiet``: nothing at all."""
 
-    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
+    def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None:
         """Ignore."""
 
-    def advance(self, steps_done: int) -> None:
+    def advance(self, used: int) -> None:
         """Ignore."""
 
     def run_done(self, run: RunRecord) -> None:
@@ -65,30 +67,31 @@ class LogReporter:
     def __init__(self) -> None:
         self.done = 0
         self.total = 0
-        self.total_steps = 0
+        self.total_budget = 0
+        self.unit = BudgetUnit.STEPS
         self.started = time.monotonic()
         self.last_line = self.started
 
     def _print(self, text: str) -> None:
         print(f"[hfbench] {text}", file=sys.stderr, flush=True)
 
-    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
+    def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None:
         """Announce the sweep."""
-        self.total, self.total_steps = total_runs, total_steps
+        self.total, self.total_budget, self.unit = total_runs, total, unit
         self.started = self.last_line = time.monotonic()
         self._print(f"{total_runs} runs to do, {skipped} already complete")
 
-    def advance(self, steps_done: int) -> None:
-        """Every ``LOG_EVERY`` seconds: steps done, rate and ETA."""
+    def advance(self, used: int) -> None:
+        """Every ``LOG_EVERY`` seconds: budget used, rate and ETA."""
         now = time.monotonic()
-        if now - self.last_line < LOG_EVERY or steps_done == 0:
+        if now - self.last_line < LOG_EVERY or used == 0:
             return
         self.last_line = now
-        rate = steps_done / (now - self.started)
-        eta = (self.total_steps - steps_done) / rate if rate > 0 else float("inf")
+        elapsed = now - self.started
+        eta = (self.total_budget - used) * elapsed / used
         self._print(
-            f"{self.done}/{self.total} runs, {steps_done}/{self.total_steps} steps, "
-            f"{rate:.0f} steps/s, ETA {eta / 60:.1f} min"
+            f"{self.done}/{self.total} runs, {used}/{self.total_budget} {self.unit.value}, "
+            f"{rate_text(used, elapsed, self.unit)}, ETA {eta_text(eta, self.unit)}"
         )
 
     def run_done(self, run: RunRecord) -> None:
@@ -100,6 +103,20 @@ class LogReporter:
         """Nothing to tear down."""
 
 
+def rate_text(used: int, elapsed: float, unit: BudgetUnit) -> str:
+    """``"408 steps/s"`` or ``"3.2 episodes/min"``."""
+    if unit is BudgetUnit.EPISODES:
+        return f"{60.0 * used / max(elapsed, 1e-9):.1f} episodes/min"
+    return f"{used / max(elapsed, 1e-9):.0f} steps/s"
+
+
+def eta_text(seconds: float, unit: BudgetUnit) -> str:
+    """The ETA in minutes; with an episode budget marked as a lower bound (episodes grow
+    longer as the agents learn to drive)."""
+    text = f"{seconds / 60:.1f} min"
+    return f"≥ {text}" if unit is BudgetUnit.EPISODES else text
+
+
 class LiveReporter:
     """A rich progress bar of env steps over the whole sweep, with runs done and ETA."""
 
@@ -109,32 +126,33 @@ class LiveReporter:
             TextColumn("[bold]{task.description}"),
             BarColumn(),
             MofNCompleteColumn(),
-            TextColumn("steps · {task.fields[runs]} runs · {task.fields[rate]} steps/s"),
+            TextColumn("{task.fields[unit]} · {task.fields[runs]} runs · {task.fields[rate]}"),
             TimeElapsedColumn(),
             TextColumn("ETA"),
             TimeRemainingColumn(),
             console=self.console,
         )
         self.task = None
+        self.unit = BudgetUnit.STEPS
         self.done = 0
         self.total = 0
         self.started = time.monotonic()
 
-    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
+    def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None:
         """Show the bar."""
-        self.total = total_runs
+        self.total, self.unit = total_runs, unit
         self.started = time.monotonic()
         if skipped:
             self.console.print(f"{skipped} runs already complete, skipped")
         self.progress.start()
         self.task = self.progress.add_task(
-            "training", total=total_steps, runs=f"0/{total_runs}", rate="—"
+            "training", total=total, runs=f"0/{total_runs}", rate="—", unit=unit.value
         )
 
-    def advance(self, steps_done: int) -> None:
-        """Move the bar to ``steps_done`` env steps."""
-        rate = steps_done / max(time.monotonic() - self.started, 1e-9)
-        self.progress.update(self.task, completed=steps_done, rate=f"{rate:.0f}")
+    def advance(self, used: int) -> None:
+        """Move the bar to ``used`` (env steps or episodes)."""
+        rate = rate_text(used, time.monotonic() - self.started, self.unit)
+        self.progress.update(self.task, completed=used, rate=rate)
 
     def run_done(self, run: RunRecord) -> None:
         """Print the run's line above the bar."""

@@ -16,7 +16,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from hfbench.batched_runner import batch_units
-from hfbench.config import RunConfig
+from hfbench.config import BudgetUnit, RunConfig
 from hfbench.process_pool import run_here, run_in_pool, sigterm_stops_sweep
 from hfbench.progress import QuietReporter, Reporter
 from hfbench.ray_backend import run_on_ray
@@ -42,7 +42,7 @@ def sb3_units(todo: list[RunConfig], out: Path, options: SweepOptions) -> list[W
             function=train_sb3_unit,
             args=(c.to_dict(), str(out), board, options.save_policy, options.record_transitions),
             runs=1,
-            steps=c.steps,
+            budget=c.budget,
         )
         for c in todo
     ]
@@ -99,11 +99,15 @@ def run_sweep(
     trainers = {c.trainer for c in configs}
     if len(trainers) > 1:
         raise ValueError(f"one trainer per sweep, not {sorted(trainers)}")
+    budget_units = {c.budget_unit for c in configs}
+    if len(budget_units) > 1:
+        raise ValueError("one kind of budget per sweep: all runs by steps or all by episodes")
+    unit = budget_units.pop() if budget_units else BudgetUnit.STEPS
     batched = trainers == {"batched"}
     result = SweepResult()
     remove_partial_files(out)
     todo = todo_runs(configs, out, result)
-    reporter.start(len(todo), len(result.skipped), sum(c.steps for c in todo))
+    reporter.start(len(todo), len(result.skipped), sum(c.budget for c in todo), unit)
     if batched:
         workers = options.workers or 1
         units = batch_units(todo, out, workers, options)

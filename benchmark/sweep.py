@@ -142,7 +142,7 @@ class WorkUnit:
             as ``function(*args, progress_queue)``, returning one ``Outcome`` per run.
         args: Its arguments before the queue (plain data: they cross process boundaries).
         runs: Runs in the unit, >= 1.
-        steps: Their env-step budgets summed [env steps].
+        budget: Their budgets summed, in the sweep's ``BudgetUnit`` [env steps or episodes].
         checkpoint: The unit's checkpoint file, removed once its runs are written, or None.
     """
 
@@ -150,7 +150,7 @@ class WorkUnit:
     function: Callable[..., list[Outcome]]
     args: tuple[Any, ...]
     runs: int
-    steps: int
+    budget: int
     checkpoint: Path | None = None
 
 
@@ -314,15 +314,15 @@ def train_sb3_unit(
         tensorboard_dir: TensorBoard log folder, or None.
         save_policy: Keep the final policy.
         record_transitions: Also write every step to ``out/transitions/<run stem>.npz``.
-        progress_queue: Where ``(run_id, steps_done)`` go, or None.
+        progress_queue: Where ``(run_id, budget used)`` go, or None.
     """
     git_commit()  # the commit this run trains with, before it trains
     run_config = RunConfig.from_dict(config)
     run_id = run_config.run_id()
 
-    def report(steps: int) -> None:
+    def report(used: int) -> None:
         if progress_queue is not None:
-            progress_queue.put((run_id, steps))
+            progress_queue.put((run_id, used))
 
     try:
         return [

@@ -128,7 +128,8 @@ class EpisodeRecorder(BaseCallback):
 
     Args:
         log: Where the episodes go.
-        progress: Called as ``progress(steps_done)`` every ``report_every`` steps, or None.
+        progress: Called every ``report_every`` steps with the budget used so far: episodes
+            ended with an episode budget (``max_episodes``), env steps otherwise; or None.
         report_every: Steps between progress reports, >= 1.
         max_episodes: Stop training once this many episodes have ended (an episode
             budget), or None to train for the step budget.
@@ -174,6 +175,7 @@ class EpisodeRecorder(BaseCallback):
             self._expert_at_start = model.expert_steps
             model.reset_expert()
         if self.progress is not None and self.num_timesteps % self.report_every == 0:
-            self.progress(self.num_timesteps)
+            used = self.num_timesteps if self.max_episodes is None else len(self.log.returns)
+            self.progress(used)
         # Returning False ends SB3's learn() (BaseCallback.on_step contract).
         return self.max_episodes is None or len(self.log.returns) < self.max_episodes

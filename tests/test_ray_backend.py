@@ -24,8 +24,8 @@ class RecordingReporter:
         self.advances: list[int] = []
         self.done: list[RunRecord] = []
 
-    def start(self, total_runs: int, skipped: int, total_steps: int) -> None:
-        self.total_steps = total_steps
+    def start(self, total_runs: int, skipped: int, total: int, unit) -> None:
+        self.total_steps = total
 
     def advance(self, steps_done: int) -> None:
         self.advances.append(steps_done)
