@@ -66,10 +66,22 @@ def _by_protocol(document: dict[str, Any]) -> dict[tuple[str, str], dict[str, di
     return dict(out)
 
 
-def _labels(groups: dict[tuple[str, str], Any]) -> dict[tuple[str, str], str]:
-    """Scenario name per (scenario, protocol), with the protocol id where a scenario has several."""
+def _labels(
+    groups: dict[tuple[str, str], dict[str, dict[str, Any]]],
+) -> dict[tuple[str, str], str]:
+    """Scenario name per (scenario, protocol); where a scenario has several protocols, with
+    the observation mode if that tells them apart, else with the protocol id."""
     scenarios = [s for s, _ in groups]
-    return {(s, p): s if scenarios.count(s) == 1 else f"{s} ({p[:8]})" for s, p in groups}
+    obs = {key: next(iter(by_condition.values()))["obs"] for key, by_condition in groups.items()}
+    labels = {}
+    for s, p in groups:
+        if scenarios.count(s) == 1:
+            labels[(s, p)] = s
+            continue
+        modes = [obs[key] for key in groups if key[0] == s]
+        unique = modes.count(obs[(s, p)]) == 1
+        labels[(s, p)] = f"{s} {obs[(s, p)]}" if unique else f"{s} ({p[:8]})"
+    return labels
 
 
 def _name(track: Track, channel: str, encoding: str) -> str | None:

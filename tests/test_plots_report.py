@@ -219,3 +219,22 @@ def test_discrete_is_set_against_continuous_per_channel_where_both_ran(sweep_cop
     text = (folder / "report.md").read_text()
     section = text.split("## Discrete against continuous")[1].split("##")[0]
     assert "| curvy_loop | steer | 4 / 4 |" in section and "| head |" not in section
+
+
+def test_a_scenario_with_several_protocols_is_labelled_by_its_observation_where_that_differs():
+    from hfbench.report import _labels
+
+    groups = {
+        ("curvy_loop", "a" * 16): {"sac": {"obs": "truth"}},
+        ("curvy_loop", "b" * 16): {"sac": {"obs": "latent"}},
+        ("hairpin", "c" * 16): {"sac": {"obs": "latent"}},
+        ("s_bends", "d" * 16): {"sac": {"obs": "latent"}},
+        ("s_bends", "e" * 16): {"sac": {"obs": "latent"}},
+    }
+    assert list(_labels(groups).values()) == [
+        "curvy_loop truth",
+        "curvy_loop latent",
+        "hairpin",
+        "s_bends (dddddddd)",
+        "s_bends (eeeeeeee)",
+    ]
