@@ -89,12 +89,31 @@ def _stem(kind: str, scenario: str, protocol: str, several_protocols: bool, tail
     return f"{stem}_{_slug(tail)}" if tail else stem
 
 
-def _budget(steps: int, feedback_steps: int, period: int, acts: int = 1) -> str:
-    """One line of the protocol, e.g. "budget 8000 steps; feedback window 5000 steps, ..."."""
+def _budget(
+    steps: int, feedback_steps: int, period: int, acts: int = 1, episodes: int | None = None
+) -> str:
+    """One line of the protocol, e.g. "budget 8000 steps; feedback window 5000 steps, ..."
+    (with an episode budget: "budget 90 episodes; ...")."""
+    budget = f"{steps} steps" if episodes is None else f"{episodes} episodes"
     return (
-        f"budget {steps} steps; feedback window {feedback_steps} steps, "
+        f"budget {budget}; feedback window {feedback_steps} steps, "
         f"expert acts on {acts} step(s) in {period}"
     )
+
+
+def _step_horizon(by_condition: dict[str, list[RunRecord]]) -> int:
+    """Where the env-step axis ends [steps]: the step budget, or with an episode budget
+    (each run ends at its own step) the step at which the longest run ended."""
+    config = next(iter(by_condition.values()))[0].config
+    if config.episodes is None:
+        return config.steps
+    ends = [
+        r.episodes.end_steps()[-1]
+        for runs in by_condition.values()
+        for r in runs
+        if r.episodes.lengths
+    ]
+    return max(ends, default=config.steps)
 
 
 def _seeds_text(counts: set[int]) -> str:
@@ -128,7 +147,8 @@ def plot_learning_curves(
     figure = _new_figure(12.0, 5.2)
     by_episode, by_step = figure.subplots(1, 2, sharey=True)
     config = next(iter(by_condition.values()))[0].config
-    grid = np.linspace(0, config.steps, CURVE_POINTS)
+    horizon = _step_horizon(by_condition)
+    grid = np.linspace(0, horizon, CURVE_POINTS)
     seed = leaderboard.BOOTSTRAP_SEED
     has_window = False
     for condition, runs in by_condition.items():
@@ -159,13 +179,16 @@ def plot_learning_curves(
     by_episode.set_xlim(left=1)
     by_step.set_xlabel("env steps [steps]")
     by_step.set_title("against env steps (latest finished episode)", fontsize="medium")
-    by_step.set_xlim(0, config.steps)
+    by_step.set_xlim(0, horizon)
     for ax in (by_episode, by_step):
         ax.grid(alpha=0.3)
     seeds = _seeds_text({len(runs) for runs in by_condition.values()})
-    budget = _budget(config.steps, config.feedback_steps, config.period, config.expert_acts)
+    budget = _budget(
+        config.steps, config.feedback_steps, config.period, config.expert_acts, config.episodes
+    )
+    name = scenario if scenario == leaderboard.PENDULUM_SCENARIO else f"{scenario} ({config.obs})"
     figure.suptitle(
-        f"{scenario}: training return, IQM and 95 % bootstrap CI over {seeds}\n{budget}",
+        f"{name}: training return, IQM and 95 % bootstrap CI over {seeds}\n{budget}",
         fontsize="large",
     )
     figure.legend(loc="outside lower center", ncols=min(3, len(by_condition) + 1), fontsize="small")
@@ -325,7 +348,9 @@ def plot_improvement(
     ax.set_title(f"{scenario}: improvement over sac ({seeds})")
     first = entries[0]
     figure.suptitle(
-        _budget(first["steps"], first["feedback_steps"], first["period"]),
+        _budget(
+            first["steps"], first["feedback_steps"], first["period"], episodes=first.get("episodes")
+        ),
         fontsize="small",
         color="0.35",
     )

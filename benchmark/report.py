@@ -278,6 +278,7 @@ def runs_from_leaderboard(document: dict[str, Any]) -> list[PublishedRun]:
                 condition=e["condition"],
                 seed=seed,
                 steps=e["steps"],
+                episodes=e.get("episodes"),
                 feedback_steps=e["feedback_steps"],
                 period=e["period"],
                 bins=e["bins"],

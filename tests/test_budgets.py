@@ -6,6 +6,8 @@ import pytest
 
 from hfbench.cli import main
 from hfbench.config import RunConfig
+from hfbench.plots import _step_horizon, load_sweep
+from hfbench.report import regenerate_command as runs_command
 
 
 def _runs(folder):
@@ -24,6 +26,13 @@ def test_episode_budget_trains_exactly_that_many_episodes(tmp_path):
         trained = run["summary"]["expert_steps"] + run["summary"]["policy_steps"]
         assert trained == sum(run["episodes"]["lengths"])  # stopped at the 12th episode's end
         assert trained < run["config"]["steps"]  # the step cap was not what stopped it
+    # Its figures and leaderboard speak of episodes, and the step axis ends with the runs.
+    runs, document = load_sweep(tmp_path)
+    longest = max(sum(r.episodes.lengths) for r in runs)
+    by_condition = {r.condition: [r] for r in runs}
+    assert _step_horizon(by_condition) == longest < runs[0].config.steps
+    assert {e["episodes"] for e in document["entries"]} == {12}
+    assert "--episodes 12" in runs_command(runs, tmp_path)
 
 
 def test_steps_and_episodes_are_exclusive(capsys):
