@@ -15,7 +15,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from hfbench.batched_trainer import DEFAULT_CHECKPOINT_EVERY, BatchTrainer, RunState, batch_id
+from hfbench.batched_trainer import BatchTrainer, RunState, batch_id
 from hfbench.config import RunConfig
 from hfbench.provenance import git_commit
 from hfbench.records import RunRecord
@@ -143,7 +143,7 @@ def train_batch(
     out: str,
     device: str,
     threads: int,
-    checkpoint_every: int,
+    checkpoint_every: int | None,
     save_policies: bool,
     progress_queue: ProgressQueue | None,
 ) -> list[Outcome]:
@@ -155,7 +155,8 @@ def train_batch(
         out: Sweep folder (the checkpoint is ``out/checkpoints/<batch id>.pt``).
         device: ``"cpu"`` or ``"cuda"``.
         threads: Torch CPU threads, >= 1.
-        checkpoint_every: Env steps per run between checkpoints, >= 1.
+        checkpoint_every: Env steps per run between checkpoints, >= 1, or None for the
+            time-based default (``batched_trainer.CHECKPOINT_SECONDS``).
         save_policies: Keep each finished run's policy (SB3's zip format).
         progress_queue: Where ``(batch id, budget used over the batch's runs)`` go, or None.
 
@@ -218,7 +219,7 @@ def batch_units(
     batches = split_batches(todo, workers)
     local = options.backend == "local"
     threads = max(1, (os.cpu_count() or 1) // max(1, len(batches))) if local else 1
-    every = options.checkpoint_every or DEFAULT_CHECKPOINT_EVERY
+    every = options.checkpoint_every
     return [
         WorkUnit(
             key=batch_id(batch),

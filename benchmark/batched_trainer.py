@@ -38,7 +38,9 @@ from hfbench.seeds import expert_rng
 from hfbench.trainer import TRAJECTORY_STRIDE
 
 CHECKPOINT_VERSION = 2
-DEFAULT_CHECKPOINT_EVERY = 10_000  # env steps per run between checkpoints (minutes of work)
+# Without --checkpoint-every a batch checkpoints after this much training time [s]: a step
+# count would mean seconds for a small pendulum batch and most of an hour for 25 latent runs.
+CHECKPOINT_SECONDS = 300.0
 PROGRESS_EVERY = 200  # env steps between progress reports
 
 
@@ -385,18 +387,20 @@ class BatchTrainer:
         self,
         progress: Callable[[int], None] | None = None,
         checkpoint: Path | None = None,
-        checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY,
+        checkpoint_every: int | None = None,
     ) -> None:
         """Train to the budget, resuming from ``checkpoint`` where it exists.
 
         Args:
             progress: Called with ``budget_used()`` every few hundred steps.
             checkpoint: File of the batch's checkpoint, or None for none.
-            checkpoint_every: Env steps per run between checkpoints, >= 1.
+            checkpoint_every: Env steps per run between checkpoints, >= 1, or None for one
+                every ``CHECKPOINT_SECONDS`` of training.
         """
         if checkpoint is not None and checkpoint.exists():
             self.load_checkpoint(checkpoint)
         start = time.perf_counter() - self.train_seconds
+        saved_at = self.train_seconds
         while self.step < self.steps and not all(r.stopped for r in self.runs):
             self.train_step()
             self.train_seconds = time.perf_counter() - start
@@ -405,9 +409,13 @@ class BatchTrainer:
                     run.train_seconds = self.train_seconds
             if progress is not None and self.step % PROGRESS_EVERY == 0:
                 progress(self.budget_used())
-            due = self.step % checkpoint_every == 0 and self.step < self.steps
-            if checkpoint is not None and due:
+            if checkpoint_every is None:
+                due = self.train_seconds - saved_at >= CHECKPOINT_SECONDS
+            else:
+                due = self.step % checkpoint_every == 0
+            if checkpoint is not None and due and self.step < self.steps:
                 self.save_checkpoint(checkpoint)
+                saved_at = self.train_seconds
 
     # ------------------------------------------------------------------ checkpoints
 

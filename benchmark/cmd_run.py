@@ -80,7 +80,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--precision", choices=("auto", "fp32", "bf16"), default="auto")
     p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto")
     p.add_argument(
-        "--checkpoint-every", type=positive_int, help="batched: checkpoint every STEPS env steps"
+        "--checkpoint-every",
+        type=positive_int,
+        metavar="STEPS",
+        help="batched: checkpoint every STEPS env steps per run (default: every 5 minutes)",
     )
     p.add_argument(
         "--measure-memory",

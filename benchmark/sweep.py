@@ -168,7 +168,7 @@ class SweepOptions:
         record_transitions: Keep every step of each run beside its run file (sb3, local).
         device: ``"cpu"`` or ``"cuda"`` (batched trainer).
         checkpoint_every: Env steps per run between a batch's checkpoints, >= 1, or None
-            for the default (batched trainer).
+            for one every 5 minutes of training (batched trainer).
     """
 
     workers: int | None = None

@@ -258,3 +258,18 @@ def test_a_resume_after_a_run_ended_restores_the_smaller_batch(tmp_path):
     assert resumed.live == [] and _same(_outcome(resumed), _outcome(reference))
     reference.close()
     resumed.close()
+
+
+@pytest.mark.parametrize(("seconds", "expected"), [(1e9, 0), (0.0, 119)])
+def test_without_a_step_interval_a_batch_checkpoints_by_training_time(
+    tmp_path, monkeypatch, seconds, expected
+):
+    import hfbench.batched_trainer as bt
+
+    monkeypatch.setattr(bt, "CHECKPOINT_SECONDS", seconds)
+    trainer = BatchTrainer(small_runs(steps=120, window=100))
+    saves = []
+    monkeypatch.setattr(trainer, "save_checkpoint", lambda path: saves.append(trainer.step))
+    trainer.train(checkpoint=tmp_path / "batch.pt")
+    assert len(saves) == expected  # at 0 s: after every step but the last
+    trainer.close()
