@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from hfbench import leaderboard, open_questions, plots, trainer_equivalence
-from hfbench.conditions import Track, channels_of, condition_order, find
+from hfbench.conditions import Track, channels_of, condition_order, find, get_condition
 from hfbench.config import RunConfig
 from hfbench.plots import PLOTS_FOLDER, load_sweep
 from hfbench.records import RunRecord
@@ -128,6 +128,53 @@ def table_2(document: dict[str, Any]) -> str:
             row.append("—" if paper is None else f"{paper:.1f} %")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
+
+
+def against_the_paper(document: dict[str, Any]) -> str:
+    """Where each measured Table 2 cell and each channel's encoding order stand against the
+    paper's: the paper's improvement inside or outside our 95 % CI, and whether discrete
+    beats continuous as in the paper (every one of the paper's channels has discrete above
+    continuous) and whether that is significant (Mann–Whitney p < 0.05)."""
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | condition | ours [95 % CI] | paper | the paper's value is |",
+        "|---|---|---|---|---|",
+    ]
+    for key, by_condition in groups.items():
+        for name, entry in by_condition.items():
+            condition = get_condition(name)
+            paper = condition.paper_improvement_pct
+            t = entry["train_return"]
+            low, high = t["improvement_ci_low"], t["improvement_ci_high"]
+            if paper is None or entry["improvement_pct"] is None or low is None or high is None:
+                continue
+            where = (
+                "inside it" if low <= paper <= high else ("below it" if paper < low else "above it")
+            )
+            lines.append(
+                f"| {labels[key]} | {name} | {_pct(entry['improvement_pct'], low, high)} "
+                f"| {paper:.1f} % | {where} |"
+            )
+    if len(lines) == 2:
+        return "_No condition with a paper value here._\n"
+    order = [
+        "",
+        "| scenario | channel | discrete − continuous | Mann–Whitney p "
+        "| the paper's order (discrete above) |",
+        "|---|---|---|---|---|",
+    ]
+    for c in document.get("encodings") or []:
+        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        p = c["mann_whitney_p"]
+        above = (c["difference_pct"] or 0.0) > 0
+        if p is not None and p < 0.05:
+            verdict = "reproduced, significant" if above else "reversed, significant"
+        else:
+            verdict = "same sign, not significant" if above else "reversed sign, not significant"
+        difference = _pct(c["difference_pct"], c["difference_ci_low"], c["difference_ci_high"])
+        order.append(f"| {label} | {c['channel']} | {difference} | {_p(p)} | {verdict} |")
+    return "\n".join(lines + (order if len(order) > 3 else [])) + "\n"
 
 
 def paper_table_2() -> str:
@@ -559,6 +606,14 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "The paper's Table 2 as published:",
         "",
         paper_table_2(),
+        "### Against the paper",
+        "",
+        "Each of our improvements against the paper's for the same kind of feedback, and each",
+        "channel's discrete condition against its continuous one (the paper has discrete above",
+        'continuous on every channel). README, "Published results", discusses the',
+        "differences and what was measured about them.",
+        "",
+        against_the_paper(document),
         "## Significance against sac",
         "",
         significance_table(document),

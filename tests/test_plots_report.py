@@ -219,6 +219,10 @@ def test_discrete_is_set_against_continuous_per_channel_where_both_ran(sweep_cop
     text = (folder / "report.md").read_text()
     section = text.split("## Discrete against continuous")[1].split("##")[0]
     assert "| curvy_loop | steer | 4 / 4 |" in section and "| head |" not in section
+    against = text.split("### Against the paper")[1].split("##")[0]
+    assert "| curvy_loop | steer |" in against and "| reproduced, significant |" in against
+    # Each feedback condition's gain against the paper's 37.9 / 91.1 / 62.9 %.
+    assert against.count("| curvy_loop | steer-") == 2 and "| 62.9 % |" in against
 
 
 def test_a_scenario_with_several_protocols_is_labelled_by_its_observation_where_that_differs():
