@@ -20,7 +20,7 @@ from matplotlib import image
 
 from hfbench.cli import main
 
-WINDOW = (1280, 2400)  # [px] headless window: the tables and the first figures
+WINDOW = (1280, 4000)  # [px] headless window: the tables and the first figures
 CHROMIUM_SECONDS = 180  # [s] start-up under load included
 
 
