@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from hfbench.batched_sac import AgentSpaces, BatchedSAC
-from hfbench.config import RunConfig
+from hfbench.config import BudgetUnit, RunConfig
 from hfbench.feedback import FeedbackSchedule
 from hfbench.held_signals import stop_signals_held
 from hfbench.oracles.expert import Expert
@@ -277,10 +277,8 @@ class BatchTrainer:
         episodes ended (at most each run's budget) or env steps."""
         used = 0
         for run in self.runs:
-            if run.config.episodes is None:
-                used += min(self.step, run.config.steps)
-            else:
-                used += min(len(run.log.returns), run.config.episodes)
+            steps = run.config.budget_unit is BudgetUnit.STEPS
+            used += min(self.step if steps else len(run.log.returns), run.config.budget)
         return used
 
     def agent_of(self, run: int) -> int:
