@@ -390,13 +390,16 @@ class BatchTrainer:
         """Train to the budget, resuming from ``checkpoint`` where it exists.
 
         Args:
-            progress: Called with ``budget_used()`` every few hundred steps.
+            progress: Called with ``budget_used()`` once before the first step (what was
+                resumed), then every few hundred steps.
             checkpoint: File of the batch's checkpoint, or None for none.
             checkpoint_every: Env steps per run between checkpoints, >= 1, or None for one
                 every ``CHECKPOINT_SECONDS`` of training.
         """
         if checkpoint is not None and checkpoint.exists():
             self.load_checkpoint(checkpoint)
+        if progress is not None:
+            progress(self.budget_used())
         start = time.perf_counter() - self.train_seconds
         saved_at = self.train_seconds
         while self.step < self.steps and not all(r.stopped for r in self.runs):

@@ -133,17 +133,21 @@ def _stop_manager(manager: SyncManager) -> None:
 
 class ProgressTally:
     """Budget used over a sweep's units (env steps or episodes, ``RunConfig.budget_unit``):
-    finished units' budgets plus the latest report of each unit still running."""
+    finished units' budgets plus the latest report of each unit still running. Every unit
+    reports once as it starts, before it trains: that first report is what it resumed from
+    its checkpoint (0 for a fresh unit)."""
 
     def __init__(self, reporter: Reporter) -> None:
         self.reporter = reporter
         self.finished_budget = 0
         self.running: dict[str, int] = {}
+        self.resumed: dict[str, int] = {}
         self.finished: set[str] = set()
 
     def report(self, key: str, used: int) -> None:
         """A worker's ``(unit key, budget used)``; late reports of finished units are dropped."""
         if key not in self.finished:
+            self.resumed.setdefault(key, used)
             self.running[key] = used
 
     def unit_done(self, unit: WorkUnit) -> None:
@@ -162,7 +166,8 @@ class ProgressTally:
 
     def show(self) -> None:
         """Pass the total to the reporter."""
-        self.reporter.advance(self.finished_budget + sum(self.running.values()))
+        used = self.finished_budget + sum(self.running.values())
+        self.reporter.advance(used, sum(self.resumed.values()))
 
 
 class _LocalQueue:

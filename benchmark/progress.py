@@ -37,10 +37,12 @@ def describe_run(run: RunRecord) -> str:
 
 class Reporter(Protocol):
     """Receives the events of a sweep. Its budget is counted in one ``BudgetUnit``: env
-    steps, or training episodes where the runs have an episode budget."""
+    steps, or training episodes where the runs have an episode budget. ``advance`` gets the
+    budget used so far and, of it, what resumed units had used before this sweep's process
+    started them (from their checkpoints): rates and ETAs count only the rest."""
 
     def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None: ...
-    def advance(self, used: int) -> None: ...
+    def advance(self, used: int, resumed: int = 0) -> None: ...
     def run_done(self, run: RunRecord) -> None: ...
     def close(self) -> None: ...
 
@@ -51,7 +53,7 @@ class QuietReporter:
     def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None:
         """Ignore."""
 
-    def advance(self, used: int) -> None:
+    def advance(self, used: int, resumed: int = 0) -> None:
         """Ignore."""
 
     def run_done(self, run: RunRecord) -> None:
@@ -81,17 +83,21 @@ class LogReporter:
         self.started = self.last_line = time.monotonic()
         self._print(f"{total_runs} runs to do, {skipped} already complete")
 
-    def advance(self, used: int) -> None:
-        """Every ``LOG_EVERY`` seconds: budget used, rate and ETA."""
+    def advance(self, used: int, resumed: int = 0) -> None:
+        """Every ``LOG_EVERY`` seconds: budget used, rate and ETA (of the budget used since
+        this process started, ``used - resumed``)."""
         now = time.monotonic()
-        if now - self.last_line < LOG_EVERY or used == 0:
+        fresh = used - resumed
+        if now - self.last_line < LOG_EVERY or fresh <= 0:
             return
         self.last_line = now
         elapsed = now - self.started
-        eta = (self.total_budget - used) * elapsed / used
+        eta = (self.total_budget - used) * elapsed / fresh
+        resumed_text = f" ({resumed} from checkpoints)" if resumed else ""
         self._print(
-            f"{self.done}/{self.total} runs, {used}/{self.total_budget} {self.unit.value}, "
-            f"{rate_text(used, elapsed, self.unit)}, ETA {eta_text(eta, self.unit)}"
+            f"{self.done}/{self.total} runs, {used}/{self.total_budget} {self.unit.value}"
+            f"{resumed_text}, {rate_text(fresh, elapsed, self.unit)}, "
+            f"ETA {eta_text(eta, self.unit)}"
         )
 
     def run_done(self, run: RunRecord) -> None:
@@ -149,9 +155,10 @@ class LiveReporter:
             "training", total=total, runs=f"0/{total_runs}", rate="—", unit=unit.value
         )
 
-    def advance(self, used: int) -> None:
-        """Move the bar to ``used`` (env steps or episodes)."""
-        rate = rate_text(used, time.monotonic() - self.started, self.unit)
+    def advance(self, used: int, resumed: int = 0) -> None:
+        """Move the bar to ``used`` (env steps or episodes); the rate counts ``used -
+        resumed``."""
+        rate = rate_text(used - resumed, time.monotonic() - self.started, self.unit)
         self.progress.update(self.task, completed=used, rate=rate)
 
     def run_done(self, run: RunRecord) -> None:

@@ -324,6 +324,8 @@ def train_sb3_unit(
         if progress_queue is not None:
             progress_queue.put((run_id, used))
 
+    report(0)  # an sb3 run starts from scratch: nothing resumed
+
     try:
         return [
             train_run(

@@ -6,7 +6,9 @@ import dataclasses
 
 import pytest
 
+from hfbench.batched_trainer import BatchTrainer
 from hfbench.config import BudgetUnit
+from hfbench.process_pool import ProgressTally
 from hfbench.progress import LogReporter
 from hfbench.runner import run_sweep
 from hfbench.sweep import SweepOptions
@@ -22,8 +24,9 @@ class Recorder:
     def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None:
         self.total, self.unit = total, unit
 
-    def advance(self, used: int) -> None:
+    def advance(self, used: int, resumed: int = 0) -> None:
         self.used.append(used)
+        self.resumed = resumed
 
     def run_done(self, run) -> None:
         pass
@@ -54,3 +57,29 @@ def test_the_log_line_says_episodes_and_marks_the_eta_a_lower_bound(capsys, monk
     reporter.advance(45)
     line = capsys.readouterr().err
     assert "45/180 episodes, 45.0 episodes/min, ETA ≥ 3.0 min" in line
+
+
+def test_the_rate_and_eta_leave_out_what_was_resumed_from_checkpoints(capsys, monkeypatch):
+    reporter = LogReporter()
+    reporter.start(2, 0, 1000, BudgetUnit.EPISODES)
+    tally = ProgressTally(reporter)
+    tally.report("batch-a", 400)  # resumed: its first report, before it trains
+    tally.report("batch-b", 0)
+    monkeypatch.setattr("time.monotonic", lambda: reporter.started + 60.0)
+    tally.report("batch-a", 430)
+    tally.report("batch-b", 30)
+    tally.show()
+    line = capsys.readouterr().err
+    assert "460/1000 episodes (400 from checkpoints), 60.0 episodes/min, ETA ≥ 9.0 min" in line
+
+
+def test_a_resumed_batch_first_reports_what_its_checkpoint_had_done(tmp_path):
+    checkpoint = tmp_path / "batch.pt"
+    first = BatchTrainer(small_runs(steps=300))
+    first.train(checkpoint=checkpoint, checkpoint_every=100)  # the last save: step 200
+    first.close()
+    reports: list[int] = []
+    resumed = BatchTrainer(small_runs(steps=300))
+    resumed.train(reports.append, checkpoint)
+    resumed.close()
+    assert reports[0] == 4 * 200, reports  # 200 steps of each of the 4 runs

@@ -27,7 +27,7 @@ class RecordingReporter:
     def start(self, total_runs: int, skipped: int, total: int, unit) -> None:
         self.total_steps = total
 
-    def advance(self, steps_done: int) -> None:
+    def advance(self, steps_done: int, resumed: int = 0) -> None:
         self.advances.append(steps_done)
 
     def run_done(self, run: RunRecord) -> None:
