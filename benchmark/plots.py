@@ -80,12 +80,38 @@ def _group(runs: list[RunRecord]) -> dict[tuple[str, str], dict[str, list[RunRec
     return dict(sorted(groups.items()))
 
 
-def _stem(kind: str, scenario: str, protocol: str, several_protocols: bool, tail: str = "") -> str:
-    """File stem such as ``curves_pendulum`` or ``trajectories_hairpin_sac_seed0``; the
-    protocol id is added where a folder holds several protocols of one scenario."""
+def _protocol_tags(keys: list[tuple[str, str, str]]) -> dict[tuple[str, str], str]:
+    """The tag that tells a scenario's protocols apart in file names, by (scenario,
+    protocol): none where a scenario has one protocol, its observation mode where that
+    differs between them (``curves_curvy_loop_latent``), else the protocol id's first 8
+    characters.
+
+    Args:
+        keys: ``(scenario, protocol id, obs)`` of every protocol in the folder.
+    """
+    by_scenario: dict[str, list[tuple[str, str]]] = defaultdict(list)
+    for scenario, protocol, obs in dict.fromkeys(keys):
+        by_scenario[scenario].append((protocol, obs))
+    tags: dict[tuple[str, str], str] = {}
+    for scenario, protocols in by_scenario.items():
+        observations = [obs for _, obs in protocols]
+        for protocol, obs in protocols:
+            if len(protocols) == 1:
+                tags[(scenario, protocol)] = ""
+            elif len(set(observations)) == len(observations):
+                tags[(scenario, protocol)] = obs
+            else:
+                tags[(scenario, protocol)] = protocol[:8]
+    return tags
+
+
+def _stem(kind: str, scenario: str, tag: str, tail: str = "") -> str:
+    """File stem such as ``curves_pendulum``, ``curves_curvy_loop_latent`` or
+    ``trajectories_hairpin_sac_seed0``; ``tag`` tells a scenario's protocols apart
+    (``_protocol_tags``)."""
     stem = f"{kind}_{_slug(scenario)}"
-    if several_protocols:
-        stem += f"_{protocol[:8]}"
+    if tag:
+        stem += f"_{_slug(tag)}"
     return f"{stem}_{_slug(tail)}" if tail else stem
 
 
@@ -500,26 +526,31 @@ def plot_folder(
     ensure_writable(out)  # before the work: a file in the way, a read-only folder
     runs, document = load_sweep(folder, skip_invalid, report_invalid, leaderboard_only=True)
     groups = _group(runs)
-    scenarios = [scenario for scenario, _ in groups]
     improvements = _improvement_entries(document)
+    tags = _protocol_tags(
+        [(r.scenario, r.protocol_id, r.config.obs) for r in runs]
+        if runs
+        else [
+            (e["scenario"], e["protocol_id"], e.get("obs", ""))
+            for entries in improvements.values()
+            for e in entries
+        ]
+    )
     written: list[Path] = []
     for (scenario, protocol), by_condition in groups.items():
-        several = scenarios.count(scenario) > 1
-        stem = _stem("curves", scenario, protocol, several)
-        written += plot_learning_curves(scenario, by_condition, out, stem)
+        tag = tags[(scenario, protocol)]
+        written += plot_learning_curves(scenario, by_condition, out, _stem("curves", scenario, tag))
         if (scenario, protocol) in improvements:
-            stem = _stem("improvement", scenario, protocol, several)
+            stem = _stem("improvement", scenario, tag)
             written += plot_improvement(scenario, improvements[(scenario, protocol)], out, stem)
         road_xy = _road_centre_line(by_condition)
         for condition, seeds in by_condition.items():
             run = seeds[0]
-            tail = f"{condition}_seed{run.seed}"
-            stem = _stem("trajectories", scenario, protocol, several, tail)
+            stem = _stem("trajectories", scenario, tag, f"{condition}_seed{run.seed}")
             written += plot_trajectories(run, out, stem, road_xy=road_xy)
     if not runs:  # a published folder: the leaderboard's numbers only
-        scenarios = [scenario for scenario, _ in improvements]
         for (scenario, protocol), entries in improvements.items():
-            stem = _stem("improvement", scenario, protocol, scenarios.count(scenario) > 1)
+            stem = _stem("improvement", scenario, tags[(scenario, protocol)])
             written += plot_improvement(scenario, entries, out, stem)
     summary = document.get("aggregates")
     if summary is not None:

@@ -242,3 +242,26 @@ def test_a_scenario_with_several_protocols_is_labelled_by_its_observation_where_
         "s_bends (dddddddd)",
         "s_bends (eeeeeeee)",
     ]
+
+
+def test_figure_names_tell_a_scenarios_protocols_apart_by_observation_where_that_differs():
+    from hfbench.plots import _protocol_tags, _stem
+
+    tags = _protocol_tags(
+        [
+            ("curvy_loop", "a" * 16, "truth"),
+            ("curvy_loop", "b" * 16, "latent"),
+            ("hairpin", "c" * 16, "latent"),
+            ("s_bends", "d" * 16, "latent"),
+            ("s_bends", "e" * 16, "latent"),
+            ("s_bends", "d" * 16, "latent"),  # another run of the same protocol
+        ]
+    )
+    stems = {key: _stem("curves", key[0], tag) for key, tag in tags.items()}
+    assert list(stems.values()) == [
+        "curves_curvy_loop_truth",
+        "curves_curvy_loop_latent",
+        "curves_hairpin",
+        "curves_s_bends_dddddddd",
+        "curves_s_bends_eeeeeeee",
+    ]
