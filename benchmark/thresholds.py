@@ -129,7 +129,9 @@ BUDGETS = (
     ),
     # The window covers 5000 of the 6000 steps: the feedback conditions' paper metric
     # leads sac's by about one std of their seeds; telling a working expert from one that
-    # never acts at 3 SE on each side takes 9 seeds (``seeds_to_separate``).
+    # never acts at 3 SE on each side takes 9 seeds (``seeds_to_separate``). Its 18 runs
+    # took about 5.5 of the default suite's 23 minutes, so only ``pytest -m regression``
+    # trains it: the default run checks the driving claims in the published latent mode.
     Budget(
         scenario="curvy_loop",
         obs="truth",
@@ -137,12 +139,17 @@ BUDGETS = (
         feedback_steps=5000,
         conditions=(BASELINE.name, STEER_DISCRETE.name, HEAD_DISCRETE.name),
         test_seeds=9,
-        ci_conditions=(BASELINE.name, STEER_DISCRETE.name),
+        ci_conditions=(),
     ),
     # The published observation: the camera through the paper's plain autoencoder. At 4000
     # steps plain SAC already drives laps in the latent mode (2026-12-12, 10 seeds: sac
     # 93 ± 40, steer-discrete 161 ± 93); at 2500 (sac 14 ± 24, steer-discrete 79 ± 57)
-    # 14 test seeds separate them at 3 SE on each side.
+    # 14 test seeds separate them at 3 SE on each side. The default run trains steer-discrete
+    # alone: its threshold, above sac's mean + 3 SE, is the claim (an expert that never acts
+    # fails it), and the 14 sac runs it would add cost about 3 minutes; ``pytest -m
+    # regression`` trains sac too and checks its threshold and the ordering. (Shorter
+    # budgets separate worse: at 2000 steps, all in the window, 10 seeds gave sac -12 ± 18
+    # and steer-discrete 5 ± 35, which would need 85 test seeds.)
     Budget(
         scenario="curvy_loop",
         obs="latent",
@@ -150,7 +157,7 @@ BUDGETS = (
         feedback_steps=2000,
         conditions=(BASELINE.name, STEER_DISCRETE.name),
         test_seeds=14,
-        ci_conditions=(BASELINE.name, STEER_DISCRETE.name),
+        ci_conditions=(STEER_DISCRETE.name,),
         encoder="plain",
     ),
 )

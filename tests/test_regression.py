@@ -43,9 +43,10 @@ def returns_of(tmp_path_factory):
     def get(budget: Budget, condition: str) -> list[float]:
         key = (budget, condition)
         if key not in _returns:
-            # The CI conditions of a budget train together, as one batch.
-            together = budget.ci_conditions if condition in budget.ci_conditions else ()
-            conditions = together or (condition,)
+            # A budget's CI conditions train together, as one batch, and so do the others
+            # (``pytest -m regression``).
+            ci = condition in budget.ci_conditions
+            conditions = tuple(c for c in budget.conditions if (c in budget.ci_conditions) == ci)
             folder = tmp_path_factory.mktemp(f"{budget.scenario}-{budget.obs}-{condition}")
             configs = [c for name in conditions for c in budget.test_configs(name)]
             run_sweep(configs, folder, SweepOptions(workers=1))

@@ -1,6 +1,7 @@
 """The regression suite can fail in the way that matters: a feedback path that silently stops
-working (the expert never acts) trains plain SAC, and every feedback condition of the CI
-budgets then falls below its threshold (``pytest -m regression`` checks every budget)."""
+working (the expert never acts) trains plain SAC, and every feedback condition then falls
+below its threshold (the default run checks the pendulum's budget, ``pytest -m regression``
+every budget)."""
 
 from __future__ import annotations
 
@@ -13,13 +14,10 @@ from hfbench.sweep import SweepOptions
 from hfbench.thresholds import budget_of, load_thresholds, per_seed_returns, threshold_failure
 
 pytestmark = pytest.mark.regression
-FEEDBACK_CI_THRESHOLDS = [
-    e
-    for e in load_thresholds()["threshold"]
-    if e["ci"] and not get_condition(e["condition"]).is_baseline
+FEEDBACK_THRESHOLDS = [
+    e for e in load_thresholds()["threshold"] if not get_condition(e["condition"]).is_baseline
 ]
-BUDGETS = list(dict.fromkeys(budget_of(e) for e in FEEDBACK_CI_THRESHOLDS))
-# The default run checks the pendulum's budget; ``pytest -m regression`` checks every one.
+BUDGETS = list(dict.fromkeys(budget_of(e) for e in FEEDBACK_THRESHOLDS))
 PARAMS = [
     pytest.param(
         b,
@@ -32,7 +30,7 @@ PARAMS = [
 
 @pytest.mark.parametrize("budget", PARAMS)
 def test_thresholds_fail_when_the_expert_never_acts(budget, monkeypatch, tmp_path):
-    entries = [e for e in FEEDBACK_CI_THRESHOLDS if budget_of(e) == budget]
+    entries = [e for e in FEEDBACK_THRESHOLDS if budget_of(e) == budget]
     configs = [c for e in entries for c in budget.test_configs(e["condition"])]
     monkeypatch.setattr(batched_trainer, "make_expert", lambda config, env: None)  # the mutation
     result = run_sweep(configs, tmp_path, SweepOptions(workers=1))
