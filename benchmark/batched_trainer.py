@@ -17,6 +17,7 @@ which restores env, expert and their random streams exactly without pickling eit
 from __future__ import annotations
 
 import hashlib
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -392,7 +393,9 @@ class BatchTrainer:
         Args:
             progress: Called with ``budget_used()`` once before the first step (what was
                 resumed), then every few hundred steps.
-            checkpoint: File of the batch's checkpoint, or None for none.
+            checkpoint: File of the batch's checkpoint, or None for none. Written every
+                ``checkpoint_every`` steps and once more when training ends, so that a stop
+                during the evaluation that follows trains nothing again.
             checkpoint_every: Env steps per run between checkpoints, >= 1, or None for one
                 every ``CHECKPOINT_SECONDS`` of training.
         """
@@ -402,6 +405,7 @@ class BatchTrainer:
             progress(self.budget_used())
         start = time.perf_counter() - self.train_seconds
         saved_at = self.train_seconds
+        saved_step = self.step
         while self.step < self.steps and not all(r.stopped for r in self.runs):
             self.train_step()
             self.train_seconds = time.perf_counter() - start
@@ -416,7 +420,18 @@ class BatchTrainer:
                 due = self.step % checkpoint_every == 0
             if checkpoint is not None and due and self.step < self.steps:
                 self.save_checkpoint(checkpoint)
-                saved_at = self.train_seconds
+                saved_at, saved_step = self.train_seconds, self.step
+        if checkpoint is not None and self.step > saved_step:
+            try:
+                self.save_checkpoint(checkpoint)
+            except OSError as error:  # the last periodic checkpoint is still whole
+                print(
+                    f"hfbench: warning: the final checkpoint {checkpoint} was not written "
+                    f"({error.strerror or error}); a stop during evaluation would train again "
+                    f"from step {saved_step}",
+                    file=sys.stderr,
+                    flush=True,
+                )
 
     # ------------------------------------------------------------------ checkpoints
 

@@ -1,6 +1,7 @@
 """The batched trainer: FeedbackSAC's feedback semantics per run, determinism, a run that
 fails alone, resume after kill -9 with identical run files, SB3-loadable policies."""
 
+import errno
 import json
 import os
 import signal
@@ -11,8 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from stable_baselines3 import SAC
 
+from hfbench.batched_runner import sb3_model
 from hfbench.batched_trainer import BatchTrainer
 from hfbench.cli import main
 from hfbench.config import RunConfig, SACConfig
@@ -260,7 +263,7 @@ def test_a_resume_after_a_run_ended_restores_the_smaller_batch(tmp_path):
     resumed.close()
 
 
-@pytest.mark.parametrize(("seconds", "expected"), [(1e9, 0), (0.0, 119)])
+@pytest.mark.parametrize(("seconds", "expected"), [(1e9, [120]), (0.0, list(range(1, 121)))])
 def test_without_a_step_interval_a_batch_checkpoints_by_training_time(
     tmp_path, monkeypatch, seconds, expected
 ):
@@ -271,5 +274,45 @@ def test_without_a_step_interval_a_batch_checkpoints_by_training_time(
     saves = []
     monkeypatch.setattr(trainer, "save_checkpoint", lambda path: saves.append(trainer.step))
     trainer.train(checkpoint=tmp_path / "batch.pt")
-    assert len(saves) == expected  # at 0 s: after every step but the last
+    assert saves == expected  # at 0 s after every step; at 1e9 s only when training ends
+    trainer.close()
+
+
+def test_a_batch_that_finished_training_resumes_straight_to_its_evaluation(tmp_path, monkeypatch):
+    checkpoint = tmp_path / "batch.pt"
+    first = BatchTrainer(small_runs(steps=150))
+    first.train(checkpoint=checkpoint, checkpoint_every=100)  # then stopped before its eval
+    resumed = BatchTrainer(small_runs(steps=150))
+    monkeypatch.setattr(resumed, "train_step", lambda: pytest.fail("trained again"))
+    resumed.train(checkpoint=checkpoint, checkpoint_every=100)
+    assert resumed.step == 150
+    for i, (a, b) in enumerate(zip(first.runs, resumed.runs, strict=True)):
+        assert (a.log.returns, a.expert_steps, a.train_seconds) == (
+            b.log.returns,
+            b.expert_steps,
+            b.train_seconds,
+        )
+        weights, again = sb3_model(first, i).policy.state_dict(), sb3_model(resumed, i)
+        assert all(torch.equal(w, again.policy.state_dict()[k]) for k, w in weights.items())
+    first.close()
+    resumed.close()
+
+
+def test_a_final_checkpoint_that_cannot_be_written_is_a_warning(tmp_path, monkeypatch, capsys):
+    checkpoint = tmp_path / "batch.pt"
+    trainer = BatchTrainer(small_runs(steps=150))
+    original = trainer.save_checkpoint
+
+    def disk_full_at_the_end(path):
+        if trainer.step == 150:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        original(path)
+
+    monkeypatch.setattr(trainer, "save_checkpoint", disk_full_at_the_end)
+    trainer.train(checkpoint=checkpoint, checkpoint_every=100)
+    assert trainer.step == 150 and all(r.error is None for r in trainer.runs)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hfbench: warning: the final checkpoint")
+    assert "No space left on device" in err[0] and "from step 100" in err[0]
+    assert torch.load(checkpoint, weights_only=False)["step"] == 100  # the last whole one
     trainer.close()

@@ -76,7 +76,9 @@ def test_the_rate_and_eta_leave_out_what_was_resumed_from_checkpoints(capsys, mo
 def test_a_resumed_batch_first_reports_what_its_checkpoint_had_done(tmp_path):
     checkpoint = tmp_path / "batch.pt"
     first = BatchTrainer(small_runs(steps=300))
-    first.train(checkpoint=checkpoint, checkpoint_every=100)  # the last save: step 200
+    while first.step < 200:  # stopped at step 200, just after a checkpoint
+        first.train_step()
+    first.save_checkpoint(checkpoint)
     first.close()
     reports: list[int] = []
     resumed = BatchTrainer(small_runs(steps=300))
