@@ -434,7 +434,7 @@ def _plots(folder: Path, runs_mtime: float | None) -> list[Path]:
     if not pngs or runs_mtime is None or min(p.stat().st_mtime for p in pngs) < runs_mtime:
         # write_report has already reported (or refused) the invalid run files
         drawn = plots.plot_folder(folder, out, skip_invalid=True, report_invalid=False)
-        pngs = [p for p in drawn if p.suffix == ".png"]
+        pngs = sorted(p for p in drawn if p.suffix == ".png")
     return pngs
 
 

@@ -188,6 +188,19 @@ def test_driving_folder_gets_trajectories_and_steer_head_columns(sweep_copy, tmp
     assert iqm["steer-discrete"] > iqm["sac"]
 
 
+def test_a_report_lists_its_figures_alike_whether_it_drew_them_or_found_them(sweep_copy, tmp_path):
+    template = json.loads(next((sweep_copy / "runs").glob("pendulum__sac__*.json")).read_text())
+    folder = tmp_path / "driving"
+    (folder / "runs").mkdir(parents=True)
+    for condition in ("sac", "head-continuous"):  # drawn sac first, head-continuous sorts first
+        path = folder / "runs" / f"curvy_loop__{condition}__seed0.json"
+        path.write_text(json.dumps(_driving_run(template, condition, 0)))
+    assert main(["report", str(folder)]) == 0  # no plots yet: it draws them
+    drawn = (folder / "report.md").read_text()
+    assert main(["report", str(folder)]) == 0  # plots newer than the runs: it keeps them
+    assert (folder / "report.md").read_text() == drawn
+
+
 def test_trajectories_take_a_road_and_skip_the_pendulum(sweep_copy, tmp_path):
     template = json.loads(next((sweep_copy / "runs").glob("pendulum__sac__*.json")).read_text())
     assert plot_trajectories(RunRecord.from_dict(template), tmp_path, "pendulum") == []
