@@ -13,7 +13,6 @@ from rich.progress import (
     Progress,
     TextColumn,
     TimeElapsedColumn,
-    TimeRemainingColumn,
 )
 
 from hfbench.config import BudgetUnit
@@ -134,14 +133,15 @@ class LiveReporter:
             MofNCompleteColumn(),
             TextColumn("{task.fields[unit]} · {task.fields[runs]} runs · {task.fields[rate]}"),
             TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
+            # rich's own ETA column would count what resumed units loaded as speed
+            TextColumn("ETA {task.fields[eta]}"),
             console=self.console,
         )
         self.task = None
         self.unit = BudgetUnit.STEPS
         self.done = 0
         self.total = 0
+        self.total_budget = 0
         self.started = time.monotonic()
 
     def start(self, total_runs: int, skipped: int, total: int, unit: BudgetUnit) -> None:
@@ -151,15 +151,21 @@ class LiveReporter:
         if skipped:
             self.console.print(f"{skipped} runs already complete, skipped")
         self.progress.start()
+        self.total_budget = total
         self.task = self.progress.add_task(
-            "training", total=total, runs=f"0/{total_runs}", rate="—", unit=unit.value
+            "training", total=total, runs=f"0/{total_runs}", rate="—", eta="—", unit=unit.value
         )
 
     def advance(self, used: int, resumed: int = 0) -> None:
-        """Move the bar to ``used`` (env steps or episodes); the rate counts ``used -
+        """Move the bar to ``used`` (env steps or episodes); the rate and ETA count ``used -
         resumed``."""
-        rate = rate_text(used - resumed, time.monotonic() - self.started, self.unit)
-        self.progress.update(self.task, completed=used, rate=rate)
+        fresh, elapsed = used - resumed, time.monotonic() - self.started
+        if fresh <= 0:
+            self.progress.update(self.task, completed=used)
+            return
+        eta = eta_text((self.total_budget - used) * elapsed / fresh, self.unit)
+        rate = rate_text(fresh, elapsed, self.unit)
+        self.progress.update(self.task, completed=used, rate=rate, eta=eta)
 
     def run_done(self, run: RunRecord) -> None:
         """Print the run's line above the bar."""

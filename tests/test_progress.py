@@ -9,7 +9,7 @@ import pytest
 from hfbench.batched_trainer import BatchTrainer
 from hfbench.config import BudgetUnit
 from hfbench.process_pool import ProgressTally
-from hfbench.progress import LogReporter
+from hfbench.progress import LiveReporter, LogReporter
 from hfbench.runner import run_sweep
 from hfbench.sweep import SweepOptions
 from tests.test_batched_trainer import episode_runs, small_runs
@@ -71,6 +71,21 @@ def test_the_rate_and_eta_leave_out_what_was_resumed_from_checkpoints(capsys, mo
     tally.show()
     line = capsys.readouterr().err
     assert "460/1000 episodes (400 from checkpoints), 60.0 episodes/min, ETA ≥ 9.0 min" in line
+
+
+def test_the_live_bar_leaves_what_was_resumed_out_of_its_rate_and_eta(monkeypatch):
+    reporter = LiveReporter()
+    reporter.start(2, 0, 1000, BudgetUnit.EPISODES)
+    try:
+        reporter.advance(400, 400)  # a unit resumed with 400 episodes done: no rate yet
+        fields = reporter.progress.tasks[0].fields
+        assert (fields["rate"], fields["eta"]) == ("—", "—")
+        monkeypatch.setattr("time.monotonic", lambda: reporter.started + 60.0)
+        reporter.advance(460, 400)
+        fields = reporter.progress.tasks[0].fields
+        assert (fields["rate"], fields["eta"]) == ("60.0 episodes/min", "≥ 9.0 min")
+    finally:
+        reporter.close()
 
 
 def test_a_resumed_batch_first_reports_what_its_checkpoint_had_done(tmp_path):
