@@ -86,17 +86,14 @@ class LogReporter:
         """Every ``LOG_EVERY`` seconds: budget used, rate and ETA (of the budget used since
         this process started, ``used - resumed``)."""
         now = time.monotonic()
-        fresh = used - resumed
-        if now - self.last_line < LOG_EVERY or fresh <= 0:
+        rate_eta = pace(used, resumed, self.total_budget, now - self.started, self.unit)
+        if now - self.last_line < LOG_EVERY or rate_eta is None:
             return
         self.last_line = now
-        elapsed = now - self.started
-        eta = (self.total_budget - used) * elapsed / fresh
         resumed_text = f" ({resumed} from checkpoints)" if resumed else ""
         self._print(
             f"{self.done}/{self.total} runs, {used}/{self.total_budget} {self.unit.value}"
-            f"{resumed_text}, {rate_text(fresh, elapsed, self.unit)}, "
-            f"ETA {eta_text(eta, self.unit)}"
+            f"{resumed_text}, {rate_eta[0]}, ETA {rate_eta[1]}"
         )
 
     def run_done(self, run: RunRecord) -> None:
@@ -113,6 +110,17 @@ def rate_text(used: int, elapsed: float, unit: BudgetUnit) -> str:
     if unit is BudgetUnit.EPISODES:
         return f"{60.0 * used / max(elapsed, 1e-9):.1f} episodes/min"
     return f"{used / max(elapsed, 1e-9):.0f} steps/s"
+
+
+def pace(
+    used: int, resumed: int, total: int, elapsed: float, unit: BudgetUnit
+) -> tuple[str, str] | None:
+    """Rate and ETA texts of the budget used since this process started (``used -
+    resumed``, in ``unit``) over ``elapsed`` seconds, toward ``total``; None before any."""
+    fresh = used - resumed
+    if fresh <= 0:
+        return None
+    return rate_text(fresh, elapsed, unit), eta_text((total - used) * elapsed / fresh, unit)
 
 
 def eta_text(seconds: float, unit: BudgetUnit) -> str:
@@ -159,13 +167,13 @@ class LiveReporter:
     def advance(self, used: int, resumed: int = 0) -> None:
         """Move the bar to ``used`` (env steps or episodes); the rate and ETA count ``used -
         resumed``."""
-        fresh, elapsed = used - resumed, time.monotonic() - self.started
-        if fresh <= 0:
+        rate_eta = pace(
+            used, resumed, self.total_budget, time.monotonic() - self.started, self.unit
+        )
+        if rate_eta is None:
             self.progress.update(self.task, completed=used)
-            return
-        eta = eta_text((self.total_budget - used) * elapsed / fresh, self.unit)
-        rate = rate_text(fresh, elapsed, self.unit)
-        self.progress.update(self.task, completed=used, rate=rate, eta=eta)
+        else:
+            self.progress.update(self.task, completed=used, rate=rate_eta[0], eta=rate_eta[1])
 
     def run_done(self, run: RunRecord) -> None:
         """Print the run's line above the bar."""
