@@ -3,6 +3,6 @@
 Importing the package registers the Gymnasium ids ``hfbench/CurvyLoop-v1`` and friends.
 """
 
-from hfbench.scenarios.driving_registration import register_driving_envs
+from hfbench.scenarios.envs.driving_registration import register_driving_envs
 
 register_driving_envs()

@@ -31,8 +31,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from hfbench.scenarios.camera import CameraConfig
-from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.render.camera import CameraConfig
 
 logger = logging.getLogger("hfbench")
 

@@ -25,12 +25,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hfbench.oracles.pure_pursuit import PurePursuit
-from hfbench.oracles.speed_keeper import SpeedKeeper
-from hfbench.scenarios.camera import CameraConfig, RoadRenderer
-from hfbench.scenarios.driving_env import DrivingConfig, DrivingEnv, DrivingState
-from hfbench.scenarios.driving_spec import load_spec
-from hfbench.scenarios.scalar import clamp
+from hfbench.oracles.controllers.pure_pursuit import PurePursuit
+from hfbench.oracles.controllers.speed_keeper import SpeedKeeper
+from hfbench.scenarios.common.scalar import clamp
+from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv, DrivingState
+from hfbench.scenarios.envs.driving_spec import load_spec
+from hfbench.scenarios.render.camera import CameraConfig, RoadRenderer
 
 
 @dataclass(frozen=True)

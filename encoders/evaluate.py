@@ -126,7 +126,7 @@ def evaluate_encoder(
 
     The scenarios, held-out scenario and camera come from the weights' metadata.
     """
-    from hfbench.scenarios.camera import CameraConfig
+    from hfbench.scenarios.render.camera import CameraConfig
 
     meta = encoder.metadata
     missing = [key for key in EVAL_METADATA if key not in meta]

@@ -1,13 +1,13 @@
 """The ``latent`` observation mode: the camera frame encoded by the autoencoder.
 
-Each step renders the front camera (``hfbench.scenarios.camera``) and encodes the frame
+Each step renders the front camera (``hfbench.scenarios.render.camera``) and encodes the frame
 with the weights named by ``DrivingConfig.encoder`` (torch, no grad, one thread). The
 observation is float32 ``(latent_size,)`` in [-1, 1] (the encoder's tanh), with the
 speed [m/s] appended when ``DrivingConfig.latent_include_speed`` is set (pixels do not
 show speed; the paper's MDP leaves it out, so the default does too).
 
 The scenarios' observation factory imports this class by name when an env asks for
-``latent`` (``hfbench.scenarios.observations.OBSERVATION_TYPES``); weights are checked
+``latent`` (``hfbench.scenarios.envs.observations.OBSERVATION_TYPES``); weights are checked
 against the configured camera size and ``latent_size`` when an env is built
 (``EncoderWeightsError``).
 """
@@ -21,10 +21,10 @@ import numpy as np
 import torch
 
 from hfbench.encoders.autoencoder import load_encoder
-from hfbench.scenarios.shared_camera import camera_for
+from hfbench.scenarios.render.shared_camera import camera_for
 
 if TYPE_CHECKING:
-    from hfbench.scenarios.driving_env import DrivingEnv
+    from hfbench.scenarios.envs.driving_env import DrivingEnv
 
 
 class LatentObservation:

@@ -26,9 +26,9 @@ from hfbench.encoders.autoencoder import (
 )
 from hfbench.encoders.collect import CollectConfig, collect
 from hfbench.encoders.evaluate import evaluate_frames
-from hfbench.scenarios.camera import CameraConfig
-from hfbench.scenarios.driving_spec import catalogue_names, load_spec
-from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.driving_spec import catalogue_names, load_spec
+from hfbench.scenarios.render.camera import CameraConfig
 
 DEFAULT_HOLDOUT = "s_bends"
 

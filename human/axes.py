@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 
-from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.common.errors import UserError
 
 SHIPPED = ("gamepad", "logitech_wheel", "opentrack", "keyboard")
 

@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from hfbench.oracles.channels import HeadChannelConfig, SteerChannelConfig
-from hfbench.scenarios.errors import UserError
+from hfbench.oracles.human_model.channels import HeadChannelConfig, SteerChannelConfig
+from hfbench.scenarios.common.errors import UserError
 
 MAX_DELAY = 2.0  # [s] longest reaction delay tried
 SATURATION = 0.98  # [-] steering commands beyond this are at the clip

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hfbench.scenarios.road import Road
+from hfbench.scenarios.road.centre_line import Road
 
 WIDTH, HEIGHT = 640, 400  # window [px]
 VIEW = 400  # the view from above is VIEW x VIEW [px]
@@ -60,7 +60,7 @@ class SessionDisplay:
         self._right = pts - normal * road.right_width
         self._camera = None
         if camera:
-            from hfbench.scenarios.camera import RoadRenderer
+            from hfbench.scenarios.render.camera import RoadRenderer
 
             self._camera = RoadRenderer(road)
 

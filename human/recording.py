@@ -25,8 +25,8 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from hfbench.scenarios.atomic_file import atomic_path
-from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.common.atomic_file import atomic_path
+from hfbench.scenarios.common.errors import UserError
 
 SESSION_FORMAT = 1
 SESSION_SUFFIX = ".session.parquet"

@@ -10,9 +10,9 @@ import numpy as np
 
 from hfbench.human.display import HEIGHT, WIDTH, SessionDisplay
 from hfbench.human.recording import read_session
-from hfbench.scenarios.driving_spec import load_spec, spec_from_net
-from hfbench.scenarios.errors import UserError
-from hfbench.scenarios.road import Road
+from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.driving_spec import load_spec, spec_from_net
+from hfbench.scenarios.road.centre_line import Road
 
 
 def road_of(meta: dict[str, Any]) -> Road:

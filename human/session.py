@@ -5,7 +5,7 @@
 its action, or the env stepped) begins the step: window events are handled (pause, quit),
 the session waits for the step's tick (``dt / realtime_factor`` after the last), then the
 device is read on the true state. The expert turns the signal into the channel's command
-and encodes it with the condition's encoding (``hfbench.oracles.encodings.encode``, the
+and encodes it with the condition's encoding (``hfbench.oracles.human_model.encodings.encode``, the
 same function as the simulated human's); the env's step ends the step: the row is recorded
 and the window redrawn.
 
@@ -28,13 +28,13 @@ import numpy as np
 from hfbench.human.display import SessionDisplay
 from hfbench.human.recording import write_session
 from hfbench.human.sources import PAUSE, Source
-from hfbench.oracles.driving_expert import gaze_yaw
-from hfbench.oracles.encodings import encode
-from hfbench.oracles.lateral_lqr import LateralLQR
-from hfbench.oracles.pure_pursuit import PurePursuit
-from hfbench.oracles.quantizer import Quantizer
-from hfbench.oracles.speed_keeper import SpeedKeeper
-from hfbench.scenarios.errors import UserError
+from hfbench.oracles.controllers.lateral_lqr import LateralLQR
+from hfbench.oracles.controllers.pure_pursuit import PurePursuit
+from hfbench.oracles.controllers.speed_keeper import SpeedKeeper
+from hfbench.oracles.experts.driving_expert import gaze_yaw
+from hfbench.oracles.human_model.encodings import encode
+from hfbench.oracles.human_model.quantizer import Quantizer
+from hfbench.scenarios.common.errors import UserError
 
 PAUSE_POLL = 0.03  # [s] event polling while paused or waiting for a tick
 MAX_WAIT_SLICE = 0.01  # [s] the wait for a tick is cut into slices so keys stay responsive
@@ -54,7 +54,7 @@ def command_of(signal: float, channel: str, head_gain: float) -> float:
 
 
 class HumanExpert:
-    """The trainer's expert (``hfbench.oracles.expert.Expert``) backed by a session."""
+    """The trainer's expert (``hfbench.oracles.experts.expert.Expert``) backed by a session."""
 
     def __init__(self, session: HumanSession) -> None:
         self.session = session

@@ -24,17 +24,17 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from hfbench.human.axes import AxisProfile, load_profile
-from hfbench.oracles.channels import (
+from hfbench.oracles.controllers.lateral_lqr import LateralLQR
+from hfbench.oracles.controllers.pure_pursuit import PurePursuit
+from hfbench.oracles.experts.driving_expert import gaze_yaw
+from hfbench.oracles.human_model.channels import (
     HeadChannel,
     HeadChannelConfig,
     SteerChannel,
     SteerChannelConfig,
 )
-from hfbench.oracles.driving_expert import gaze_yaw
-from hfbench.oracles.lateral_lqr import LateralLQR
-from hfbench.oracles.pure_pursuit import PurePursuit
-from hfbench.scenarios.driving_env import DrivingState
-from hfbench.scenarios.errors import UserError
+from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.driving_env import DrivingState
 
 DEVICES = ("keyboard", "gamepad", "wheel", "opentrack", "simulated")
 DEVICE_CHANNEL = {"keyboard": "steer", "gamepad": "steer", "wheel": "steer", "opentrack": "head"}

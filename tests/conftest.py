@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from hfbench.cli import main
+from hfbench.cli.entry import main
 
 TINY_PENDULUM = [
     "run",

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hfbench.conditions import CONDITIONS, channels_of
+from hfbench.protocol.conditions import CONDITIONS, channels_of
 
 ROOT = Path(__file__).resolve().parent.parent
 # Source folder of each package (pyproject.toml, [tool.setuptools] package-dir).
@@ -22,27 +22,62 @@ PACKAGES = {
 # What each layer must never import (``hfbench`` alone is the benchmark layer).
 FORBIDDEN = {
     "hfbench.scenarios": ("hfbench", "hfbench.oracles", "hfbench.encoders", "hfbench.human"),
-    "hfbench.oracles": ("hfbench", "hfbench.human"),
+    "hfbench.oracles": ("hfbench", "hfbench.encoders", "hfbench.human"),
     "hfbench.encoders": ("hfbench", "hfbench.human"),
-    "hfbench.human": ("hfbench",),
+    "hfbench.human": ("hfbench", "hfbench.encoders"),
+}
+# The sub-packages of each layer, lowest first: a module may import its own sub-package and
+# those of a lower rank. Sub-packages of one rank may not import each other. A layer's own
+# ``__init__`` stands above all of them; a layer's modules outside sub-packages (encoders,
+# human) are one sub-package of their own, named by the layer.
+SUBLAYERS = {
+    "hfbench": [
+        ("protocol",),
+        ("records",),
+        ("training",),
+        ("sweep",),
+        ("analysis",),
+        ("drives",),
+        ("studies",),
+        ("report",),
+        ("cli",),
+    ],
+    "hfbench.scenarios": [
+        ("common",),
+        ("vehicle",),
+        ("sumo",),
+        ("road",),
+        ("render",),
+        ("envs",),
+    ],
+    "hfbench.oracles": [("controllers", "human_model"), ("experts",)],
 }
 # Where condition names may be written as strings.
-CONDITION_LITERALS_ALLOWED = ("conditions.py", "cli.py", "cmd_*.py")
+CONDITION_LITERALS_ALLOWED = ("conditions.py", "cmd_*.py", "entry.py")
 # (file, string) pairs that spell a condition name but mean something else.
 NOT_A_CONDITION = {("config.py", "sac")}  # RunConfig's field of SAC hyper-parameters
 
 
-def _modules() -> dict[str, Path]:
-    """Every module of the package by dotted name."""
+def _modules(packages: dict[str, Path]) -> dict[str, Path]:
+    """Every module of the packages by dotted name, sub-packages included (recursive)."""
     modules = {}
-    for package, folder in PACKAGES.items():
-        for path in sorted(folder.glob("*.py")):
-            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
+    for package, folder in packages.items():
+        for path in sorted(folder.rglob("*.py")):
+            parts = path.relative_to(folder).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            name = ".".join((package, *parts))
+            if any(
+                name.startswith(other + ".") or name == other
+                for other in packages
+                if other != package and other.startswith(package + ".")
+            ):
+                continue  # a layer nested in another's folder is its own package
             modules[name] = path
     return modules
 
 
-MODULES = _modules()
+MODULES = _modules(PACKAGES)
 
 
 def _package_of(module: str) -> str:
@@ -90,10 +125,10 @@ ALL_IMPORTS = {module: _imports(path, True) - {module} for module, path in MODUL
 
 def test_the_graph_sees_the_packages():
     assert len(MODULES) > 40
-    assert "hfbench.scenarios.road" in GRAPH["hfbench.scenarios.driving_env"]
-    assert "hfbench.oracles.channels" in GRAPH["hfbench.oracles.driving_expert"]
-    assert "hfbench.scenarios.driving_env" in ALL_IMPORTS["hfbench.scenarios.camera"]
-    assert "hfbench.scenarios.driving_env" not in GRAPH["hfbench.scenarios.camera"]
+    assert "hfbench.scenarios.road.centre_line" in GRAPH["hfbench.scenarios.envs.driving_env"]
+    assert "hfbench.oracles.human_model.channels" in GRAPH["hfbench.oracles.experts.driving_expert"]
+    assert "hfbench.scenarios.envs.driving_env" in ALL_IMPORTS["hfbench.scenarios.render.camera"]
+    assert "hfbench.scenarios.envs.driving_env" not in GRAPH["hfbench.scenarios.render.camera"]
 
 
 def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -140,6 +175,67 @@ def test_layers_import_downwards_only(layer):
         if _package_of(imported) in FORBIDDEN[layer]
     ]
     assert wrong == []
+
+
+def _sublayer(module: str) -> tuple[str, int | None, str]:
+    """(layer, rank, sub-package) of a module; rank None for a layer's ``__init__`` (top)."""
+    layer = _package_of(module)
+    if module == layer:
+        return layer, None, ""
+    first = module[len(layer) + 1 :].split(".")[0]
+    for rank, group in enumerate(SUBLAYERS.get(layer, [])):
+        if first in group:
+            return layer, rank, first
+    if layer not in SUBLAYERS:
+        return layer, 0, layer
+    return layer, -1, first
+
+
+def sublayer_violations(imports: dict[str, set[str]]) -> list[str]:
+    """Each import inside a layer from a sub-package to one not below it."""
+    wrong = []
+    for module, imported_set in imports.items():
+        layer, rank, sub = _sublayer(module)
+        for imported in sorted(imported_set):
+            other_layer, other_rank, other_sub = _sublayer(imported)
+            if other_layer != layer or rank is None or sub == other_sub:
+                continue
+            if other_rank is None or rank == -1 or other_rank == -1 or other_rank >= rank:
+                wrong.append(f"{module} imports {imported}")
+    return wrong
+
+
+def test_every_module_of_a_layer_with_sublayers_lives_in_one():
+    loose = [module for module in MODULES if _sublayer(module)[1] == -1]
+    assert loose == []
+
+
+def test_sub_packages_import_downwards_only():
+    # Imports that run: ``if TYPE_CHECKING:`` imports are annotations, not dependencies.
+    assert sublayer_violations(GRAPH) == []
+
+
+def test_the_sublayer_check_finds_an_upward_import():
+    assert sublayer_violations({"hfbench.records.run_files": {"hfbench.analysis.plots"}}) == [
+        "hfbench.records.run_files imports hfbench.analysis.plots"
+    ]
+    assert sublayer_violations(
+        {"hfbench.scenarios.road.shapes": {"hfbench.scenarios.envs.registry"}}
+    )
+    same_rank = {
+        "hfbench.oracles.controllers.pure_pursuit": {"hfbench.oracles.human_model.channels"}
+    }
+    assert sublayer_violations(same_rank)
+    assert not sublayer_violations({"hfbench.cli.cmd_run": {"hfbench.protocol.config"}})
+    assert not sublayer_violations({"hfbench": {"hfbench.scenarios.envs.registry"}})
+
+
+def test_the_walk_is_recursive_and_sees_nested_packages(tmp_path):
+    (tmp_path / "pkg" / "sub" / "deeper").mkdir(parents=True)
+    for rel in ("__init__.py", "sub/__init__.py", "sub/deeper/__init__.py", "sub/deeper/leaf.py"):
+        (tmp_path / "pkg" / rel).write_text("")
+    found = _modules({"x": tmp_path / "pkg"})
+    assert set(found) == {"x", "x.sub", "x.sub.deeper", "x.sub.deeper.leaf"}
 
 
 def _condition_literals(path: Path) -> list[str]:

@@ -1,0 +1,1 @@
+"""Statistics over seeds: entry figures, aggregates, learning curves, leaderboard, plots."""

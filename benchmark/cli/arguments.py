@@ -1,0 +1,47 @@
+"""argparse types shared by the ``cmd_*`` modules (no command module imports another)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def _integer_at_least(text: str, minimum: int, requirement: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"{requirement}, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    return _integer_at_least(text, 1, "must be a positive integer")
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (seeds: numpy's generators take no negative seed)."""
+    return _integer_at_least(text, 0, "must be >= 0")
+
+
+def add_skip_invalid(parser: argparse.ArgumentParser) -> None:
+    """``--skip-invalid`` of the commands that read sweep folders."""
+    parser.add_argument(
+        "--skip-invalid",
+        action="store_true",
+        help="go on without unreadable or wrong-schema run files (each is named on stderr)",
+    )
+
+
+def add_road_arguments(parser: argparse.ArgumentParser, scenario_help: str) -> None:
+    """Where a driving command drives: ``--scenario`` or ``--net`` (one of them), with
+    ``--route`` and ``--vclass`` for a network."""
+    from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
+
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--scenario", help=scenario_help)
+    where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
+    parser.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    parser.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")

@@ -1,0 +1,68 @@
+"""``hfbench render``: the front camera's frames of a scenario, as PNGs and a video.
+
+The car is driven by pure pursuit at the cruise speed from a seeded spawn. Each frame is
+written as ``DIR/frame_0000.png`` (64 × 64 by default, exactly what the policy sees);
+``--video`` writes an mp4 (OpenCV, ``mp4v``) of each frame beside the encoder's
+reconstruction, upscaled ``--scale`` times with nearest-neighbour pixels.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hfbench.cli.arguments import non_negative_int, positive_int
+from hfbench.drives.frames import drive_frames, write_video
+from hfbench.records.run_files import ensure_writable
+from hfbench.scenarios.common.errors import UserError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``render``."""
+    p = sub.add_parser("render", help="write camera frames (PNG) and a video of a scenario")
+    p.add_argument("--scenario", required=True, help="driving scenario name")
+    p.add_argument("--frames", type=positive_int, default=100, help="frames to render")
+    p.add_argument("--out", type=Path, help="folder for the PNG frames (default: none)")
+    p.add_argument("--video", type=Path, help="mp4 file: frames beside reconstructions")
+    p.add_argument("--encoder", default="plain", help="weights for the reconstructions")
+    p.add_argument("--scale", type=positive_int, default=4, help="video upscaling factor")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the spawn")
+    p.set_defaults(handler=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Render, write PNGs and the video."""
+    import cv2
+
+    from hfbench.scenarios.envs.driving_spec import load_spec
+
+    load_spec(args.scenario)  # ScenarioNotFound before any work
+    if args.out is None and args.video is None:
+        raise UserError("nothing to write: give --out DIR and/or --video FILE")
+    if args.out is not None:  # before any rendering: a file in the way, a read-only folder
+        ensure_writable(args.out)
+    if args.video is not None:
+        ensure_writable(args.video.parent)
+    encoder = None
+    if args.video is not None:  # check the weights before rendering
+        from hfbench.encoders.autoencoder import load_encoder, read_metadata
+
+        meta = read_metadata(args.encoder)
+        height, width, _ = meta["input_size"]
+        encoder = load_encoder(args.encoder, (height, width), meta["latent_size"])
+    frames = drive_frames(args.scenario, args.frames, args.seed)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        for k, frame in enumerate(frames):
+            if not cv2.imwrite(str(args.out / f"frame_{k:04d}.png"), frame[:, :, ::-1]):
+                raise UserError(f"cannot write PNG frames to {args.out}")
+        print(f"wrote {len(frames)} frames to {args.out}/")
+    if encoder is not None:
+        if encoder.image_size != frames.shape[1:3]:
+            raise UserError(
+                f"encoder {args.encoder!r} takes {encoder.image_size} images, frames are "
+                f"{frames.shape[1:3]}"
+            )
+        write_video(args.video, frames, encoder.reconstruct(frames), args.scale)
+        print(f"wrote {args.video} ({len(frames)} frames, frame | reconstruction)")
+    return 0

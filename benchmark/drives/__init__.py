@@ -1,0 +1,1 @@
+"""Drives to look at: a trained agent replayed, the expert alone, scripted camera frames."""

@@ -1,0 +1,240 @@
+"""The simulated human drives a scenario alone (no learning): ``hfbench drive``'s library.
+
+Shows what feedback the agent would get: the expert of one oracle × channel × encoding
+drives ``laps`` laps of a catalogue scenario or of any user network and ``DriveResult``
+holds laps completed, off-road events, mean absolute lateral offset [m] and mean speed
+[m/s].
+
+Closed routes drive one episode of ``laps`` laps from a random spawn. Open routes
+(``s_bends``, ``hairpin``) have no laps (``DrivingEnv`` ends their episode at the road's
+end), so a "lap" there is one pass from the start of the road (random lateral and
+heading offset) to its end, and ``laps = N`` drives N passes. Leaving the road (or a
+collision, or the step limit) ends an episode; the drive then respawns for the laps
+still to go, and gives up after ``laps`` such failures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hfbench.oracles.experts.driving_expert import DrivingExpert, make_driving_expert
+from hfbench.protocol.seeds import expert_rng
+from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
+from hfbench.scenarios.envs.driving_spec import DrivingSpec, load_spec, spec_from_net
+from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
+
+StepHook = Callable[[DrivingEnv], None]
+"""Called with the env after the reset and after every step (e.g. a video recorder)."""
+
+
+@dataclass(frozen=True)
+class DriveResult:
+    """What one drive measured.
+
+    Attributes:
+        scenario: Scenario name.
+        oracle: ``lqr`` or ``pure_pursuit``.
+        channel: ``steer`` or ``head``.
+        encoding: ``continuous`` or ``discrete``.
+        seed: Seed of the spawns and the expert's noise.
+        laps_requested: ``--laps``.
+        laps_completed: Laps (closed routes) or passes to the end (open routes) driven.
+        off_road_events: Episodes ended by leaving the road.
+        collisions: Episodes ended by hitting a background vehicle.
+        truncations: Episodes ended by the step limit.
+        steps: Env steps driven [steps of dt].
+        mean_abs_lateral: Mean absolute offset from the lane centre over all steps [m].
+        max_abs_lateral: Largest absolute offset [m].
+        mean_speed: Mean speed over all steps [m/s].
+    """
+
+    scenario: str
+    oracle: str
+    channel: str
+    encoding: str
+    seed: int
+    laps_requested: int
+    laps_completed: int
+    off_road_events: int
+    collisions: int
+    truncations: int
+    steps: int
+    mean_abs_lateral: float
+    max_abs_lateral: float
+    mean_speed: float
+
+
+def drive(
+    spec: DrivingSpec,
+    expert: DrivingExpert,
+    laps: int,
+    seed: int,
+    on_step: StepHook | None = None,
+    config: DrivingConfig | None = None,
+) -> tuple[int, int, int, int, list[float], list[float]]:
+    """Drive ``laps`` laps with ``expert`` (see the module docstring for open routes).
+
+    Args:
+        spec: The scenario.
+        expert: The driver; reset with its own generator at each episode start.
+        laps: Laps (closed routes) or passes (open routes) to drive, ≥ 1.
+        seed: Seeds the first spawn and the expert's noise.
+        on_step: Optional hook called after the reset and every step.
+        config: Env config to start from (``laps`` and ``max_steps`` are set here).
+
+    Returns:
+        ``(laps_completed, off_road_events, collisions, truncations, |lateral| per
+        step [m], speed per step [m/s])``.
+    """
+    base = config if config is not None else DrivingConfig()
+    probe = DrivingEnv(spec, base)
+    closed = probe.road.closed
+    probe.close()
+    per_episode = laps if closed else 1
+    cfg = replace(
+        base, laps=per_episode, max_steps=(base.max_steps or spec.max_steps) * per_episode
+    )
+    env = DrivingEnv(spec, cfg)
+    rng = expert_rng(seed)  # the trainer's expert generator
+    completed = off_road = collisions = truncations = 0
+    lateral: list[float] = []
+    speed: list[float] = []
+    episode_seed: int | None = seed
+    try:
+        while completed < laps and off_road + collisions + truncations < laps:
+            options = None if closed else {"s": 0.0}
+            env.reset(seed=episode_seed, options=options)
+            episode_seed = None  # later episodes continue the env's generator
+            expert.reset(rng)
+            if on_step is not None:
+                on_step(env)
+            before = completed
+            while True:
+                _, _, terminated, truncated, info = env.step(expert.act(env))
+                state = env.privileged_state()
+                lateral.append(abs(state.lateral))
+                speed.append(state.speed)
+                if on_step is not None:
+                    on_step(env)
+                completed = before + (info["laps"] if closed else int(info["lap_completed"]))
+                if completed >= laps or info["lap_completed"]:
+                    break
+                if terminated:
+                    if info["collision"]:
+                        collisions += 1
+                    else:
+                        off_road += 1
+                    break
+                if truncated:
+                    truncations += 1
+                    break
+    finally:
+        env.close()
+    return completed, off_road, collisions, truncations, lateral, speed
+
+
+def drive_spec(
+    scenario: str | None = None,
+    net: Path | None = None,
+    route: Sequence[str] = (),
+    vclass: str = DEFAULT_VCLASS,
+) -> DrivingSpec:
+    """The spec to drive: a catalogue ``scenario`` or a user network ``net`` (exactly one).
+
+    Args:
+        scenario: Catalogue scenario name.
+        net: A SUMO ``.net.xml``.
+        route: Edge ids of the route on ``net``; empty = chosen (the longest loop).
+        vclass: SUMO vehicle class whose lanes the car may use on ``net``.
+
+    Raises:
+        UserError: Neither or both given, ``route`` or ``vclass`` with a catalogue
+            scenario, an unknown scenario, or an unusable network.
+    """
+    if (scenario is None) == (net is None):
+        raise UserError("give exactly one of a catalogue scenario and a network file")
+    if net is None:
+        if route or vclass != DEFAULT_VCLASS:
+            raise UserError("--route and --vclass apply to --net only")
+        return load_spec(scenario)
+    return spec_from_net(net, list(route) or None, vclass)
+
+
+def run_drive(
+    spec: DrivingSpec | str,
+    oracle: str = "lqr",
+    channel: str = "steer",
+    encoding: str = "continuous",
+    laps: int = 1,
+    seed: int = 0,
+    on_step: StepHook | None = None,
+) -> DriveResult:
+    """Build the expert, drive, and summarise.
+
+    Args:
+        spec: The scenario, or a catalogue scenario's name.
+        oracle: ``lqr`` or ``pure_pursuit``.
+        channel: ``steer`` or ``head``.
+        encoding: ``continuous`` or ``discrete``.
+        laps: Laps (closed routes) or passes (open routes), ≥ 1.
+        seed: Seeds the spawns and the expert's noise.
+        on_step: Optional hook called after the reset and every step.
+
+    Raises:
+        ScenarioNotFound: ``spec`` names no driving scenario of the catalogue.
+    """
+    if isinstance(spec, str):
+        spec = load_spec(spec)
+    expert = make_driving_expert(channel, encoding, oracle)
+    completed, off_road, collisions, truncations, lateral, speed = drive(
+        spec, expert, laps, seed, on_step
+    )
+    return DriveResult(
+        scenario=spec.name,
+        oracle=oracle,
+        channel=channel,
+        encoding=encoding,
+        seed=seed,
+        laps_requested=laps,
+        laps_completed=completed,
+        off_road_events=off_road,
+        collisions=collisions,
+        truncations=truncations,
+        steps=len(lateral),
+        mean_abs_lateral=float(np.mean(lateral)) if lateral else 0.0,
+        max_abs_lateral=float(np.max(lateral)) if lateral else 0.0,
+        mean_speed=float(np.mean(speed)) if speed else 0.0,
+    )
+
+
+class FrameRecorder:
+    """Renders the front camera at every step of a drive (an ``on_step`` hook)."""
+
+    def __init__(self) -> None:
+        self.frames: list[np.ndarray] = []
+        self._renderer = None
+
+    def __call__(self, env: Any) -> None:
+        """Render the camera at the env's current pose."""
+        from hfbench.scenarios.render.camera import CameraConfig, RoadRenderer
+
+        if self._renderer is None:
+            self._renderer = RoadRenderer(env.road, CameraConfig())
+        state = env.privileged_state()
+        self.frames.append(self._renderer.render(state.x, state.y, state.heading, state.vehicles))
+
+    def write(self, path: Path) -> None:
+        """The recorded frames beside the shipped encoder's reconstructions, as an mp4."""
+        from hfbench.drives.frames import write_video
+        from hfbench.encoders.autoencoder import load_encoder
+
+        frames = np.stack(self.frames)
+        write_video(path, frames, load_encoder().reconstruct(frames), scale=4)
+        if self._renderer is not None:
+            self._renderer.close()

@@ -1,0 +1,60 @@
+"""Camera frames of a scripted drive, and the mp4 of frames beside their reconstructions
+(``hfbench render`` and ``hfbench drive --video``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hfbench.scenarios.common.errors import UserError
+
+VIDEO_FPS = 10.0  # [frames/s] one frame per env step of 0.1 s: real time
+
+
+def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
+    """Camera frames (frames, H, W, 3) uint8 of pure pursuit driving ``scenario``."""
+    import hfbench.scenarios.render.camera  # noqa: F401 - registers the camera mode
+    from hfbench.oracles.controllers.pure_pursuit import PurePursuit
+    from hfbench.oracles.controllers.speed_keeper import SpeedKeeper
+    from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
+    from hfbench.scenarios.envs.driving_spec import load_spec
+
+    env = DrivingEnv(load_spec(scenario), DrivingConfig(obs="camera"))
+    steer, speed = PurePursuit(), SpeedKeeper()
+    out = []
+    try:
+        obs, _ = env.reset(seed=seed)
+        while len(out) < frames:
+            out.append(obs)
+            state = env.privileged_state()
+            action = np.array([steer.steer(state), speed.throttle(state)], dtype=np.float32)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                obs, _ = env.reset()
+    finally:
+        env.close()
+    return np.stack(out)
+
+
+def write_video(path: Path, frames: np.ndarray, recon: np.ndarray, scale: int) -> None:
+    """mp4 of ``frames`` beside ``recon`` (both (N, H, W, 3) uint8 RGB), upscaled.
+
+    Raises:
+        UserError: OpenCV cannot open the file for writing.
+    """
+    import cv2
+
+    n, h, w, _ = frames.shape
+    size = (2 * w * scale, h * scale)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), VIDEO_FPS, size)
+    if not writer.isOpened():
+        raise UserError(f"cannot write video {path} (OpenCV mp4v writer did not open)")
+    try:
+        for k in range(n):
+            pair = np.hstack([frames[k], recon[k]])
+            big = cv2.resize(pair, size, interpolation=cv2.INTER_NEAREST)
+            writer.write(cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
+    finally:
+        writer.release()

@@ -1,0 +1,1 @@
+"""The protocol of a run: conditions, config, feedback schedule, seeds, presets, builders."""

@@ -1,0 +1,1 @@
+"""What runs leave on disk: records, run files, provenance, policies, transitions, datasets."""

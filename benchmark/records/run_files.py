@@ -1,0 +1,185 @@
+"""Run files on disk: atomic writes, loading, schema validation."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any, TextIO
+
+import jsonschema
+
+from hfbench.scenarios.common.atomic_file import TEMP_SUFFIX, atomic_open
+from hfbench.scenarios.common.errors import UserError
+
+RUNS_FOLDER = "runs"
+
+
+@cache
+def schema(name: str) -> dict[str, Any]:
+    """A JSON Schema shipped in the package: ``"run"`` or ``"leaderboard"``."""
+    text = resources.files("hfbench.records").joinpath(f"schemas/{name}.schema.json").read_text()
+    return json.loads(text)
+
+
+@cache
+def _validator(name: str) -> Any:
+    """The checked, compiled validator of a shipped schema (``jsonschema.validate`` checks
+    and compiles the schema on every call: six times the cost of validating a run file)."""
+    shipped = schema(name)
+    validator_class = jsonschema.validators.validator_for(shipped)
+    validator_class.check_schema(shipped)
+    return validator_class(shipped)
+
+
+def validate(document: dict[str, Any], name: str) -> None:
+    """Validate a document against a shipped schema.
+
+    Raises:
+        jsonschema.ValidationError: It does not conform (the most relevant error, as
+            ``jsonschema.validate`` picks it).
+    """
+    error = jsonschema.exceptions.best_match(_validator(name).iter_errors(document))
+    if error is not None:
+        raise error
+
+
+def write_json_atomic(path: Path, document: dict[str, Any]) -> None:
+    """Write JSON so that ``path`` is either absent or complete: temp file, fsync, rename."""
+    with atomic_open(path, "w") as f:
+        json.dump(document, f, indent=1, allow_nan=False)
+        f.write("\n")
+
+
+def runs_dir(out: Path) -> Path:
+    """Folder of a sweep's run files."""
+    return out / RUNS_FOLDER
+
+
+class InvalidRunFile(UserError):
+    """A run file that cannot be read, is not JSON, or does not match the run schema.
+
+    Args:
+        path: The file.
+        reason: One line: what is wrong with it.
+    """
+
+    def __init__(self, path: Path, reason: str) -> None:
+        super().__init__(path, reason)
+        self.path = path
+        self.reason = reason
+
+    def __str__(self) -> str:
+        return f"invalid run file {self.path}: {self.reason}"
+
+
+class InvalidRunFiles(UserError):
+    """Some run files of the folders read are invalid (each was reported on stderr)."""
+
+
+def read_run(path: Path) -> dict[str, Any]:
+    """A complete, schema-valid run file.
+
+    Raises:
+        InvalidRunFile: Unreadable (or missing), truncated, not JSON, or not matching the
+            run schema; the reason is one line.
+    """
+    try:
+        document = json.loads(path.read_text())
+    except OSError as error:
+        raise InvalidRunFile(path, error.strerror or type(error).__name__) from None
+    except ValueError as error:  # JSONDecodeError, UnicodeDecodeError
+        raise InvalidRunFile(path, f"not valid JSON ({error})") from None
+    try:
+        validate(document, "run")
+    except jsonschema.ValidationError as error:
+        where = "/".join(str(part) for part in error.absolute_path) or "top level"
+        message = " ".join(error.message.split())
+        if len(message) > 120:
+            message = message[:117] + "..."
+        raise InvalidRunFile(path, f"does not match the run schema at {where}: {message}") from None
+    return document
+
+
+def load_run(path: Path) -> dict[str, Any] | None:
+    """A complete, schema-valid run file, or None (missing, truncated, or invalid)."""
+    try:
+        return read_run(path)
+    except InvalidRunFile:
+        return None
+
+
+def scan_runs(folders: list[Path]) -> tuple[list[dict[str, Any]], list[InvalidRunFile]]:
+    """Every run file under ``FOLDER/runs/`` of each folder, sorted by file name.
+
+    Returns:
+        The valid run documents, and one ``InvalidRunFile`` per file that is not.
+    """
+    runs, invalid = [], []
+    for folder in folders:
+        for path in sorted(runs_dir(folder).glob("*.json")):
+            try:
+                runs.append(read_run(path))
+            except InvalidRunFile as error:
+                invalid.append(error)
+    return runs, invalid
+
+
+def load_runs(
+    folders: list[Path], skip_invalid: bool = True, warn: TextIO | None = None
+) -> list[dict[str, Any]]:
+    """All valid run files under ``FOLDER/runs/`` of each folder, sorted by file name.
+
+    Args:
+        folders: Sweep folders.
+        skip_invalid: Go on without invalid files; otherwise raise once all are reported.
+        warn: Where each invalid file is reported, one line naming it (None: nowhere; the
+            CLI passes ``sys.stderr``).
+
+    Raises:
+        InvalidRunFiles: Some file is invalid and ``skip_invalid`` is False.
+    """
+    runs, invalid = scan_runs(folders)
+    if warn is not None:
+        for error in invalid:
+            print(f"hfbench: {'warning' if skip_invalid else 'error'}: {error}", file=warn)
+    if invalid and not skip_invalid:
+        raise InvalidRunFiles(
+            f"{len(invalid)} invalid run file{'s' if len(invalid) > 1 else ''} (listed above); "
+            "fix or remove them, or pass --skip-invalid to go on without them"
+        )
+    return runs
+
+
+def ensure_writable(folder: Path) -> None:
+    """Create ``folder`` if needed and check a file can be written there.
+
+    Raises:
+        UserError: It cannot be created or written (a file in the way, read-only, full).
+    """
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
+            pass
+    except OSError as error:
+        raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
+
+
+PARTIAL_FOLDERS = (
+    RUNS_FOLDER,
+    "checkpoints",
+    "policies",
+)  # where a sweep writes through temp files
+
+
+def remove_partial_files(out: Path) -> int:
+    """Delete temp files left by an interrupted sweep (a worker killed while it wrote a
+    checkpoint, say) in the sweep folder and its run, checkpoint and policy folders; returns
+    how many there were."""
+    stale = [p for folder in PARTIAL_FOLDERS for p in (out / folder).glob(f"*{TEMP_SUFFIX}")]
+    stale += list(out.glob(f"*{TEMP_SUFFIX}"))
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return len(stale)

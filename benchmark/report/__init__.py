@@ -1,0 +1,1 @@
+"""The report of a results folder: Markdown and a self-contained HTML page."""

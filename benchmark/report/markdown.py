@@ -1,0 +1,665 @@
+"""``report.md`` of a sweep folder: our Table 2 beside the paper's, significance against ``sac``,
+the three returns per entry (docs/design-notes.md, Metrics), the figures, the command that
+regenerates the runs, and where the numbers came from. Everything is computed from the run
+files."""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+from collections import defaultdict
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from hfbench.analysis import leaderboard, plots
+from hfbench.analysis.plots import PLOTS_FOLDER, load_sweep
+from hfbench.protocol.conditions import Track, channels_of, condition_order, find, get_condition
+from hfbench.protocol.config import RunConfig
+from hfbench.records.run_files import ensure_writable, runs_dir
+from hfbench.records.run_record import RunRecord
+from hfbench.report.html_page import write_html
+from hfbench.scenarios.common.errors import UserError
+from hfbench.studies import open_questions, trainer_equivalence
+
+REPORT_FILE = "report.md"
+BASELINE = leaderboard.BASELINE
+FEEDBACK_TYPES = ("continuous", "discrete")
+PENDULUM_COLUMN = "pendulum (ideal controller)"
+# Defaults of ``hfbench run`` that need no flag in the regeneration command.
+DEFAULT_ORACLES = {"steer_oracle": "lqr", "head_oracle": "pure_pursuit"}
+
+
+_fmt = leaderboard.format_number
+
+
+def _p(value: float | None) -> str:
+    if value is None:
+        return "—"
+    return "< 0.001" if value < 0.001 else f"{value:.3f}"
+
+
+def _pct(value: float | None, low: float | None = None, high: float | None = None) -> str:
+    if value is None:
+        return "—"
+    text = f"{value:+.1f} %"
+    if low is not None and high is not None:
+        text += f" [{low:+.1f}, {high:+.1f}]"
+    return text
+
+
+def _mean_std(summary: dict[str, Any]) -> str:
+    if summary["mean"] is None:
+        return "—"
+    return f"{summary['mean']:.1f} ± {summary['std']:.1f}"
+
+
+def _entry_order(entry: dict[str, Any]) -> tuple[Any, ...]:
+    return (entry["scenario"], entry["protocol_id"], condition_order(entry["condition"]))
+
+
+def _by_protocol(document: dict[str, Any]) -> dict[tuple[str, str], dict[str, dict[str, Any]]]:
+    """Leaderboard entries by (scenario, protocol) and condition (``sac`` first, then the
+    paper's order)."""
+    out: dict[tuple[str, str], dict[str, dict[str, Any]]] = defaultdict(dict)
+    for entry in sorted(document["entries"], key=_entry_order):
+        out[(entry["scenario"], entry["protocol_id"])][entry["condition"]] = entry
+    return dict(out)
+
+
+def _labels(
+    groups: dict[tuple[str, str], dict[str, dict[str, Any]]],
+) -> dict[tuple[str, str], str]:
+    """Scenario name per (scenario, protocol); where a scenario has several protocols, with
+    the observation mode if that tells them apart, else with the protocol id."""
+    scenarios = [s for s, _ in groups]
+    obs = {key: next(iter(by_condition.values()))["obs"] for key, by_condition in groups.items()}
+    labels = {}
+    for s, p in groups:
+        if scenarios.count(s) == 1:
+            labels[(s, p)] = s
+            continue
+        modes = [obs[key] for key in groups if key[0] == s]
+        unique = modes.count(obs[(s, p)]) == 1
+        labels[(s, p)] = f"{s} {obs[(s, p)]}" if unique else f"{s} ({p[:8]})"
+    return labels
+
+
+def _name(track: Track, channel: str, encoding: str) -> str | None:
+    """The name of the track's condition with that channel and encoding, or None."""
+    condition = find(track, channel, encoding)
+    return condition.name if condition is not None else None
+
+
+def table_2(document: dict[str, Any]) -> str:
+    """Our Table 2: rows continuous/discrete, a column per scenario and channel present, each
+    beside the paper's value; cells are the improvement [%] with its 95 % bootstrap CI."""
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    # (header, track, channel, header of the paper's column, (scenario, protocol))
+    columns: list[tuple[str, Track, str, str, tuple[str, str]]] = []
+    for key, by_condition in groups.items():
+        track: Track = "pendulum" if key[0] == "pendulum" else "driving"
+        if track == "pendulum":
+            channels = [(PENDULUM_COLUMN, c, "paper (pendulum)") for c in channels_of(track)]
+        else:
+            channels = [(f"{labels[key]}: {c}", c, "paper (CARLA)") for c in channels_of(track)]
+        for header, channel, paper_header in channels:
+            names = {_name(track, channel, kind) for kind in FEEDBACK_TYPES}
+            if names & set(by_condition):
+                columns.append((header, track, channel, paper_header, key))
+    if not columns:
+        return "_No feedback condition in this folder._\n"
+    header = ["feedback"]
+    for name, _, _, paper_header, _ in columns:
+        header += [name, paper_header]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for kind in FEEDBACK_TYPES:
+        row = [kind]
+        for _, track, channel, _, key in columns:
+            condition = find(track, channel, kind)
+            entry = groups[key].get(_name(track, channel, kind))
+            if entry is None:
+                row.append("not run")
+            else:
+                t = entry["train_return"]
+                low, high = t["improvement_ci_low"], t["improvement_ci_high"]
+                row.append(_pct(entry["improvement_pct"], low, high))
+            paper = condition.paper_improvement_pct if condition is not None else None
+            row.append("—" if paper is None else f"{paper:.1f} %")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def against_the_paper(document: dict[str, Any]) -> str:
+    """Where each measured Table 2 cell and each channel's encoding order stand against the
+    paper's: the paper's improvement inside or outside our 95 % CI, and whether discrete
+    beats continuous as in the paper (every one of the paper's channels has discrete above
+    continuous) and whether that is significant (Mann–Whitney p < 0.05)."""
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | condition | ours [95 % CI] | paper | the paper's value is |",
+        "|---|---|---|---|---|",
+    ]
+    for key, by_condition in groups.items():
+        for name, entry in by_condition.items():
+            condition = get_condition(name)
+            paper = condition.paper_improvement_pct
+            t = entry["train_return"]
+            low, high = t["improvement_ci_low"], t["improvement_ci_high"]
+            if paper is None or entry["improvement_pct"] is None or low is None or high is None:
+                continue
+            where = (
+                "inside it" if low <= paper <= high else ("below it" if paper < low else "above it")
+            )
+            lines.append(
+                f"| {labels[key]} | {name} | {_pct(entry['improvement_pct'], low, high)} "
+                f"| {paper:.1f} % | {where} |"
+            )
+    if len(lines) == 2:
+        return "_No condition with a paper value here._\n"
+    order = [
+        "",
+        "| scenario | channel | discrete − continuous | Mann–Whitney p "
+        "| the paper's order (discrete above) |",
+        "|---|---|---|---|---|",
+    ]
+    for c in document.get("encodings") or []:
+        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        p = c["mann_whitney_p"]
+        above = (c["difference_pct"] or 0.0) > 0
+        if p is not None and p < 0.05:
+            verdict = "reproduced, significant" if above else "reversed, significant"
+        else:
+            verdict = "same sign, not significant" if above else "reversed sign, not significant"
+        difference = _pct(c["difference_pct"], c["difference_ci_low"], c["difference_ci_high"])
+        order.append(f"| {label} | {c['channel']} | {difference} | {_p(p)} | {verdict} |")
+    return "\n".join(lines + (order if len(order) > 3 else [])) + "\n"
+
+
+def paper_table_2() -> str:
+    """The paper's Table 2 as published (improvement over SAC [%])."""
+    lines = [
+        "| feedback | CARLA: steer | CARLA: head | pendulum |",
+        "|---|---|---|---|",
+    ]
+    columns: list[tuple[Track, str]] = [("driving", c) for c in channels_of("driving")]
+    columns += [("pendulum", c) for c in channels_of("pendulum")]
+    for kind in FEEDBACK_TYPES:
+        cells = []
+        for track, channel in columns:
+            condition = find(track, channel, kind)
+            paper = condition.paper_improvement_pct if condition is not None else None
+            cells.append("—" if paper is None else f"{paper:.1f} %")
+        lines.append(f"| {kind} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def significance_table(document: dict[str, Any]) -> str:
+    """Per condition against ``sac``: improvement with CI, Welch and Mann–Whitney p, P(X > Y)."""
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | condition | n seeds (condition / sac) | improvement [95 % CI] "
+        "| Welch p | Mann–Whitney p | P(improvement) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, by_condition in groups.items():
+        baseline = by_condition.get(BASELINE)
+        n_base = str(len(baseline["seeds"])) if baseline else "0"
+        for condition, entry in by_condition.items():
+            if condition == BASELINE:
+                continue
+            t = entry["train_return"]
+            improvement = _pct(
+                entry["improvement_pct"], t["improvement_ci_low"], t["improvement_ci_high"]
+            )
+            lines.append(
+                f"| {labels[key]} | {condition} | {len(entry['seeds'])} / {n_base} "
+                f"| {improvement} | {_p(t['welch_p'])} | {_p(t['mann_whitney_p'])} "
+                f"| {_fmt(t['prob_improvement'], 2)} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def encodings_table(document: dict[str, Any]) -> str:
+    """Discrete against continuous per scenario, protocol and channel (leaderboard
+    ``encodings``): both means, the difference with its CI and the tests."""
+    comparisons = document.get("encodings")
+    if comparisons is None:
+        return (
+            "_This leaderboard was written without the comparison of encodings; rebuild it "
+            "with `hfbench leaderboard` on the run files._\n"
+        )
+    if not comparisons:
+        return "_No channel here ran with both encodings._\n"
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | channel | n seeds (discrete / continuous) | discrete | continuous "
+        "| difference [95 % CI] | Welch p | Mann–Whitney p | P(discrete higher) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in comparisons:
+        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        difference = _pct(c["difference_pct"], c["difference_ci_low"], c["difference_ci_high"])
+        lines.append(
+            f"| {label} | {c['channel']} | {c['n_discrete']} / {c['n_continuous']} "
+            f"| {c['discrete_mean']:.1f} | {c['continuous_mean']:.1f} | {difference} "
+            f"| {_p(c['welch_p'])} | {_p(c['mann_whitney_p'])} "
+            f"| {_fmt(c['prob_discrete_higher'], 2)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def aggregate_table(document: dict[str, Any]) -> str:
+    """rliable's aggregates over the driving scenarios: IQM and optimality gap per condition."""
+    summary = document.get("aggregates")
+    if summary is None and any(
+        e["scenario"] != leaderboard.PENDULUM_SCENARIO for e in document["entries"]
+    ):
+        return (
+            "_This leaderboard was written without the aggregate over driving scenarios; it "
+            "needs the run files (rebuild it with `hfbench leaderboard` on the sweep)._\n"
+        )
+    if summary is None:
+        return "_No driving scenario in this folder._\n"
+    lines = [
+        "| condition | scenarios | runs per scenario | IQM [95 % CI] | optimality gap [95 % CI] |",
+        "|---|---|---|---|---|",
+    ]
+    rows = sorted(summary["conditions"], key=lambda a: condition_order(a["condition"]))
+    for a in rows:
+        iqm = f"{_fmt(a['iqm'], 2)} [{_fmt(a['iqm_ci_low'], 2)}, {_fmt(a['iqm_ci_high'], 2)}]"
+        gap = (
+            f"{_fmt(a['optimality_gap'], 2)} [{_fmt(a['optimality_gap_ci_low'], 2)}, "
+            f"{_fmt(a['optimality_gap_ci_high'], 2)}]"
+        )
+        lines.append(f"| {a['condition']} | {a['n_scenarios']} | {a['n_runs']} | {iqm} | {gap} |")
+    scenarios = ", ".join(t["scenario"] for t in summary["tasks"])
+    lines += ["", f"Scenarios: {scenarios}. Scores normalised {summary['normalisation']}."]
+    return "\n".join(lines) + "\n"
+
+
+def returns_table(document: dict[str, Any]) -> str:
+    """The three returns of every entry (mean ± std over seeds) and the expert's share."""
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | condition | seeds | train return, all episodes (paper's metric) "
+        "| episodes after the window | eval, deterministic policy | expert steps (share) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, by_condition in groups.items():
+        for condition, entry in by_condition.items():
+            share = entry["expert_steps"] / entry["steps"] if entry["steps"] else 0.0
+            lines.append(
+                f"| {labels[key]} | {condition} | {len(entry['seeds'])} "
+                f"| {_mean_std(entry['train_return'])} | {_mean_std(entry['post_window_return'])} "
+                f"| {_mean_std(entry['eval_return'])} "
+                f"| {entry['expert_steps']:.0f} ({100 * share:.1f} %) |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+class PublishedRun(NamedTuple):
+    """What the regeneration command needs of a run, rebuilt from a leaderboard entry (a
+    published folder keeps its leaderboard, not its run files)."""
+
+    run_id: str
+    scenario: str
+    protocol_id: str
+    condition: str
+    seed: int
+    config: RunConfig
+
+
+def runs_from_leaderboard(document: dict[str, Any]) -> list[PublishedRun]:
+    """One :class:`PublishedRun` per (entry, seed) of a leaderboard document."""
+    out = []
+    for e in document["entries"]:
+        oracles = e.get("oracles") or {}
+        for seed in e["seeds"]:
+            config = RunConfig(
+                scenario=e["scenario"],
+                condition=e["condition"],
+                seed=seed,
+                steps=e["steps"],
+                episodes=e.get("episodes"),
+                feedback_steps=e["feedback_steps"],
+                period=e["period"],
+                bins=e["bins"],
+                obs=e["obs"],
+                eval_episodes=e.get("eval_episodes", 0),
+                steer_oracle=oracles.get("steer") or DEFAULT_ORACLES["steer_oracle"],
+                head_oracle=oracles.get("head") or DEFAULT_ORACLES["head_oracle"],
+            )
+            run_id = f"{e['protocol_id']}/{e['condition']}/{seed}"
+            out.append(PublishedRun(run_id, e["scenario"], e["protocol_id"], e["condition"],
+                                    seed, config))  # fmt: skip
+    return out
+
+
+def regenerate_command(
+    runs: list[RunRecord] | list[PublishedRun], folder: Path, eval_episodes: bool = True
+) -> str:
+    """The ``hfbench run`` command that reproduces a set of runs of one protocol.
+
+    Args:
+        runs: Run records of one (scenario, protocol).
+        folder: The sweep folder (``--out``).
+        eval_episodes: Whether the runs' ``--eval-episodes`` is known (a leaderboard written
+            before it kept the value lacks it); if not, the flag is left out.
+
+    Returns:
+        One shell command line; equal configs give equal run ids, so rerunning it on the
+        folder itself does no work.
+    """
+    config = runs[0].config
+    conditions = sorted({r.condition for r in runs}, key=condition_order)
+    n_seeds = max(r.seed for r in runs) + 1
+    words = ["hfbench", "run"]
+    if config.net:
+        words += ["--net", config.net]
+        if config.route:
+            words += ["--route", ",".join(config.route)]
+        if config.vclass != "passenger":
+            words += ["--vclass", config.vclass]
+    else:
+        words += ["--scenario", config.scenario]
+    words += [
+        "--conditions", ",".join(conditions),
+        "--seeds", str(n_seeds),
+        *(("--episodes", str(config.episodes)) if config.episodes
+          else ("--steps", str(config.steps))),
+        "--feedback-steps", str(config.feedback_steps),
+        "--period", str(config.period),
+        "--bins", str(config.bins),
+        "--obs", config.obs,
+    ]  # fmt: skip
+    if eval_episodes:
+        words += ["--eval-episodes", str(config.eval_episodes)]
+    if config.expert_acts != 1:
+        words += ["--expert-acts", str(config.expert_acts)]
+    if config.encoder:
+        words += ["--encoder", config.encoder]
+    # Both are part of the run id; the CLI's default trainer is batched at auto precision.
+    if config.trainer == "batched":
+        words += ["--precision", config.precision]
+    else:
+        words += ["--trainer", config.trainer]
+    for name, default in DEFAULT_ORACLES.items():
+        if getattr(config, name) != default:
+            words += ["--" + name.replace("_", "-"), getattr(config, name)]
+    words += ["--out", str(folder)]
+    return shlex.join(words)
+
+
+def _commands(
+    runs: list[RunRecord] | list[PublishedRun], folder: Path, eval_episodes: bool = True
+) -> list[tuple[str, str]]:
+    """(note, command) per (scenario, protocol) of the folder."""
+    groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
+    for run in {r.run_id: r for r in runs}.values():
+        groups[(run.scenario, run.protocol_id)].append(run)
+    out = []
+    for _, group in sorted(groups.items()):
+        n_seeds = max(r.seed for r in group) + 1
+        per_condition: dict[str, set[int]] = defaultdict(set)
+        for run in group:
+            per_condition[run.condition].add(run.seed)
+        partial = sorted(c for c, s in per_condition.items() if s != set(range(n_seeds)))
+        note = ""
+        if partial:
+            note = (
+                f"This folder lacks some of seeds 0–{n_seeds - 1} of {', '.join(partial)}; "
+                "the command runs them all."
+            )
+        if not eval_episodes:
+            note = (
+                f"{note} The leaderboard does not record `--eval-episodes` (part of each run "
+                "id): add the value the runs used."
+            ).strip()
+        out.append((note, regenerate_command(group, folder, eval_episodes)))
+    return out
+
+
+def _plots(folder: Path, runs_mtime: float | None) -> list[Path]:
+    """The PNGs under ``folder/plots``, drawn anew if missing or older than a run file (with
+    no run files, ``runs_mtime`` None, those there are kept)."""
+    out = folder / PLOTS_FOLDER
+    pngs = sorted(out.glob("*.png"))
+    if runs_mtime is None and pngs:
+        return pngs
+    if not pngs or runs_mtime is None or min(p.stat().st_mtime for p in pngs) < runs_mtime:
+        # write_report has already reported (or refused) the invalid run files
+        drawn = plots.plot_folder(folder, out, skip_invalid=True, report_invalid=False)
+        pngs = sorted(p for p in drawn if p.suffix == ".png")
+    return pngs
+
+
+FIGURE_SECTIONS = (
+    ("curves_", "Learning curves (paper Figures 3–6 and 12)"),
+    ("improvement_", "Improvement over sac (Table 2 as a picture)"),
+    (plots.AGGREGATES_STEM, "Aggregate over the driving scenarios (rliable)"),
+    (plots.PROFILES_STEM, "Performance profiles over the driving scenarios (rliable)"),
+    ("trajectories_", "Trajectories of one seed (paper Figures 7–11)"),
+)
+
+
+def _figures(folder: Path, pngs: list[Path]) -> list[str]:
+    lines: list[str] = []
+    for prefix, title in FIGURE_SECTIONS:
+        chosen = [p for p in pngs if p.name.startswith(prefix)]
+        if not chosen:
+            continue
+        lines += [f"### {title}", ""]
+        for png in chosen:
+            link = Path(os.path.relpath(png, folder)).as_posix()
+            svg = png.with_suffix(".svg")
+            extra = ""
+            if svg.exists():
+                extra = f" ([SVG]({Path(os.path.relpath(svg, folder)).as_posix()}))"
+            lines += [f"![{png.stem}]({link}){extra}", ""]
+    return lines
+
+
+def _trainer_equivalence(folder: Path) -> list[str]:
+    """The trainer-equivalence section, where ``folder`` holds its JSON (and figure)."""
+    path = folder / trainer_equivalence.JSON_FILE
+    if not path.is_file():
+        return []
+    try:
+        document = json.loads(path.read_text())
+        text = trainer_equivalence.section(document)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise UserError(f"{path} is not a trainer-equivalence file: {error}") from None
+    lines = ["## Trainer equivalence: `--trainer batched` against `sb3`", "", text]
+    png = folder / PLOTS_FOLDER / f"{trainer_equivalence.PLOT_STEM}.png"
+    if png.is_file():
+        lines += [f"![{png.stem}]({PLOTS_FOLDER}/{png.name})", ""]
+    return lines
+
+
+def _open_questions(folder: Path) -> list[str]:
+    """The open-questions section, where ``folder`` holds its JSON (figures in plots/)."""
+    path = folder / open_questions.JSON_FILE
+    if not path.is_file():
+        return []
+    try:
+        text = open_questions.section(json.loads(path.read_text()))
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise UserError(f"{path} is not an open-questions file: {error}") from None
+    return ["## The paper's open questions (its Sec. 9)", "", text]
+
+
+def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
+    """Versions, machines, commits and run count; machines from the leaderboard without runs."""
+    lines = []
+    version_sets = document["provenance"]["versions"]
+    for versions in version_sets:
+        keys = ("hfbench", "stable-baselines3", "torch", "gymnasium", "numpy")
+        text = ", ".join(f"{k} {versions.get(k) or '?'}" for k in keys if k in versions)
+        lines.append(f"- versions: {text}")
+    if len(version_sets) > 1:
+        lines.append("- **the runs were made with different package versions**")
+    machines = sorted(
+        {(r.machine["cpu"], r.machine.get("cores"), r.machine.get("python")) for r in runs},
+        key=str,
+    )
+    for cpu, cores, python in machines:
+        lines.append(f"- CPU: {cpu} ({cores} cores), Python {python}")
+    if not runs:
+        lines += [f"- CPU: {cpu}" for cpu in document["provenance"]["machine"]]
+    commits = ", ".join(document["provenance"]["git_commits"])
+    lines.append(f"- git commit: {commits}")
+    lines.append(f"- run files: {document['provenance']['runs']}")
+    return lines
+
+
+HOW_TO_READ = """\
+- **Improvement** is the paper's metric: the mean training return over *all* training episodes
+  of a condition (averaged over seeds) against that of `sac`, as
+  `100 · (mean − mean_sac) / |mean_sac|`. The interval is a 95 % percentile bootstrap over seeds,
+  each group resampled on its own.
+- **The training return during the feedback window includes the expert's actions.** Inside the
+  window the expert acts on one step in `period`, so those episodes measure the expert as much
+  as the agent. The returns table therefore also gives the mean return of episodes that start
+  after the window (what SAC itself learned) and the return of the deterministic policy at the
+  end (eval). A large improvement with no gain after the window is the expert's, not SAC's.
+- The learning curves show each condition's interquartile mean (IQM) over seeds with its 95 %
+  stratified bootstrap CI (rliable), twice: against the episode index (the paper's axis; only
+  episodes every seed reached, so a condition with long episodes has a short curve) and against
+  env steps (the return of the latest finished episode), where all conditions share the budget.
+  The dashed lines mark the end of the feedback window. The std over seeds is in the tables.
+- **Across driving scenarios** each scenario's per-seed scores are normalised to [0, 1]
+  (0 = the lowest seed of any condition there, 1 = the highest), then rliable gives the IQM and
+  the optimality gap (mean shortfall from 1) over all runs of all scenarios, and performance
+  profiles (the fraction of runs above each normalised score). The normalisation is relative to
+  the sweep, so compare conditions within one report.
+- With few seeds the intervals are wide and the tests have little power; the significance table
+  gives the number of seeds behind each comparison. A CI collapsed to one point means one seed.
+- The paper's numbers come from 10 seeds, a human driver in CARLA (steer, head) and an
+  algorithmic expert on the pendulum; our driving scenarios are SUMO tracks with oracle experts,
+  so compare the direction and order of the effects, not their size.
+- **The paper's pendulum figures are not episode returns.** An InvertedPendulum episode pays 1
+  per step for at most 1000 steps, so no episode returns more than 1000, yet the paper reports
+  946.9 (SAC), 1360.1 (continuous) and 1656 (discrete); its pendulum metric must sum over more
+  than one episode, and the paper does not say how. hfbench's pendulum metric is the same as
+  its driving one, the mean return per training episode (at most 1000), so only the
+  improvement percentages, not the returns, can be set beside the paper's; they also depend
+  on the budget: the shorter it is, the lower SAC's mean and the larger the relative gain.
+"""
+
+
+def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -> Path:
+    """Write ``folder/report.md`` from the run files of a sweep folder.
+
+    A published folder without run files is reported from its ``leaderboard.json``: the
+    tables as they were, the figures that are there, the commands without what the
+    leaderboard does not keep.
+
+    Args:
+        folder: The sweep folder (``folder/runs/*.json``). Figures under ``folder/plots`` are
+            drawn if missing or older than the newest run file.
+        skip_invalid: Write the report without invalid run files (each is named on stderr)
+            instead of raising.
+        html: Also write ``folder/report.html``, one self-contained page (``report_html``).
+
+    Returns:
+        The path of the report (the Markdown one).
+
+    Raises:
+        UserError: No run files under ``folder/runs`` and no leaderboard, or the folder
+            cannot be written.
+        InvalidRunFiles: Some run file is invalid and ``skip_invalid`` is False.
+    """
+    if folder.is_dir():
+        ensure_writable(folder)  # before the work (load_sweep names a missing folder)
+    runs, document = load_sweep(folder, skip_invalid, leaderboard_only=True)
+    source = f"`{runs_dir(folder).as_posix()}/*.json`"
+    runs_mtime = None
+    known_eval = True
+    commands_of: list[Any] = runs
+    if runs:
+        runs_mtime = max(p.stat().st_mtime for p in runs_dir(folder).glob("*.json"))
+    else:  # published results: the run files are not committed, the leaderboard is
+        source = f"`{(folder / leaderboard.LEADERBOARD_FILE).as_posix()}` (no run files here)"
+        commands_of = runs_from_leaderboard(document)
+        known_eval = all("eval_episodes" in e for e in document["entries"])
+    pngs = _plots(folder, runs_mtime)
+    scenarios = sorted({r.scenario for r in commands_of})
+    lines = [
+        f"# hfbench report: {folder.name or folder.resolve().name}",
+        "",
+        f"{document['provenance']['runs']} runs of {', '.join(scenarios)}; generated from "
+        f"{source} by `hfbench report` (do not edit by hand).",
+        "",
+        "## How to read this",
+        "",
+        HOW_TO_READ,
+        "## Table 2: improvement over SAC",
+        "",
+        "Ours (95 % bootstrap CI) beside the paper's value for the same kind of feedback:",
+        "",
+        table_2(document),
+        "The paper's Table 2 as published:",
+        "",
+        paper_table_2(),
+        "### Against the paper",
+        "",
+        "Each of our improvements against the paper's for the same kind of feedback, and each",
+        "channel's discrete condition against its continuous one (the paper has discrete above",
+        'continuous on every channel). README, "Published results", discusses the',
+        "differences and what was measured about them.",
+        "",
+        against_the_paper(document),
+        "## Significance against sac",
+        "",
+        significance_table(document),
+        "## Discrete against continuous (the paper's question)",
+        "",
+        "The paper's metric of each channel's discrete condition against its continuous one;",
+        "the difference is `100 · (discrete − continuous) / |continuous|`.",
+        "",
+        encodings_table(document),
+        "## Returns: training, after the feedback window, evaluation",
+        "",
+        "Mean ± std over seeds [return per episode].",
+        "",
+        returns_table(document),
+        "## Across driving scenarios (rliable)",
+        "",
+        aggregate_table(document),
+        *_trainer_equivalence(folder),
+        *_open_questions(folder),
+        "## Figures",
+        "",
+        *(
+            []
+            if runs_mtime is not None
+            else [
+                "This folder holds no run files: the learning curves and trajectories below are "
+                "those drawn when it did (their titles say what they show); the improvement bars "
+                "are drawn from the leaderboard.",
+                "",
+            ]
+        ),
+        *_figures(folder, pngs),
+        "## Regenerate",
+        "",
+    ]
+    for note, command in _commands(commands_of, folder, known_eval):
+        if note:
+            lines += [note, ""]
+        lines += ["```sh", command, f"hfbench report {shlex.quote(str(folder))}", "```", ""]
+    lines += ["## Provenance", "", *_provenance(runs, document), ""]
+    path = folder / REPORT_FILE
+    text = "\n".join(lines)
+    temp = path.with_name(path.name + ".partial")
+    temp.write_text(text)
+    temp.replace(path)
+    if html:
+        write_html(folder, text, lines[0].removeprefix("# "))
+    return path

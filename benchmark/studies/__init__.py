@@ -1,0 +1,1 @@
+"""Studies that write result files: open questions, equivalence, timings, thresholds, perf."""

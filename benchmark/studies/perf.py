@@ -1,0 +1,256 @@
+"""The performance harness: throughput of every part, side by side with references, in one run.
+
+A benchmark, not a test: it asserts nothing about time. Each figure is a rate measured over
+a fixed wall-clock window after a warm-up, in one process with one torch thread, so figures
+taken in the same run compare. References: Stable-Baselines3's plain SAC on
+``InvertedPendulum-v5`` and highway-env's ``lane-keeping-v0`` (optional extra ``perf``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from hfbench.protocol.conditions import ORACLE_DISCRETE, STEER_DISCRETE
+
+WARMUP_SECONDS = 0.5
+
+
+@dataclass(frozen=True)
+class PerfConfig:
+    """How long each measurement runs.
+
+    Attributes:
+        seconds: Measurement window per figure [s], > 0.
+        train_steps: Env steps per training measurement [steps], > learning starts (100).
+        sweep_steps: Env steps per run of the trainers' 10-run throughput sweeps [steps],
+            > learning starts (100); 0 leaves the trainer figures out.
+    """
+
+    seconds: float = 3.0
+    train_steps: int = 1500
+    sweep_steps: int = 1000
+
+
+def rate(step: Callable[[], int], seconds: float) -> float:
+    """Calls of ``step`` per second (each call returns how many items it did), after warm-up."""
+    end = time.perf_counter() + WARMUP_SECONDS
+    while time.perf_counter() < end:
+        step()
+    count, start = 0, time.perf_counter()
+    while (now := time.perf_counter()) - start < seconds:
+        count += step()
+    return count / (now - start)
+
+
+def driving_env_rate(scenario: str, obs: str, seconds: float) -> float:
+    """Env steps/s of a driving scenario under its LQR steering expert (resets included)."""
+    from hfbench.oracles.experts.driving_expert import make_driving_expert
+    from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
+
+    env = DrivingEnv(spec=scenario, config=DrivingConfig(obs=obs))
+    expert = make_driving_expert("steer", "continuous", "lqr")
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    expert.reset(rng)
+    elapsed = [0.0]
+
+    def one() -> int:
+        action = expert.act(env)
+        start = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+            expert.reset(rng)
+        elapsed[0] += time.perf_counter() - start
+        return 1
+
+    wall = rate(one, seconds)
+    env.close()
+    # Report the env's own cost (step + reset), without the expert's.
+    return wall * (seconds / max(elapsed[0], 1e-9)) if elapsed[0] > 0 else wall
+
+
+def render_rate(seconds: float) -> float:
+    """Camera frames/s at the default resolution on ``curvy_loop``."""
+    from hfbench.scenarios.envs.driving_spec import load_spec
+    from hfbench.scenarios.render.camera import CameraConfig, RoadRenderer
+
+    road = load_spec("curvy_loop").road()
+    renderer = RoadRenderer(road, CameraConfig())
+    s = [0.0]
+
+    def one() -> int:
+        s[0] = (s[0] + 1.0) % road.length
+        x, y = road.point_at(s[0])
+        renderer.render(float(x), float(y), float(road.heading_at(s[0])), np.zeros((0, 4)))
+        return 1
+
+    value = rate(one, seconds)
+    renderer.close()
+    return value
+
+
+def encoder_rate(batch: int, seconds: float) -> float:
+    """Images/s of the shipped encoder at a batch size."""
+    from hfbench.encoders.autoencoder import load_encoder
+
+    encoder = load_encoder()
+    frames = np.random.default_rng(0).integers(0, 256, (batch, 64, 64, 3), dtype=np.uint8)
+
+    def one() -> int:
+        encoder.encode(frames)
+        return batch
+
+    return rate(one, seconds)
+
+
+def training_rate(scenario: str, condition: str, obs: str, steps: int) -> float:
+    """Env steps/s of a FeedbackSAC run (learning starts at step 100, SB3 defaults)."""
+    from hfbench.protocol.config import RunConfig
+    from hfbench.training.sb3_run import train
+
+    config = RunConfig(
+        scenario=scenario,
+        condition=condition,
+        seed=0,
+        steps=steps,
+        feedback_steps=steps,
+        obs=obs,
+        eval_episodes=0,
+    )
+    _, _, seconds = train(config)
+    return steps / seconds
+
+
+def sb3_reference_rate(steps: int) -> float:
+    """Env steps/s of plain Stable-Baselines3 SAC on ``InvertedPendulum-v5``, SB3 defaults."""
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    model = SAC("MlpPolicy", gym.make("InvertedPendulum-v5"), seed=0, device="cpu")
+    start = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    return steps / (time.perf_counter() - start)
+
+
+def highway_env_rate(seconds: float) -> float | None:
+    """Env steps/s of highway-env's ``lane-keeping-v0`` with random actions, or None if absent."""
+    if importlib.util.find_spec("highway_env") is None:
+        return None
+    import gymnasium as gym
+    import highway_env  # noqa: F401  (registers the ids)
+
+    env = gym.make("lane-keeping-v0")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+
+    def one() -> int:
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+        return 1
+
+    value = rate(one, seconds)
+    env.close()
+    return value
+
+
+def _safe(measure: Callable[[], float | None]) -> float | None:
+    try:
+        return measure()
+    except (ImportError, FileNotFoundError) as error:
+        print(f"[hfbench perf] skipped: {error}")
+        return None
+
+
+def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Every figure of the harness; ratios against the references at the end."""
+    from hfbench.records.provenance import machine, package_versions
+
+    torch.set_num_threads(1)
+    t = config.seconds
+    figures: dict[str, float | None] = {}
+    plan: list[tuple[str, Callable[[], float | None]]] = [
+        ("env_truth_steps_per_s", lambda: driving_env_rate("curvy_loop", "truth", t)),
+        ("env_truth_traffic_steps_per_s", lambda: driving_env_rate("highway_traffic", "truth", t)),
+        ("env_camera_steps_per_s", lambda: driving_env_rate("curvy_loop", "camera", t)),
+        (
+            "env_camera_traffic_steps_per_s",
+            lambda: driving_env_rate("highway_traffic", "camera", t),
+        ),
+        ("env_latent_steps_per_s", lambda: driving_env_rate("curvy_loop", "latent", t)),
+        (
+            "env_latent_traffic_steps_per_s",
+            lambda: driving_env_rate("highway_traffic", "latent", t),
+        ),
+        ("render_frames_per_s", lambda: render_rate(t)),
+        ("encoder_images_per_s_batch1", lambda: encoder_rate(1, t)),
+        ("encoder_images_per_s_batch256", lambda: encoder_rate(256, t)),
+        (
+            "train_pendulum_feedback_steps_per_s",
+            lambda: training_rate("pendulum", ORACLE_DISCRETE.name, "truth", config.train_steps),
+        ),
+        (
+            "train_curvy_loop_truth_feedback_steps_per_s",
+            lambda: training_rate("curvy_loop", STEER_DISCRETE.name, "truth", config.train_steps),
+        ),
+        (
+            "train_curvy_loop_latent_feedback_steps_per_s",
+            lambda: training_rate("curvy_loop", STEER_DISCRETE.name, "latent", config.train_steps),
+        ),
+        ("reference_sb3_sac_pendulum_steps_per_s", lambda: sb3_reference_rate(config.train_steps)),
+        ("reference_highway_env_lane_keeping_steps_per_s", lambda: highway_env_rate(t)),
+    ]
+    for name, measure in plan:
+        figures[name] = _safe(measure)
+        value = figures[name]
+        log(f"{name:48s} {'—' if value is None else f'{value:,.0f}'}")
+    if config.sweep_steps > 0:
+        from hfbench.studies.trainer_perf import SWEEPS, trainer_figures
+
+        figures.update(trainer_figures(config.sweep_steps, config.seconds, log))
+    ratios = {}
+    sb3 = figures["reference_sb3_sac_pendulum_steps_per_s"]
+    highway = figures["reference_highway_env_lane_keeping_steps_per_s"]
+    for name, value in figures.items():
+        if value is None or name.startswith("reference"):
+            continue
+        reference = (
+            sb3 if name.startswith("train_") else highway if name.startswith("env_") else None
+        )
+        if reference:
+            ratios[f"{name}_vs_reference"] = value / reference
+    if config.sweep_steps > 0:
+        for scenario, obs in SWEEPS:
+            stem = f"sweep_{scenario}_{obs}"
+            batched, reference = (
+                figures[f"{stem}_batched_steps_per_s"],
+                figures[f"{stem}_sb3_steps_per_s"],
+            )
+            if batched and reference:
+                ratios[f"{stem}_batched_vs_sb3"] = batched / reference
+            per_core = figures.get(f"{stem}_batched_per_core_steps_per_s")
+            if per_core and reference:
+                ratios[f"{stem}_batched_per_core_vs_sb3"] = per_core / reference
+    for name, value in ratios.items():
+        log(f"{name:64s} {value:.2f}x")
+    return {
+        "schema_version": 1,
+        "config": {
+            "seconds": config.seconds,
+            "train_steps": config.train_steps,
+            "sweep_steps": config.sweep_steps,
+            "torch_threads": 1,
+        },
+        "machine": machine(),
+        "versions": package_versions(),
+        "figures": figures,
+        "ratios": ratios,
+    }

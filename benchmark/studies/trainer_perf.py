@@ -1,0 +1,200 @@
+"""The trainers' figures in ``hfbench perf``: sweep throughput of both, and the batched
+update's FLOP rate against the machine's matmul peak.
+
+- **Sweep throughput**: the same 10 runs (pendulum: ``sac`` and ``oracle-discrete`` × 5
+  seeds; driving: the 5 driving conditions × 2 seeds) swept by ``--trainer sb3`` with one
+  worker process per core, then by ``--trainer batched`` (one batch in this process, then
+  ``--workers`` = cores: one batch per core, as sb3 has one run per core), into a temporary
+  folder: env steps summed over runs per second of wall time, process starts,
+  evaluation-free. Both are measured back to back, so the ratio holds under the same load.
+- **Update FLOP rate**: SAC's gradient step at SB3's defaults, counted as
+  ``4 A + 12 C`` FLOPs per agent (``update_flops``), times the agents' updates per second of
+  ``BatchedSAC.update``, against a large square matmul at the same precision and threads:
+  on every core (one batch in this process gets them all) and on one thread (each batch of
+  ``--workers`` = cores).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hfbench.protocol.conditions import ORACLE_DISCRETE, SAC, conditions_of
+from hfbench.protocol.config import RunConfig, SACConfig
+
+SWEEP_RUNS = 10
+PEAK_SIZE = 2048  # [elements] side of the square matmul that measures the peak
+UPDATE_AGENTS = 10
+
+
+def mlp_flops(sizes: Sequence[int], batch: int) -> int:
+    """FLOPs of one forward pass of a dense MLP (multiply-adds count 2).
+
+    Args:
+        sizes: Layer widths from input to output, e.g. ``(obs_dim, 256, 256, 2 act_dim)``.
+        batch: Rows of the minibatch, >= 1.
+    """
+    return 2 * batch * sum(a * b for a, b in itertools.pairwise(sizes))
+
+
+def update_flops(obs_dim: int, act_dim: int, sac: SACConfig) -> int:
+    """FLOPs of one SAC gradient step of one agent (``SAC.train``, one gradient step).
+
+    With ``A`` the actor's forward pass and ``C`` one critic's on the minibatch: forward,
+    the actor at the observations and next observations (2 A), the two target critics, the
+    two critics at the stored actions and again at the policy's actions (6 C); backward, the
+    critic loss through both critics' weights and inputs (4 C), the actor loss through both
+    critics' inputs (2 C) and the actor's weights and inputs (2 A): ``4 A + 12 C``. Element
+    operations (activations, losses, Adam) are not counted.
+    """
+    hidden = list(sac.net_arch)
+    actor = mlp_flops([obs_dim, *hidden, 2 * act_dim], sac.batch_size)
+    critic = mlp_flops([obs_dim + act_dim, *hidden, 1], sac.batch_size)
+    return 4 * actor + 12 * critic
+
+
+def matmul_peak(precision: str, seconds: float) -> float:
+    """FLOP/s of a ``PEAK_SIZE``-square matmul in fp32 or bf16 on this CPU (its threads)."""
+    dtype = torch.bfloat16 if precision == "bf16" else torch.float32
+    a = torch.randn(PEAK_SIZE, PEAK_SIZE).to(dtype)
+    b = torch.randn(PEAK_SIZE, PEAK_SIZE).to(dtype)
+    for _ in range(2):
+        a @ b
+    count, start = 0, time.perf_counter()
+    while (now := time.perf_counter()) - start < seconds:
+        a @ b
+        count += 1
+    return 2 * PEAK_SIZE**3 * count / (now - start)
+
+
+def update_rate(precision: str, seconds: float, agents: int = UPDATE_AGENTS) -> float:
+    """Agent-updates/s of ``BatchedSAC.update`` for pendulum-sized agents at SB3's defaults,
+    on minibatches of a buffer of random transitions."""
+    from hfbench.training.batched.sac import AgentSpaces, BatchedSAC
+
+    sac = SACConfig()
+    spaces = AgentSpaces(4, np.array([-3.0]), np.array([3.0]))
+    batched = BatchedSAC(spaces, list(range(agents)), sac, 2048, precision=precision)
+    g = torch.Generator().manual_seed(0)
+    for buffer in (batched.buf_obs, batched.buf_next_obs, batched.buf_actions):
+        buffer.normal_(generator=g)
+    batched.buf_rewards.uniform_(generator=g)
+    batched.pos, batched.full = 0, True
+    for _ in range(3):
+        batched.update()
+    count, start = 0, time.perf_counter()
+    while (now := time.perf_counter()) - start < seconds:
+        batched.update()
+        count += 1
+    return agents * count / (now - start)
+
+
+def update_figures(precision: str, seconds: float) -> dict[str, float]:
+    """The batched update's achieved FLOP/s, the matmul peak and their ratio."""
+    flops = update_flops(4, 1, SACConfig())
+    achieved = update_rate(precision, seconds) * flops
+    peak = matmul_peak(precision, seconds)
+    return {
+        f"update_{precision}_agent_updates_per_s": achieved / flops,
+        f"update_{precision}_gflop_per_s": achieved / 1e9,
+        f"matmul_peak_{precision}_gflop_per_s": peak / 1e9,
+        f"update_{precision}_share_of_matmul_peak": achieved / peak,
+    }
+
+
+def sweep_configs(scenario: str, obs: str, trainer: str, precision: str, steps: int) -> list:
+    """The 10 runs of one throughput sweep."""
+    if scenario == "pendulum":
+        conditions = [SAC.name, ORACLE_DISCRETE.name]
+    else:
+        conditions = [c.name for c in conditions_of("driving")]
+    seeds = SWEEP_RUNS // len(conditions)
+    return [
+        RunConfig(
+            scenario=scenario,
+            condition=condition,
+            seed=seed,
+            steps=steps,
+            feedback_steps=min(steps, 5000),
+            obs=obs,
+            eval_episodes=0,
+            trainer=trainer,
+            precision=precision,
+        )
+        for condition in conditions
+        for seed in range(seeds)
+    ]
+
+
+def sweep_rate(
+    scenario: str, obs: str, trainer: str, precision: str, steps: int, workers: int | None = None
+) -> float:
+    """Env steps/s summed over the 10 runs of one sweep (wall time, process starts included).
+
+    Args:
+        workers: ``--workers``; None is the runner's default (sb3: one process per core;
+            batched: one batch in this process).
+    """
+    from hfbench.sweep.orchestrator import run_sweep
+    from hfbench.sweep.work_units import SweepOptions
+
+    configs = sweep_configs(scenario, obs, trainer, precision, steps)
+    with tempfile.TemporaryDirectory(prefix="hfbench-perf-") as folder:
+        start = time.perf_counter()
+        result = run_sweep(configs, Path(folder), SweepOptions(workers=workers, save_policy=False))
+        seconds = time.perf_counter() - start
+    if result.failed or len(result.completed) != len(configs):
+        raise RuntimeError(f"the {trainer} sweep of {scenario} {obs} did not finish")
+    return sum(c.steps for c in configs) / seconds
+
+
+SWEEPS = (("pendulum", "truth"), ("curvy_loop", "truth"), ("curvy_loop", "latent"))
+
+
+def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> dict[str, float]:
+    """Every trainer figure: the three sweeps on both trainers, then the update's FLOP rate
+    and the matmul peak at fp32 and bf16, on every core and on one thread.
+
+    Args:
+        steps: Env steps per run of each throughput sweep, > learning starts (100).
+        seconds: Measurement window of the update and matmul figures [s].
+        log: Where each figure is printed as it lands.
+    """
+    from hfbench.training.batched.sac import resolve_precision
+
+    precision = resolve_precision("auto", torch.device("cpu"))
+    figures: dict[str, float] = {}
+
+    def keep(name: str, value: float) -> None:
+        figures[name] = value
+        log(f"{name:48s} {value:,.2f}")
+
+    cores = os.cpu_count() or 1
+    for scenario, obs in SWEEPS:
+        for trainer in ("sb3", "batched"):
+            value = sweep_rate(scenario, obs, trainer, precision, steps)
+            keep(f"sweep_{scenario}_{obs}_{trainer}_steps_per_s", value)
+        if cores > 1:  # batched as sb3 runs: one process (one batch) per core
+            value = sweep_rate(scenario, obs, "batched", precision, steps, workers=cores)
+            keep(f"sweep_{scenario}_{obs}_batched_per_core_steps_per_s", value)
+    # On every core (what one batch in this process gets, ``batched_runner.batch_units``),
+    # then on one thread (what each batch gets with ``--workers`` = cores).
+    threads = torch.get_num_threads()
+    try:
+        settings = [(cores, "")] + ([(1, "_one_thread")] if cores > 1 else [])
+        for count, suffix in settings:
+            torch.set_num_threads(count)
+            for p in ("fp32", "bf16"):
+                for name, value in update_figures(p, seconds).items():
+                    keep(name + suffix, value)
+    finally:
+        torch.set_num_threads(threads)
+    figures["batched_precision_auto_is_bf16"] = float(precision == "bf16")
+    return figures

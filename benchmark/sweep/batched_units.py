@@ -1,0 +1,240 @@
+"""``--trainer batched``: a sweep's runs grouped into batches, each one work unit.
+
+Runs that share scenario and protocol (everything but condition and seed) form a group;
+``workers`` splits each group into that many batches (``runner`` runs them in a process pool,
+in this process when there is one, or on Ray). A batch checkpoints to
+``DIR/checkpoints/<batch id>.pt``; rerunning the same command resumes it there. Finished runs
+give the same run files as the sb3 trainer (``run.build_record``) plus their policy in SB3's
+format (``DIR/policies/<run file stem>.zip``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+from hfbench.protocol.config import RunConfig
+from hfbench.records.provenance import git_commit
+from hfbench.records.run_record import RunRecord
+from hfbench.sweep.work_units import (
+    Outcome,
+    ProgressQueue,
+    RunFailed,
+    RunOutput,
+    SweepOptions,
+    WorkUnit,
+    os_error_reason,
+)
+from hfbench.training.batched.trainer import BatchTrainer, RunState, batch_id
+
+CHECKPOINTS_FOLDER = "checkpoints"
+TRAFFIC_UNSUPPORTED = (
+    "--trainer batched does not run traffic scenarios yet (libsumo holds one simulation per "
+    "process); use --trainer sb3"
+)
+
+
+def split_batches(configs: list[RunConfig], workers: int) -> list[list[RunConfig]]:
+    """Group runs by (scenario, protocol), then split each group into ``workers`` batches.
+
+    Args:
+        configs: The runs to do.
+        workers: Batches per group, >= 1 (fewer where a group has fewer runs).
+
+    Returns:
+        The batches, each sorted by run file name; deterministic for equal input.
+    """
+    groups: dict[tuple[str, str], list[RunConfig]] = defaultdict(list)
+    for c in configs:
+        groups[(c.scenario, c.protocol_id())].append(c)
+    batches = []
+    for key in sorted(groups):
+        runs = sorted(groups[key], key=RunConfig.file_name)
+        k = max(1, min(workers, len(runs)))
+        size, extra = divmod(len(runs), k)
+        start = 0
+        for j in range(k):
+            end = start + size + (1 if j < extra else 0)
+            batches.append(runs[start:end])
+            start = end
+    return batches
+
+
+def check_batchable(configs: list[RunConfig]) -> None:
+    """Refuse what the batched trainer cannot train.
+
+    Raises:
+        UserError: A traffic scenario (one libsumo simulation per process) or camera
+            observations (the batched networks are MLPs).
+    """
+    from hfbench.scenarios.common.errors import UserError
+    from hfbench.scenarios.envs.driving_spec import catalogue_names, load_spec
+
+    catalogue = set(catalogue_names())
+    for c in configs:
+        if c.net is None and c.scenario in catalogue and load_spec(c.scenario).traffic:
+            raise UserError(TRAFFIC_UNSUPPORTED)
+        if c.obs == "camera":
+            raise UserError(
+                "--trainer batched trains MLP policies: use --obs truth or latent, or "
+                "--trainer sb3 for camera"
+            )
+
+
+def sb3_model(trainer: BatchTrainer, index: int) -> Any:
+    """An SB3 ``SAC`` holding agent ``index``'s actor, critics, targets and log_ent_coef.
+
+    Built on the run's own (finished) env with the sb3 trainer's settings, so that
+    ``SAC.load`` of a saved file gives the same kind of model as the sb3 trainer's.
+    """
+    import torch
+    from stable_baselines3 import SAC
+
+    run = trainer.runs[index]
+    sac = trainer.sac
+    model = SAC(
+        "MlpPolicy",
+        run.env,
+        learning_rate=sac.learning_rate,
+        buffer_size=1,  # the policy file needs no replay buffer
+        learning_starts=sac.learning_starts,
+        batch_size=sac.batch_size,
+        gamma=sac.gamma,
+        tau=sac.tau,
+        policy_kwargs={"net_arch": list(sac.net_arch)},
+        seed=run.config.seed,
+        device="cpu",
+        verbose=0,
+    )
+    if run.final is not None:  # stopped by its episode budget: the weights of that moment
+        state, log_ent_coef = run.final
+    else:
+        agent = trainer.agent_of(index)
+        state = trainer.agents.sb3_state(agent)
+        log_ent_coef = float(trainer.agents.log_ent_coef[agent].detach())
+    model.policy.load_state_dict(state)
+    with torch.no_grad():
+        model.log_ent_coef.fill_(log_ent_coef)
+    return model
+
+
+def build_record(run: RunState, eval_returns: list[float], policy_file: str | None) -> RunRecord:
+    """The record of a finished batched run, field for field as ``run.execute`` builds it
+    (``policy_file`` relative to the sweep folder, or None)."""
+    from hfbench.training.sb3_run import build_record
+
+    return build_record(
+        run.config,
+        run.log,
+        eval_returns,
+        expert_steps=run.expert_steps,
+        policy_steps=run.policy_steps,
+        expert_policy_gap=run.expert_policy_gap,
+        env_steps=run.steps_done,
+        train_seconds=run.train_seconds,
+        policy_file=policy_file,
+    )
+
+
+def train_batch(
+    configs: list[dict[str, Any]],
+    out: str,
+    device: str,
+    threads: int,
+    checkpoint_every: int | None,
+    save_policies: bool,
+    progress_queue: ProgressQueue | None,
+) -> list[Outcome]:
+    """Worker entry point of a batch: train it, resuming from its checkpoint; one outcome per
+    run (nothing written but the checkpoint: the sweep's process writes the run files).
+
+    Args:
+        configs: ``RunConfig.to_dict()`` of each run; all share ``precision``.
+        out: Sweep folder (the checkpoint is ``out/checkpoints/<batch id>.pt``).
+        device: ``"cpu"`` or ``"cuda"``.
+        threads: Torch CPU threads, >= 1.
+        checkpoint_every: Env steps per run between checkpoints, >= 1, or None for the
+            time-based default (``batched_trainer.CHECKPOINT_SECONDS``).
+        save_policies: Keep each finished run's policy (SB3's zip format).
+        progress_queue: Where ``(batch id, budget used over the batch's runs)`` go, or None.
+
+    Returns:
+        Per run, in order: its ``RunOutput``, or a ``RunFailed`` where it stopped early.
+    """
+    from hfbench.records.policies import policy_bytes, policy_file
+    from hfbench.training.sb3_run import evaluate
+
+    git_commit()  # the commit this batch trains with, before it trains
+    run_configs = [RunConfig.from_dict(c) for c in configs]
+    key = batch_id(run_configs)
+    trainer = BatchTrainer(
+        run_configs, device=device, precision=run_configs[0].precision, threads=threads
+    )
+
+    def report(used: int) -> None:
+        if progress_queue is not None:
+            progress_queue.put((key, used))
+
+    outcomes: list[Outcome] = []
+    try:
+        try:
+            trainer.train(report, checkpoint_path(Path(out), run_configs), checkpoint_every)
+        except OSError as error:  # its checkpoint could not be written: the disk is full, say
+            reason = os_error_reason(error)
+            return [RunFailed(c.file_name().removesuffix(".json"), reason) for c in run_configs]
+        for i, run in enumerate(trainer.runs):
+            name = run.config.file_name()
+            if run.error is not None:
+                outcomes.append(RunFailed(name.removesuffix(".json"), run.error))
+                continue
+            model = sb3_model(trainer, i)
+            eval_returns = evaluate(model, run.config)
+            policy = policy_bytes(model) if save_policies else None
+            policy_name = policy_file(run.config) if save_policies else None
+            document = build_record(run, eval_returns, policy_name).to_dict()
+            outcomes.append(RunOutput(name, document, policy))
+    finally:
+        trainer.close()
+    return outcomes
+
+
+def checkpoint_path(out: Path, configs: list[RunConfig]) -> Path:
+    """Where the batch of ``configs`` checkpoints: ``out/checkpoints/<batch id>.pt``."""
+    return out / CHECKPOINTS_FOLDER / f"{batch_id(configs)}.pt"
+
+
+def batch_units(
+    todo: list[RunConfig], out: Path, workers: int, options: SweepOptions
+) -> list[WorkUnit]:
+    """The batches of ``todo`` as work units, torch's threads shared out among them.
+
+    Args:
+        todo: Runs still to do (``trainer="batched"``).
+        out: Sweep folder.
+        workers: Batches per (scenario, protocol) group, >= 1.
+        options: Device, checkpoint interval and whether to keep policies.
+    """
+    batches = split_batches(todo, workers)
+    local = options.backend == "local"
+    threads = max(1, (os.cpu_count() or 1) // max(1, len(batches))) if local else 1
+    every = options.checkpoint_every
+    return [
+        WorkUnit(
+            key=batch_id(batch),
+            function=train_batch,
+            args=(
+                [c.to_dict() for c in batch],
+                str(out),
+                options.device,
+                threads,
+                every,
+                options.save_policy,
+            ),
+            runs=len(batch),
+            budget=sum(c.budget for c in batch),
+            checkpoint=checkpoint_path(out, batch),
+        )
+        for batch in batches
+    ]

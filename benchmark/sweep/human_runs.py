@@ -1,0 +1,242 @@
+"""Runs with a person in the loop: each (condition, seed) is one real-time session, run in
+this process one after the other (the window, the device and the clock are here), with
+the sb3 ``FeedbackSAC`` trainer. The run file gets a ``"human"`` entry and the session's
+recording lies next to it: ``DIR/runs/<run file stem>.session.parquet``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hfbench.human.axes import load_profile
+from hfbench.human.recording import SESSION_SUFFIX
+from hfbench.human.session import HumanSession
+from hfbench.human.sources import (
+    DeviceSpec,
+    JoystickSource,
+    KeyboardSource,
+    OpenTrackSource,
+    SimulatedSource,
+    Source,
+    device_channel,
+    parse_device,
+)
+from hfbench.oracles.experts.driving_expert import make_steer_and_gaze
+from hfbench.oracles.human_model.channels import HeadChannelConfig, SteerChannelConfig
+from hfbench.protocol.conditions import get_condition
+from hfbench.protocol.config import RunConfig
+from hfbench.records.run_files import load_run, write_json_atomic
+from hfbench.scenarios.common.errors import UserError
+from hfbench.sweep.orchestrator import SweepResult, run_path
+from hfbench.sweep.progress import describe_run
+
+DEFAULT_PROFILE = {"keyboard": "keyboard", "gamepad": "gamepad", "wheel": "logitech_wheel"}
+INTERRUPTED_SUFFIX = ".interrupted" + SESSION_SUFFIX
+
+
+def session_path(run_file: Path) -> Path:
+    """Where the session recording of a run file goes."""
+    return run_file.with_name(run_file.name.removesuffix(".json") + SESSION_SUFFIX)
+
+
+def check_pairing(configs: list[RunConfig], device: DeviceSpec) -> None:
+    """Every condition must have the channel the device feeds.
+
+    Raises:
+        UserError: A condition without a human channel (``sac``, the pendulum's) or of the
+            other channel.
+    """
+    for config in configs:
+        channel = _channel(config)
+        if channel is None:
+            raise UserError(
+                f"--human {device} gives feedback through a channel; condition "
+                f"{config.condition!r} has none (choose steer-* or head-* conditions)"
+            )
+        if device_channel(device, channel) != channel:
+            fits = "steer-*" if device_channel(device, channel) == "steer" else "head-*"
+            raise UserError(
+                f"--human {device} gives {device_channel(device, channel)} feedback; "
+                f"condition {config.condition!r} needs {channel} feedback (use {fits} conditions)"
+            )
+
+
+def _channel(config: RunConfig) -> str | None:
+    """The human channel of the config's condition (``"steer"``/``"head"``), or None."""
+    condition = get_condition(config.condition)
+    return condition.channel if condition.channel in ("steer", "head") else None
+
+
+def make_source(config: RunConfig, device: DeviceSpec, profile: str | None) -> Source:
+    """The device of a session.
+
+    Raises:
+        UserError: Bad profile, no joystick, or the opentrack port cannot be bound.
+    """
+    channel = _channel(config)
+    if device.kind == "keyboard":
+        return KeyboardSource(load_profile(profile or "keyboard"))
+    if device.kind in ("gamepad", "wheel"):
+        return JoystickSource(load_profile(profile or DEFAULT_PROFILE[device.kind]))
+    if device.kind == "opentrack":
+        return OpenTrackSource(load_profile(profile or "opentrack"), device.host, device.port)
+    params = dict(config.channel_params)
+    oracle = config.steer_oracle if channel == "steer" else config.head_oracle
+    steer_oracle, gaze = make_steer_and_gaze(oracle)
+    return SimulatedSource(
+        channel,
+        steer_oracle,
+        gaze,
+        steer_config=SteerChannelConfig(**params) if channel == "steer" else None,
+        head_config=HeadChannelConfig(**params) if channel == "head" else None,
+    )
+
+
+def make_session(
+    config: RunConfig,
+    device: DeviceSpec,
+    profile: str | None = None,
+    realtime_factor: float = 1.0,
+    source: Source | None = None,
+) -> HumanSession:
+    """The session of one run (the device opened, the window not yet).
+
+    Args:
+        config: The run (a ``steer-*`` or ``head-*`` condition).
+        device: What ``--human`` named.
+        profile: A device profile (shipped name or TOML path); None = the device's default.
+        realtime_factor: Speed-up over real time, > 0.
+        source: Use this device instead of opening one (tests).
+    """
+    channel, encoding = _channel(config), get_condition(config.condition).encoding
+    head = HeadChannelConfig(**dict(config.channel_params)) if channel == "head" else None
+    steer_oracle, gaze = make_steer_and_gaze(config.steer_oracle)
+    return HumanSession(
+        source if source is not None else make_source(config, device, profile),
+        channel=channel,
+        encoding=encoding,
+        bins=config.bins,
+        head_gain=(head or HeadChannelConfig()).gain,
+        window_steps=config.feedback_steps,
+        realtime_factor=realtime_factor,
+        steer_oracle=steer_oracle,
+        gaze=gaze,
+        seed=config.seed,
+        meta={
+            "device": str(device),
+            "scenario": config.scenario,
+            "condition": config.condition,
+            "seed": config.seed,
+            "run_id": config.run_id(),
+            "config": config.to_dict(),
+        },
+    )
+
+
+def run_human_sweep(
+    configs: list[RunConfig],
+    out: Path,
+    device: DeviceSpec,
+    profile: str | None = None,
+    realtime_factor: float = 1.0,
+    quiet: bool = False,
+) -> SweepResult:
+    """Run each config not yet complete in ``out`` as a session, one after the other.
+
+    A session stopped by the person (Esc, closing the window, Ctrl-C) leaves its recording
+    as ``<stem>.interrupted.session.parquet`` and no run file.
+
+    Raises:
+        UserError: A bad pairing of device and condition, or the device cannot be opened.
+        KeyboardInterrupt: The person stopped a session.
+    """
+    from hfbench.training.sb3_run import execute
+
+    check_pairing(configs, device)
+    result = SweepResult()
+    for config in configs:
+        path = run_path(out, config)
+        if load_run(path) is not None:
+            result.skipped.append(path)
+            continue
+        session = make_session(config, device, profile, realtime_factor)
+        try:
+            record = execute(config, human=session)
+        except KeyboardInterrupt:
+            interrupted = path.with_name(path.name.removesuffix(".json") + INTERRUPTED_SUFFIX)
+            session.write(interrupted)
+            raise
+        finally:
+            session.close()
+        recording = session_path(path)
+        session.write(recording)
+        record.extras["human"] = {
+            "device": str(device),
+            "session_file": str(recording.relative_to(out)),
+            **record.extras["human"],
+        }
+        document = record.to_dict()
+        write_json_atomic(path, document)
+        result.completed.append(path)
+        if not quiet:
+            print(f"session {recording}: {describe_run(document)}", flush=True)
+    return result
+
+
+def human_configs(configs: list[RunConfig], args: argparse.Namespace) -> list[RunConfig]:
+    """The runs of ``hfbench run`` with ``--channel-profile`` and ``--human`` applied: the
+    twin's constants on the conditions of its channel, the device named in every config
+    (so a person's runs never share a run id or protocol with the simulated human's).
+
+    Raises:
+        UserError: A bad profile, device, pairing or flag combination.
+    """
+    from dataclasses import replace
+
+    if getattr(args, "channel_profile", None) is not None:
+        configs = apply_channel_profile(configs, args.channel_profile)
+    if getattr(args, "human", None) is None:
+        if args.human_profile is not None or args.realtime_factor is not None:
+            raise UserError("--human-profile and --realtime-factor need --human")
+        return configs
+    device = parse_device(args.human)
+    check_pairing(configs, device)
+    if getattr(args, "trainer", None) not in (None, "sb3"):  # an explicit --trainer batched
+        raise UserError("--human runs train with the sb3 trainer only: use --trainer sb3")
+    if args.backend != "local":
+        raise UserError("--human sessions run in this process: use --backend local")
+    if args.realtime_factor is not None and not args.realtime_factor > 0:
+        raise UserError(f"--realtime-factor must be > 0, got {args.realtime_factor}")
+    return [replace(c, human=device.kind) for c in configs]
+
+
+def run_from_args(args: argparse.Namespace, configs: list[RunConfig], out: Path) -> SweepResult:
+    """``hfbench run --human ...`` (configs from ``human_configs``): run the sessions."""
+    device = parse_device(args.human)
+    factor = 1.0 if args.realtime_factor is None else args.realtime_factor
+    return run_human_sweep(configs, out, device, args.human_profile, factor, quiet=args.quiet)
+
+
+def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfig]:
+    """Give the conditions of the profile's channel the twin's constants.
+
+    Raises:
+        UserError: A bad profile, or no condition of its channel among ``configs``.
+    """
+    from dataclasses import replace
+
+    from hfbench.human.calibrate import load_channel_profile
+
+    channel, params = load_channel_profile(path)
+    pairs = tuple(sorted(params.items()))
+    out, matched = [], False
+    for config in configs:
+        if _channel(config) == channel:
+            config, matched = replace(config, channel_params=pairs), True
+        out.append(config)
+    if not matched:
+        raise UserError(
+            f"channel profile {path} is for the {channel} channel; no condition uses it"
+        )
+    return out

@@ -1,0 +1,1 @@
+"""Experts as the trainer sees them: an oracle through a channel and an encoding."""

@@ -1,0 +1,1 @@
+"""The simulated human's channels (wheel, head) and the encodings of their feedback."""

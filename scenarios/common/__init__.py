@@ -1,0 +1,1 @@
+"""Helpers every layer shares: user errors, scalar helpers, atomic files."""

@@ -1,0 +1,1 @@
+"""The Gymnasium environments: driving and pendulum, specs, observation modes, ids, catalogue."""

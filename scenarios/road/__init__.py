@@ -1,0 +1,1 @@
+"""Road geometry: the route's centre line, corner rounding, the catalogue's parametric shapes."""

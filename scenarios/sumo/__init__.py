@@ -1,0 +1,1 @@
+"""SUMO: networks built from plain XML, lane-level routes, libsumo traffic."""

@@ -1,0 +1,1 @@
+"""Vehicle dynamics of the ego car."""

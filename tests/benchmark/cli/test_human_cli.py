@@ -1,0 +1,236 @@
+"""``hfbench run --human``: a real-time session trains SAC on feedback from a device (here
+an opentrack UDP sender on 127.0.0.1 and the simulated human), writes the run file and the
+session recording; bad pairings are one line and exit 2."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import socket
+import threading
+
+import numpy as np
+import pytest
+
+from hfbench.cli.entry import main
+from hfbench.human.recording import read_session
+from hfbench.human.sources import OPENTRACK_PACKET
+from hfbench.oracles.human_model.encodings import encode
+from hfbench.oracles.human_model.quantizer import Quantizer
+from hfbench.records.run_files import load_run
+
+
+@pytest.fixture(autouse=True)
+def no_display(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class OpenTrackSender(threading.Thread):
+    """Sends opentrack datagrams to 127.0.0.1:port every 5 ms, yaw = -8° + 0.01° * k."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__(daemon=True)
+        self.port = port
+        self.stop = threading.Event()
+        self.sent: set[float] = set()
+
+    def run(self) -> None:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
+            k = 0
+            while not self.stop.wait(0.005):
+                yaw = round(-8.0 + 0.01 * (k % 1600), 2)
+                self.sent.add(yaw)
+                sender.sendto(
+                    OPENTRACK_PACKET.pack(0.0, 0.0, 0.0, yaw, 0.0, 0.0), ("127.0.0.1", self.port)
+                )
+                k += 1
+
+
+def run_head_session(tmp_path, steps: int) -> tuple[dict, list[dict], dict, set[float], int]:
+    port = free_udp_port()
+    sender = OpenTrackSender(port)
+    sender.start()
+    out = tmp_path / "D"
+    try:
+        code = main(
+            [
+                "run", "--scenario", "curvy_loop", "--obs", "truth",
+                "--conditions", "head-discrete", "--human", f"opentrack:{port}",
+                "--seeds", "1", "--steps", str(steps), "--realtime-factor", "10",
+                "--eval-episodes", "0", "--quiet", "--out", str(out),
+            ]
+        )  # fmt: skip
+    finally:
+        sender.stop.set()
+        sender.join()
+    assert code == 0
+    (run_file,) = sorted((out / "runs").glob("*.json"))
+    run = load_run(run_file)
+    assert run is not None, "the run file validates against run.schema.json"
+    table, meta = read_session(out / run["human"]["session_file"])
+    return run, table.to_pylist(), meta, sender.sent, port
+
+
+def check_expert_steps_came_from_udp(run, rows, meta, sent, port, steps) -> None:
+    assert run["human"]["device"] == f"opentrack:{port}"
+    assert run["human"]["packets"] > 0
+    executed = [r for r in rows if r["executed"]]
+    assert len(rows) == steps
+    assert len(executed) == run["summary"]["expert_steps"] == run["human"]["device_steps_executed"]
+    assert len(executed) == steps // 2  # the window covers the run: every even step
+    quantizer, rng = Quantizer(-1.0, 1.0, meta["bins"]), np.random.default_rng(0)
+    from_udp = [r for r in executed if not math.isnan(r["raw"][3])]
+    assert len(from_udp) >= 0.9 * len(executed)  # the first steps may precede the first packet
+    for row in from_udp:
+        yaw = row["raw"][3]
+        assert yaw in sent  # a value the sender sent
+        signal = math.radians(math.copysign(max(abs(yaw) - 0.5, 0.0), yaw))  # opentrack.toml
+        command = min(max(meta["head_gain"] * signal, -1.0), 1.0)
+        feedback = encode(command, "discrete", "head", quantizer, rng)
+        assert row["encoded"] == pytest.approx(feedback)
+        assert row["steer"] == pytest.approx(feedback, abs=1e-6)  # it was the executed action
+    assert all(r["turn"] == ("expert" if r["step"] % 2 == 0 else "policy") for r in rows)
+
+
+def test_opentrack_session_short(tmp_path):
+    run, rows, meta, sent, port = run_head_session(tmp_path, 120)
+    check_expert_steps_came_from_udp(run, rows, meta, sent, port, 120)
+
+
+@pytest.mark.slow
+def test_opentrack_session_as_the_issue_asks(tmp_path):
+    """The issue's command: head-discrete, opentrack, 300 steps at 10x real time."""
+    run, rows, meta, sent, port = run_head_session(tmp_path, 300)
+    check_expert_steps_came_from_udp(run, rows, meta, sent, port, 300)
+
+
+TINY = ["--scenario", "curvy_loop", "--obs", "truth", "--seeds", "1", "--steps", "10"]
+
+
+@pytest.mark.parametrize(
+    ("device", "condition", "message"),
+    [
+        ("keyboard", "head-discrete", "gives steer feedback; condition 'head-discrete' needs head"),
+        ("wheel", "head-continuous", "gives steer feedback"),
+        ("opentrack", "steer-discrete", "gives head feedback; condition 'steer-discrete' needs"),
+        ("gamepad", "sac", "has none"),
+        ("gamepad", "steer-discrete", "no joystick found"),
+        ("trackball", "steer-discrete", "unknown --human device"),
+    ],
+)
+def test_wrong_device_is_one_line_exit_2(tmp_path, capsys, device, condition, message):
+    argv = ["run", *TINY, "--conditions", condition, "--human", device, "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not list(tmp_path.glob("runs/*"))
+
+
+def test_human_with_ray_backend_is_one_line_exit_2(tmp_path, capsys):
+    argv = ["run", *TINY, "--conditions", "steer-discrete", "--human", "keyboard"]
+    assert main([*argv, "--backend", "ray", "--out", str(tmp_path)]) == 2
+    assert "--backend local" in capsys.readouterr().err
+
+
+def test_simulated_human_session_is_recorded_next_to_the_run_file(tmp_path):
+    out = tmp_path / "D"
+    argv = ["run", *TINY[:-1], "40", "--conditions", "steer-continuous", "--human", "simulated"]
+    argv += ["--period", "3", "--expert-acts", "2"]  # the session follows the trainer's schedule
+    assert (
+        main(
+            [
+                *argv,
+                "--realtime-factor",
+                "inf",
+                "--eval-episodes",
+                "0",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    (run_file,) = sorted((out / "runs").glob("*.json"))
+    run = json.loads(run_file.read_text())
+    session = out / run["human"]["session_file"]
+    assert session.name == run_file.name.removesuffix(".json") + ".session.parquet"
+    table, meta = read_session(session)
+    assert table.num_rows == 40 and meta["run_id"] == run["run_id"]
+    rows = table.to_pylist()
+    assert [r["turn"] for r in rows] == ["expert" if k % 3 < 2 else "policy" for k in range(40)]
+    assert [r["executed"] for r in rows] == [k % 3 < 2 for k in range(40)]
+    assert run["human"]["realtime_factor"] is None
+    assert run["config"]["human"] == "simulated"
+    # Run again: complete runs are skipped, the recording stays as it was.
+    before = session.stat().st_mtime_ns
+    assert (
+        main(
+            [
+                *argv,
+                "--realtime-factor",
+                "inf",
+                "--eval-episodes",
+                "0",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert session.stat().st_mtime_ns == before
+
+
+def test_human_flags_without_human_are_one_line_exit_2(tmp_path, capsys):
+    argv = ["run", *TINY, "--conditions", "steer-discrete", "--out", str(tmp_path)]
+    assert main([*argv, "--realtime-factor", "10"]) == 2
+    assert "need --human" in capsys.readouterr().err
+    assert main([*argv, "--human", "keyboard", "--realtime-factor", "0"]) == 2
+    assert "--realtime-factor must be > 0" in capsys.readouterr().err
+
+
+def test_a_persons_runs_never_share_run_id_or_protocol_with_the_simulated_human():
+    from hfbench.cli.cmd_run import build_configs
+    from hfbench.cli.entry import build_parser
+
+    argv = ["run", *TINY, "--conditions", "steer-discrete"]
+    (simulated,) = build_configs(build_parser().parse_args(argv))
+    (person,) = build_configs(build_parser().parse_args([*argv, "--human", "wheel"]))
+    assert person.human == "wheel" and simulated.human is None
+    assert "human" not in simulated.to_dict()  # existing run ids unchanged
+    assert person.run_id() != simulated.run_id()
+    assert person.protocol_id() != simulated.protocol_id()
+
+
+def test_esc_stops_a_session_keeping_its_recording_and_no_run_file(tmp_path, capsys):
+    import pygame
+
+    stop = threading.Event()
+
+    def press_esc() -> None:  # until the session's window is up to receive it
+        while not stop.wait(0.05):
+            with contextlib.suppress(pygame.error):  # no window yet
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
+
+    presser = threading.Thread(target=press_esc, daemon=True)
+    presser.start()
+    out = tmp_path / "D"
+    argv = ["run", *TINY[:-1], "1000", "--conditions", "steer-discrete", "--human", "keyboard"]
+    try:
+        code = main([*argv, "--eval-episodes", "0", "--quiet", "--out", str(out)])
+    finally:
+        stop.set()
+        presser.join()
+    assert code == 130
+    assert not list(out.glob("runs/*.json"))
+    (recording,) = out.glob("runs/*.interrupted.session.parquet")
+    table, _ = read_session(recording)
+    assert table.num_rows < 1000
