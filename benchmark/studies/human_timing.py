@@ -65,7 +65,7 @@ def measure(out: Path, obs: str) -> dict[str, Any]:
     folder = out / obs
     shutil.rmtree(folder, ignore_errors=True)
     environment = {**os.environ, "SDL_VIDEODRIVER": "dummy"}
-    command = [sys.executable, "-m", "hfbench.cli.entry", "run", *SWEEP, "--obs", obs]
+    command = [sys.executable, "-m", "hfbench.cli", "run", *SWEEP, "--obs", obs]
     code = subprocess.run([*command, "--out", str(folder)], env=environment, check=False)
     if code.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} exited {code.returncode}")

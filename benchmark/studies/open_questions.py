@@ -208,7 +208,7 @@ def arm_command(arm: Arm, out: Path, steps: int, seeds: int) -> list[str]:
     command = [
         sys.executable,
         "-m",
-        "hfbench.cli.entry",
+        "hfbench.cli",
         "run",
         *SCENARIO_ARGUMENTS,
         "--steps",

@@ -83,7 +83,7 @@ def sweep_command(study: Study, trainer: str, seeds: int, out: Path) -> list[str
     return [
         sys.executable,
         "-m",
-        "hfbench.cli.entry",
+        "hfbench.cli",
         "run",
         *study.arguments,
         "--conditions",

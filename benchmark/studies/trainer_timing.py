@@ -37,7 +37,7 @@ def time_sweep(out: Path, sweep: list[str], extra: list[str]) -> float:
         RuntimeError: The sweep failed.
     """
     shutil.rmtree(out, ignore_errors=True)
-    command = [sys.executable, "-m", "hfbench.cli.entry", "run", *sweep, *extra, "--out", str(out)]
+    command = [sys.executable, "-m", "hfbench.cli", "run", *sweep, *extra, "--out", str(out)]
     start = time.perf_counter()
     code = subprocess.run(command, check=False).returncode
     seconds = time.perf_counter() - start

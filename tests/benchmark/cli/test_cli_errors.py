@@ -176,7 +176,7 @@ def _run_interrupted(argv: list[str], moment: Callable[[int], bool]) -> tuple[in
     Ctrl-C does) once ``moment(pid)`` holds."""
     with _signals_as_in_a_terminal():
         process = subprocess.Popen(
-            [sys.executable, "-m", "hfbench.cli.entry", *argv],
+            [sys.executable, "-m", "hfbench.cli", *argv],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -242,7 +242,7 @@ def test_pybullet_banner_never_reaches_the_terminal(tmp_path: Path) -> None:
     frames = tmp_path / "frames"
     argv = ["render", "--scenario", "curvy_loop", "--frames", "1", "--out", str(frames)]
     done = subprocess.run(
-        [sys.executable, "-m", "hfbench.cli.entry", *argv],
+        [sys.executable, "-m", "hfbench.cli", *argv],
         capture_output=True,
         text=True,
         timeout=300,

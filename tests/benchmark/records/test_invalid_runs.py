@@ -100,4 +100,3 @@ def test_library_imports_no_command_module_and_backends_no_cycle() -> None:
     assert "hfbench.sweep.orchestrator" not in _imports(sweep / "ray_backend.py")
     assert "hfbench.sweep.orchestrator" not in _imports(sweep / "work_units.py")
     assert "hfbench.sweep.ray_backend" not in _imports(sweep / "work_units.py")
-    assert "hfbench.sweep.ray_backend" not in _imports(PACKAGE / "sweep.py")

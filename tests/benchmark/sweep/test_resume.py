@@ -43,7 +43,7 @@ def test_kill_9_then_rerun_completes_only_missing_runs(tmp_path):
     command = [
         sys.executable,
         "-m",
-        "hfbench.cli.entry",
+        "hfbench.cli",
         *SWEEP,
         "--workers",
         "1",

@@ -62,7 +62,7 @@ RERUN_DEADLINE = 600.0  # [s] the rest of a batch: seconds when idle, minutes wh
 
 def _start(out: Path, sweep: list[str] = SWEEP) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "hfbench.cli.entry", *sweep, "--out", str(out)],
+        [sys.executable, "-m", "hfbench.cli", *sweep, "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
