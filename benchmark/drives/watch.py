@@ -24,7 +24,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -41,6 +41,7 @@ from hfbench.records.run_files import RUNS_FOLDER
 from hfbench.records.run_record import RunRecord
 from hfbench.scenarios.common.atomic_file import default_file_mode
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.unwrapped import box_action_space, driving_env
 
 VIDEO_FPS = 10  # [frames/s] one frame per env step of dt = 0.1 s: real time
 VIDEO_CODEC = "libx264"  # H.264 in yuv420p: plays in browsers (the HTML report embeds it)
@@ -57,7 +58,7 @@ class WatchedRun:
     Attributes:
         path: The run file.
         record: Its content.
-        model: The saved policy (an SB3 ``SAC``).
+        model: The saved policy (an SB3 ``SACPolicy``, rebuilt without unpickling).
     """
 
     path: Path
@@ -165,7 +166,7 @@ class _Replay:
                 config = replace(config, condition=EXPERT_FOR_BASELINE[self.kind])
             self.expert = make_expert(config, self.env)
         self.expert_rng = expert_rng(run.config.seed)  # as the trainer's
-        self.scale = float(np.max(np.abs(self.env.action_space.high[:1])))
+        self.scale = float(np.max(np.abs(box_action_space(self.env).high[:1])))
         self.render = render
         self.seed_used = seed
         self.env.reset(seed=seed)  # the evaluation seed; episodes continue the generator
@@ -177,7 +178,9 @@ class _Replay:
         if self.expert is not None:
             self.expert.reset(self.expert_rng)
         self.done = False
-        self.ret, self.length, self.lateral, self.gap = 0.0, 0, [], []
+        self.ret, self.length = 0.0, 0
+        self.lateral: list[float] = []  # |lateral offset| per step [m]
+        self.gap: list[float] = []  # |expert - policy| steering per step
         self.steers: dict[str, float] = {"policy": 0.0}
         if self.expert is not None:
             self.steers["expert"] = 0.0
@@ -196,7 +199,7 @@ class _Replay:
         self.ret += float(reward)
         self.length += 1
         if self.kind == "driving":
-            self.lateral.append(abs(self.env.unwrapped.privileged_state().lateral))
+            self.lateral.append(abs(driving_env(self.env).privileged_state().lateral))
         self.terminated = bool(terminated)
         self.done = bool(terminated or truncated)
         self._draw()
@@ -214,8 +217,14 @@ class _Replay:
         put_text(frame, f"{self.run.label}  return {self.ret:.1f}{status}", (8, 40))
         self.frame = frame
 
+    def drawn(self) -> np.ndarray:
+        """The frame drawn last (the replay renders)."""
+        if self.frame is None:
+            raise RuntimeError("the replay draws no frames (render is off)")
+        return self.frame
+
     def reason(self) -> str:
-        closed = self.kind == "driving" and self.env.unwrapped.road.closed
+        closed = self.kind == "driving" and driving_env(self.env).road.closed
         return _end_reason(self.kind, self.terminated, self.info, closed)
 
     def summary(self, episode: int) -> EpisodeSummary:
@@ -223,7 +232,7 @@ class _Replay:
         own_spawns = eval_seed(self.run.config.seed) == self.seed_used
         laps = None
         if self.kind == "driving":
-            closed = self.env.unwrapped.road.closed
+            closed = driving_env(self.env).road.closed
             laps = int(self.info.get("laps", 0)) if closed else int(self.reason() == "end of road")
         return EpisodeSummary(
             label=self.run.label,
@@ -256,7 +265,7 @@ class _VideoWriter:
         except OSError as error:
             raise UserError(f"cannot write video {path}: {error.strerror}") from None
         self.temp = Path(temp)
-        self._writer = None
+        self._writer: Generator[None, np.ndarray | None, None] | None = None
         self.frames = 0
 
     def write(self, frame: np.ndarray) -> None:
@@ -348,7 +357,7 @@ def watch(
                 replay.start()
             while True:
                 if writer is not None:
-                    writer.write(_tile([r.frame for r in replays]))
+                    writer.write(_tile([r.drawn() for r in replays]))
                 if all(r.done for r in replays):
                     break
                 for replay in replays:

@@ -5,9 +5,10 @@ buffer as it was executed (paper, section 4)."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3 import SAC
 from stable_baselines3.common.callbacks import BaseCallback
 
@@ -71,9 +72,11 @@ class FeedbackSAC(SAC):
             self.expert.reset(self.expert_rng)
 
     # Overrides BaseAlgorithm._excluded_save_params (SB3 2.9): a saved FeedbackSAC is a plain
-    # SAC zip (``SAC.load`` needs no hfbench expert objects to unpickle).
+    # SAC zip (``SAC.load`` needs no hfbench objects to unpickle, and
+    # ``records.pickle_scan`` finds SB3's own globals only).
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "expert", "schedule", "expert_rng", "expert_log"]
+        own = ["expert", "schedule", "expert_rng", "expert_log", "last_expert_command"]
+        return [*super()._excluded_save_params(), *own, "transition_log"]
 
     def _non_finite(self) -> NonFiniteAction:
         return NonFiniteAction(f"the policy's action is not finite at step {self.num_timesteps}")
@@ -110,9 +113,11 @@ class FeedbackSAC(SAC):
             self.expert.observe(env)  # the human watches the policy's steps too
             self.policy_steps += n_envs
             return action, buffer_action
-        low, high = self.action_space.low, self.action_space.high  # type: ignore[union-attr]
-        expert_action = np.clip(np.asarray(self.expert.act(env), dtype=np.float64), low, high)
-        executed = expert_action.astype(self.action_space.dtype)[None, :]  # type: ignore[union-attr]
+        space = cast(spaces.Box, self.action_space)  # SAC accepts Box action spaces only
+        expert_action = np.clip(
+            np.asarray(self.expert.act(env), dtype=np.float64), space.low, space.high
+        )
+        executed = expert_action.astype(space.dtype)[None, :]
         self.expert_policy_gap += float(abs(executed[0, 0] - action[0, 0]))
         self.expert_steps += n_envs
         self.last_step_expert = True
@@ -133,6 +138,10 @@ class EpisodeRecorder(BaseCallback):
         report_every: Steps between progress reports, >= 1.
         max_episodes: Stop training once this many episodes have ended (an episode
             budget), or None to train for the step budget.
+        start: The env step training starts at (> 0 where a run resumes).
+
+    Attributes:
+        expert_at_start: The model's expert steps when the running episode began.
     """
 
     def __init__(
@@ -141,6 +150,7 @@ class EpisodeRecorder(BaseCallback):
         progress: Callable[[int], None] | None = None,
         report_every: int = 200,
         max_episodes: int | None = None,
+        start: int = 0,
     ) -> None:
         super().__init__()
         self.log = log
@@ -149,8 +159,8 @@ class EpisodeRecorder(BaseCallback):
         self.report_every = report_every
         self._return = 0.0
         self._length = 0
-        self._start = 0
-        self._expert_at_start = 0
+        self._start = start
+        self.expert_at_start = 0
         self._trajectory: list[list[float]] = []
 
     def _on_step(self) -> bool:
@@ -167,12 +177,12 @@ class EpisodeRecorder(BaseCallback):
             self.log.returns.append(self._return)
             self.log.lengths.append(self._length)
             self.log.start_steps.append(self._start)
-            self.log.expert_steps.append(model.expert_steps - self._expert_at_start)
+            self.log.expert_steps.append(model.expert_steps - self.expert_at_start)
             self.log.successes.append(bool(info.get("lap_completed", False)))
             self.log.trajectories.append(self._trajectory)
             self._return, self._length, self._trajectory = 0.0, 0, []
             self._start = self.num_timesteps
-            self._expert_at_start = model.expert_steps
+            self.expert_at_start = model.expert_steps
             model.reset_expert()
         if self.progress is not None and self.num_timesteps % self.report_every == 0:
             used = self.num_timesteps if self.max_episodes is None else len(self.log.returns)
