@@ -9,6 +9,7 @@ from enum import Enum
 from typing import Any
 
 CONFIG_VERSION = 1
+PENDULUM_SCENARIO = "pendulum"  # the registry's name of the MuJoCo track
 
 
 class BudgetUnit(Enum):
@@ -24,6 +25,8 @@ LATER_FIELDS: dict[str, Any] = {
     "human": None,
     "trainer": "sb3",
     "precision": "fp32",
+    "vehicle": "kinematic",
+    "friction": 1.0,
 }
 
 
@@ -98,6 +101,11 @@ class RunConfig:
             runs of a sweep trained together). Part of the protocol: trainers never mix.
         precision: Matrix-product precision of the trainer: ``"fp32"`` or ``"bf16"``
             (batched only; sb3 is always fp32).
+        vehicle: The ego car's model (driving): ``"dynamic"`` (single track with tyres
+            that saturate, ``hfbench.scenarios.vehicle.single_track``) or ``"kinematic"``
+            (the kinematic bicycle of the first published results; no grip limit).
+        friction: Road friction coefficient μ [-] of the dynamic car, in (0, 1.5]
+            (1.0 dry asphalt, about 0.6 wet); the kinematic car ignores it.
     """
 
     scenario: str
@@ -124,6 +132,15 @@ class RunConfig:
     sac: SACConfig = field(default_factory=SACConfig)
     trainer: str = "sb3"
     precision: str = "fp32"
+    vehicle: str = "dynamic"
+    friction: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.scenario == PENDULUM_SCENARIO:
+            # The pendulum has no car: its runs record the values older run files imply,
+            # so their run ids stay as they were.
+            object.__setattr__(self, "vehicle", LATER_FIELDS["vehicle"])
+            object.__setattr__(self, "friction", LATER_FIELDS["friction"])
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (tuples become lists); the fields of ``LATER_FIELDS`` only when
@@ -139,7 +156,9 @@ class RunConfig:
         """Inverse of ``to_dict``."""
         sac = SACConfig(**{**data["sac"], "net_arch": tuple(data["sac"]["net_arch"])})
         known = {f.name for f in fields(cls)}
-        values = {k: v for k, v in data.items() if k in known and k != "sac"}
+        # A field a run file lacks was written before it existed: it had the value that
+        # ``to_dict`` leaves out (``LATER_FIELDS``), whatever the dataclass default is now.
+        values = {**LATER_FIELDS, **{k: v for k, v in data.items() if k in known and k != "sac"}}
         values["route"] = tuple(values.get("route", ()))
         values["channel_params"] = tuple(
             (str(k), float(v)) for k, v in values.get("channel_params", ())

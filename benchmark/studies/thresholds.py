@@ -42,6 +42,7 @@ from hfbench.protocol.conditions import (
 )
 from hfbench.protocol.config import RunConfig
 from hfbench.records.run_record import load_records
+from hfbench.scenarios.common.errors import UserError
 from hfbench.sweep.orchestrator import run_sweep
 from hfbench.sweep.progress import LogReporter
 from hfbench.sweep.work_units import SweepOptions
@@ -69,6 +70,8 @@ class Budget:
         ci_conditions: Conditions checked in the default test run; the others only with
             ``pytest -m regression``.
         encoder: Autoencoder of the latent observation (``""`` for truth).
+        vehicle: The driving car the thresholds were calibrated on (``RunConfig.vehicle``):
+            the committed calibration is the kinematic car's; ignored on the pendulum.
     """
 
     scenario: str
@@ -79,6 +82,7 @@ class Budget:
     test_seeds: int
     ci_conditions: tuple[str, ...]
     encoder: str = ""
+    vehicle: str = "kinematic"
 
     def configs(self, seeds: int, first_seed: int = 0) -> list[RunConfig]:
         """The runs of this budget for ``seeds`` seeds from ``first_seed`` on (period 2,
@@ -104,6 +108,7 @@ class Budget:
                 encoder_sha256=encoder[1],
                 trainer=TRAINER,
                 precision=precision,
+                vehicle=self.vehicle,
             )
             for c in self.conditions
             for s in range(first_seed, first_seed + seeds)
@@ -186,7 +191,10 @@ def per_seed_returns(folder: Path, configs: list[RunConfig]) -> dict[str, list[f
     records = [r for r in load_records([folder]) if r.run_id in wanted]
     returns: dict[str, list[float]] = {}
     for run in sorted(records, key=lambda r: r.seed):
-        returns.setdefault(run.condition, []).append(run.summary.train_mean_return)
+        mean_return = run.summary.train_mean_return
+        if mean_return is None:
+            raise UserError(f"run {run.run_id} finished no training episode: it has no return")
+        returns.setdefault(run.condition, []).append(mean_return)
     return returns
 
 

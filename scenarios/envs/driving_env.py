@@ -3,19 +3,23 @@
 One step (dt = 0.1 s): the action ``[steer in -1..1, throttle in 0..1]`` gets the
 throttle offset added (paper: "+0.2 added to each generated action ... for the
 acceleration"; here it is added to *every* executed action, the expert's too, and
-reported in ``info`` and ``DrivingState`` so an expert can compensate), the kinematic
-bicycle moves the car, the road projects its pose, libsumo moves the background traffic
+reported in ``info`` and ``DrivingState`` so an expert can compensate), the car moves
+(``DrivingConfig.vehicle``: the friction-limited single track by default, or the kinematic
+bicycle), the road projects its pose, libsumo moves the background traffic
 (traffic scenarios only), and the reward is the speed along the road,
-``speed · cos(heading error) / (max_accel - min_accel)`` (paper, eq. 11, which pays the
-speed itself: the two agree while the car follows the road, ≈ 1.1 per step at 10 m/s;
-circling, reversing and zig-zagging earn less than driving the route). ``-100`` and
+``speed · cos(course error) / (max_accel - min_accel)`` (paper, eq. 11, which pays the
+speed itself; the course error is the heading error plus the car's sideslip, which the
+kinematic model reports as 0: the two agree while the car follows the road, ≈ 1.1 per
+step at 10 m/s; circling, reversing and zig-zagging earn less than driving the route). ``-100`` and
 ``terminated`` off the road, in a collision, facing against the road (heading error
 beyond ``WRONG_WAY_ANGLE``) or after ``STALL_TIME`` without progress along the route. A
 completed lap (closed routes) or reaching the end (open routes) terminates the episode as
 a success, ``info["lap_completed"] = True``.
 
-Actions and reset options must be finite (a ``ValueError`` otherwise, at once); an action
-has exactly two values.
+Actions and reset options must be finite and real (a ``ValueError`` otherwise, at once);
+an action has exactly two values. The throttle command's range is [0, 1] on the kinematic
+car and [-1, 1] on the dynamic one: offset + command, clipped to [0, 1], sets the target
+speed, so a command below ``-throttle_offset`` slows the dynamic car for a curve.
 
 Observation modes come from one factory, ``observations.observation_factory``: ``"truth"``
 is ``[lateral offset [m], heading error [rad], speed [m/s], curvature [1/m] at each
@@ -37,8 +41,9 @@ from hfbench.scenarios.envs.observations import OBSERVATION_TYPES, observation_f
 from hfbench.scenarios.render.camera_config import CameraConfig
 from hfbench.scenarios.road.centre_line import Road
 from hfbench.scenarios.sumo.traffic import TrafficSim, collides
-from hfbench.scenarios.vehicle import kinematic_bicycle as bicycle
+from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES, make_car
 from hfbench.scenarios.vehicle.kinematic_bicycle import BicycleParams
+from hfbench.scenarios.vehicle.single_track import SingleTrackParams
 
 OFF_ROAD_PENALTY = -100.0  # reward of the step that leaves the road (paper, Sec. 3)
 END_MARGIN = 1.0  # [m] an open route is completed this close to its end
@@ -67,7 +72,13 @@ class DrivingConfig:
         preview_distances: Distances ahead of the car whose road curvature the truth
             observation reports [m].
         traffic: Simulate background traffic; ``None`` follows the scenario.
-        car: Constants of the ego car (kinematic bicycle).
+        vehicle: The ego car's model: ``"dynamic"`` (single track whose tyres saturate at
+            ``friction``·g, ``hfbench.scenarios.vehicle.single_track``) or ``"kinematic"``
+            (the kinematic bicycle, no grip limit; the first published results).
+        friction: Road friction coefficient μ [-] of the dynamic car, in (0, 1.5]: 1.0
+            dry asphalt, about 0.6 wet. The kinematic car ignores it.
+        car: Constants of the kinematic bicycle (``vehicle="kinematic"``).
+        single_track: Constants of the dynamic car (``vehicle="dynamic"``).
         camera: The front camera of the ``"camera"`` and ``"latent"`` modes.
         encoder: Autoencoder weights of the ``"latent"`` mode: a name in
             ``hfbench/encoders/weights/`` (``"plain"``, the paper's reconstruction-only
@@ -86,11 +97,43 @@ class DrivingConfig:
     spawn_speed: float | None = None
     preview_distances: tuple[float, ...] = (5.0, 10.0, 20.0, 40.0)
     traffic: bool | None = None
+    vehicle: str = "dynamic"
+    friction: float = 1.0
     car: BicycleParams = field(default_factory=BicycleParams)
+    single_track: SingleTrackParams = field(default_factory=SingleTrackParams)
     camera: CameraConfig = field(default_factory=CameraConfig)
     encoder: str = "plain"
     latent_size: int = 32
     latent_include_speed: bool = False
+
+    def __post_init__(self) -> None:
+        """Every field checked at construction: a ``ValueError`` names the bad one."""
+        _check_real("throttle_offset", self.throttle_offset, -1.0, 1.0)
+        if self.max_steps is not None and not (_is_int(self.max_steps) and self.max_steps >= 1):
+            raise ValueError(
+                f"DrivingConfig.max_steps must be None or an int >= 1, got {self.max_steps!r}"
+            )
+        if not (_is_int(self.laps) and self.laps >= 1):
+            raise ValueError(f"DrivingConfig.laps must be an int >= 1, got {self.laps!r}")
+        _check_real("spawn_lateral", self.spawn_lateral, 0.0, 10.0)
+        _check_real("spawn_heading", self.spawn_heading, 0.0, math.pi)
+        if self.spawn_speed is not None:
+            _check_real("spawn_speed", self.spawn_speed, 0.0, 100.0)
+        if not self.preview_distances:
+            raise ValueError("DrivingConfig.preview_distances must hold at least one distance")
+        for distance in self.preview_distances:
+            _check_real("preview_distances", distance, 0.0, 1000.0)
+        if self.vehicle not in VEHICLES:
+            raise ValueError(
+                f"DrivingConfig.vehicle must be one of {', '.join(VEHICLES)}, got {self.vehicle!r}"
+            )
+        _check_real("friction", self.friction, 0.0, MAX_FRICTION)
+        if self.friction == 0.0:
+            raise ValueError("DrivingConfig.friction must be > 0")
+        if not (_is_int(self.latent_size) and self.latent_size >= 1):
+            raise ValueError(
+                f"DrivingConfig.latent_size must be an int >= 1, got {self.latent_size!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -114,6 +157,11 @@ class DrivingState:
         max_steer: Road-wheel angle at steer command 1 [rad].
         throttle_offset: Added to every executed throttle [-].
         cruise_speed: The scenario's cruise speed [m/s].
+        friction: Road friction μ [-] (what a careful driver's speed profile respects).
+        lateral_accel: The car's lateral acceleration in the last step [m/s²].
+        max_speed: The car's target speed at executed throttle 1 [m/s].
+        min_throttle: The lowest throttle command the env accepts [-]: 0 for the kinematic
+            car, -1 for the dynamic one (so that offset + command can reach 0, a stop).
     """
 
     x: float
@@ -132,6 +180,10 @@ class DrivingState:
     max_steer: float
     throttle_offset: float
     cruise_speed: float
+    friction: float = 1.0
+    lateral_accel: float = 0.0
+    max_speed: float = 50.0
+    min_throttle: float = 0.0
 
 
 class DrivingEnv(gym.Env):
@@ -167,15 +219,20 @@ class DrivingEnv(gym.Env):
         self._viewer: Any = None
         self._window: Any = None
         self.road = _cached_road(self.scenario)
-        self.car = self.config.car
+        cfg = self.config
+        self._car = make_car(cfg.vehicle, cfg.car, cfg.single_track, cfg.friction)
+        self.car = self._car.params
         self.max_steps = self.config.max_steps or self.scenario.max_steps
         self.cruise_speed = self.scenario.cruise_speed
         traffic = self.scenario.traffic if self.config.traffic is None else self.config.traffic
         self.traffic_enabled = bool(traffic and self.scenario.route_file() is not None)
         self._sim: TrafficSim | None = None
         self._reward_scale = 1.0 / self.car.accel_range
+        # The dynamic car's throttle reaches below the offset, so that a driver can slow
+        # down for a curve: executed throttle 0 commands a stop (``min_throttle``).
+        self.min_throttle = -1.0 if cfg.vehicle == "dynamic" else 0.0
         self.action_space = gym.spaces.Box(
-            np.array([-1.0, 0.0], dtype=np.float32),
+            np.array([-1.0, self.min_throttle], dtype=np.float32),
             np.array([1.0, 1.0], dtype=np.float32),
             dtype=np.float32,
         )
@@ -216,8 +273,10 @@ class DrivingEnv(gym.Env):
         dh = _finite_option(options, "heading_offset", dh)
         speed = options.get("speed", cfg.spawn_speed)
         speed = self.cruise_speed if speed is None else _finite_option({"speed": speed}, "speed", 0)
-        if speed < 0.0:
-            raise ValueError(f"reset option speed must be >= 0 m/s, got {speed}")
+        if not 0.0 <= speed <= self.car.max_speed:
+            raise ValueError(
+                f"reset option speed must lie in [0, {self.car.max_speed}] m/s, got {speed}"
+            )
         if not road.closed and not 0.0 <= s0 < road.length - END_MARGIN:
             # Beyond the end, the first step would count as reaching it: a free success.
             raise ValueError(
@@ -230,6 +289,7 @@ class DrivingEnv(gym.Env):
         h = road.heading_at(s0)
         x, y = px - lat0 * math.sin(h), py + lat0 * math.cos(h)
         self._clear_episode()
+        self._car.place(float(x), float(y), float(wrap_angle(h + dh)), speed)
         self._set_state(float(x), float(y), float(wrap_angle(h + dh)), speed)
         if self.traffic_enabled:
             if self._sim is None:
@@ -254,13 +314,29 @@ class DrivingEnv(gym.Env):
         """
         steer_cmd, throttle = _finite_action(action)
         steer_cmd = clamp(steer_cmd, -1.0, 1.0)
+        throttle = clamp(throttle, self.min_throttle, 1.0)
         throttle = clamp(throttle + self.config.throttle_offset, 0.0, 1.0)
         self._executed = (steer_cmd, throttle)
-        x, y, h, v, self._steer = bicycle.step(
-            self.car, self._x, self._y, self._heading, self._speed, steer_cmd, throttle, self._steer
-        )
+        self._move(steer_cmd, throttle)
+        lap_completed = self._goal_reached()
+        failed = self._failed()
+        reward = OFF_ROAD_PENALTY if failed else self._reward()
+        terminated = failed or lap_completed
+        truncated = not terminated and self._steps >= self.max_steps
+        if self.render_mode == "human":
+            self.render()
+        info = self._info(lap_completed and not failed)
+        return self._obs_model.observe(self), reward, terminated, truncated, info
+
+    # ------------------------------------------------------------------ step hooks
+
+    def _move(self, steer_cmd: float, throttle: float) -> None:
+        """Physics: the car, its projection on the road, progress, traffic, collision."""
+        car = self._car
+        car.step(steer_cmd, throttle)
         s_prev = self._s
-        self._set_state(x, y, h, v)
+        self._set_state(car.x, car.y, car.heading, car.speed)
+        self._steer = car.steer
         road = self.road
         ds = self._s - s_prev
         if road.closed:
@@ -270,28 +346,30 @@ class DrivingEnv(gym.Env):
         self._steps += 1
         if self._progress > self._best_progress + _STALL_PROGRESS:
             self._best_progress, self._best_step = self._progress, self._steps
-
         if self._sim is not None:
-            self._vehicles = self._sim.step(x, y, h, v)
-            self._collision = collides(x, y, h, self._vehicles, self.car.length, self.car.width)
-        on_road = self._on_road
-        if road.closed:
-            self._laps = max(self._laps, int(self._progress // road.length))
-            done = self._laps >= self.config.laps
-        else:
-            done = self._s >= road.length - END_MARGIN
+            self._vehicles = self._sim.step(car.x, car.y, car.heading, car.speed)
+            self._collision = collides(
+                car.x, car.y, car.heading, self._vehicles, self.car.length, self.car.width
+            )
         self._wrong_way = abs(self._heading_error) > WRONG_WAY_ANGLE
         self._stalled = (self._steps - self._best_step) * self.car.dt >= STALL_TIME
-        if not on_road or self._collision or self._wrong_way or self._stalled:
-            reward, terminated, done = OFF_ROAD_PENALTY, True, False
-        else:
-            # The speed along the road: the paper's reward while the car follows it.
-            reward = v * math.cos(self._heading_error) * self._reward_scale
-            terminated = done
-        truncated = not terminated and self._steps >= self.max_steps
-        if self.render_mode == "human":
-            self.render()
-        return self._obs_model.observe(self), reward, terminated, truncated, self._info(done)
+
+    def _goal_reached(self) -> bool:
+        """A completed lap (closed routes: ``config.laps`` of them) or the route's end."""
+        road = self.road
+        if road.closed:
+            self._laps = max(self._laps, int(self._progress // road.length))
+            return self._laps >= self.config.laps
+        return self._s >= road.length - END_MARGIN
+
+    def _failed(self) -> bool:
+        """Off the road, in a collision, facing the wrong way or stalled: -100 and the end."""
+        return not self._on_road or self._collision or self._wrong_way or self._stalled
+
+    def _reward(self) -> float:
+        """The speed along the road: the paper's reward while the car follows it."""
+        course_error = self._heading_error + self._car.sideslip
+        return self._car.speed * math.cos(course_error) * self._reward_scale
 
     def render(self) -> np.ndarray | None:
         """The chase view (``rgb_array``: RGB (320, 480, 3) uint8) or a window (``human``)."""
@@ -359,6 +437,8 @@ class DrivingEnv(gym.Env):
             "stalled": self._stalled,
             "lap_completed": lap_completed,
             "pose": (self._x, self._y),
+            "lateral": self._lateral,
+            "lateral_accel": self._car.lateral_accel,
             "executed_action": self._executed,
             "throttle_offset": self.config.throttle_offset,
         }
@@ -382,6 +462,10 @@ class DrivingEnv(gym.Env):
             max_steer=self.car.max_steer,
             throttle_offset=self.config.throttle_offset,
             cruise_speed=self.cruise_speed,
+            friction=self.config.friction if self.config.vehicle == "dynamic" else math.inf,
+            lateral_accel=self._car.lateral_accel,
+            max_speed=self.car.max_speed,
+            min_throttle=self.min_throttle,
         )
 
     @property
@@ -390,12 +474,31 @@ class DrivingEnv(gym.Env):
         return self._sim
 
 
+def _is_int(value: Any) -> bool:
+    """An integer that is not a bool."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+def _check_real(name: str, value: Any, low: float, high: float) -> None:
+    """``value`` is a finite real number in [low, high].
+
+    Raises:
+        ValueError: Naming ``DrivingConfig.<name>``.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"DrivingConfig.{name} must be a real number, got {value!r}")
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ValueError(f"DrivingConfig.{name} must be finite and in [{low}, {high}], got {value}")
+
+
 def _finite_action(action: Any) -> tuple[float, float]:
     """``(steer, throttle)`` of an action of shape (2,).
 
     Raises:
         ValueError: Not exactly two values, or a value that is not finite.
     """
+    if np.iscomplexobj(action):
+        raise ValueError("action must be real, got complex values")
     try:
         if getattr(action, "ndim", 1) != 1:
             raise ValueError
@@ -416,6 +519,8 @@ def _finite_option(options: dict[str, Any], key: str, default: float) -> float:
         ValueError: The value is not a finite number.
     """
     value = options.get(key, default)
+    if np.iscomplexobj(value):
+        raise ValueError(f"reset option {key} must be a real number, got {value!r}")
     try:
         value = float(value)
     except (TypeError, ValueError):

@@ -16,8 +16,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from hfbench.scenarios.common.scalar import clamp, wrap_angle
 
 DT = 0.1  # [s] control period of the driving environments
@@ -103,34 +101,6 @@ def step(
     speed += accel * p.dt
     speed = clamp(speed, 0.0, p.max_speed)
     return x, y, heading, speed, steer
-
-
-def step_batch(
-    p: BicycleParams, state: np.ndarray, steer_cmd: np.ndarray, throttle: np.ndarray
-) -> np.ndarray:
-    """Vectorised ``step`` for many cars.
-
-    Args:
-        p: Car constants.
-        state: (n, 4) array of x [m], y [m], heading [rad], speed [m/s].
-        steer_cmd: (n,) steering commands in [-1, 1].
-        throttle: (n,) executed throttles in [0, 1].
-
-    Returns:
-        The next state, shape (n, 4).
-    """
-    x, y, h, v = state.T
-    steer = np.clip(steer_cmd, -1.0, 1.0) * p.max_steer
-    beta = np.arctan(0.5 * np.tan(steer))
-    x = x + v * np.cos(h + beta) * p.dt
-    y = y + v * np.sin(h + beta) * p.dt
-    h = h + v * np.sin(beta) / (0.5 * p.wheelbase) * p.dt
-    h = wrap_angle(h)
-    accel = np.clip(
-        p.speed_gain * (np.clip(throttle, 0, 1) * p.max_speed - v), p.min_accel, p.max_accel
-    )
-    v = np.clip(v + accel * p.dt, 0.0, p.max_speed)
-    return np.stack([x, y, h, v], axis=1)
 
 
 def steady_throttle(p: BicycleParams, speed: float) -> float:

@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from hfbench.oracles.controllers.speed_keeper import SpeedKeeper
 from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv, DrivingState
 from hfbench.scenarios.envs.driving_registration import register_driving_envs
 
 IDS = register_driving_envs()
 NO_TRAFFIC_IDS = [i for i in IDS if "Traffic" not in i]
+KEEPER = SpeedKeeper()
 
 
 def p_controller(obs: np.ndarray, env: DrivingEnv, throttle: float = 0.0) -> np.ndarray:
@@ -26,7 +28,8 @@ def p_controller(obs: np.ndarray, env: DrivingEnv, throttle: float = 0.0) -> np.
 def drive(env: DrivingEnv, obs: np.ndarray, steps: int) -> tuple[float, int, bool, bool, dict]:
     total, n, term, trunc, info = 0.0, 0, False, False, {}
     for n in range(1, steps + 1):  # noqa: B007 - n is the result
-        obs, r, term, trunc, info = env.step(p_controller(obs, env))
+        throttle = KEEPER.throttle(env.privileged_state())  # slows for tight curves
+        obs, r, term, trunc, info = env.step(p_controller(obs, env, throttle))
         total += r
         if term or trunc:
             break

@@ -11,7 +11,6 @@ from hfbench.scenarios.vehicle.kinematic_bicycle import (
     BicycleParams,
     steady_throttle,
     step,
-    step_batch,
 )
 
 P = BicycleParams()
@@ -53,16 +52,6 @@ def test_turn_rate_of_constant_steer() -> None:
     _, _, h, _, applied = step(P, 0, 0, 0, 8.0, 0.5, steady_throttle(P, 8.0))
     assert applied == pytest.approx(steer)
     assert h == pytest.approx(8.0 * math.sin(beta) / (0.5 * P.wheelbase) * P.dt)
-
-
-def test_batch_matches_scalar() -> None:
-    rng = np.random.default_rng(0)
-    state = np.column_stack([rng.normal(size=(5, 2)), rng.uniform(-3, 3, 5), rng.uniform(0, 20, 5)])
-    steer, thr = rng.uniform(-1, 1, 5), rng.uniform(0, 1, 5)
-    out = step_batch(P, state, steer, thr)
-    for i in range(5):
-        ref = step(P, *state[i], steer[i], thr[i])[:4]
-        np.testing.assert_allclose(out[i], ref, atol=1e-12)
 
 
 def test_reward_scale_is_paper_value() -> None:
