@@ -10,6 +10,12 @@ improvement counts ties as one half. The IQM, the stratified bootstrap CIs and t
 probability of improvement are rliable's own (``rliable.metrics``,
 ``rliable.library.get_interval_estimates``); scipy keeps Welch's and the Mann–Whitney tests.
 
+Bootstrap CIs are too narrow at a handful of seeds, so means get Student-t intervals,
+differences of means Welch intervals, and the improvement [%] the Welch interval below
+``SMALL_SAMPLE_SEEDS`` seeds; each comparison also states its minimum detectable effect (80 %
+power, two-sided alpha 0.05, noncentral t). One seed gets no interval (None), never a point
+posing as one (docs/design-notes.md, Measures that resolve).
+
 Randomness is passed in as a seed or an ``np.random.Generator``. rliable 1.2 draws its
 bootstrap indices from the global ``np.random`` whatever ``random_state`` it is given
 (``StratifiedBootstrap.update_indices``), so :func:`seeded_global_numpy` seeds the global
@@ -27,12 +33,19 @@ from typing import Any
 
 import numpy as np
 from rliable import metrics
-from scipy import stats
+from scipy import optimize, stats
 
 SeedLike = int | np.random.Generator
 """A seed for ``np.random.default_rng``, or a generator used as is."""
 
 BOOTSTRAP_METHOD = "percentile"
+SMALL_SAMPLE_SEEDS = 10
+"""Below this many seeds in a group, means and differences get Student-t / Welch intervals."""
+CONFIDENCE = 0.95
+MDE_POWER = 0.8
+"""Power at which the minimum detectable effect of a comparison is stated."""
+MDE_ALPHA = 0.05
+"""Two-sided significance level of the minimum detectable effect."""
 
 
 def seed_int(seed: SeedLike) -> int:
@@ -243,6 +256,141 @@ def improvement_ci(
     return float(intervals["x"][0, 0]), float(intervals["x"][1, 0])
 
 
+def t_interval(
+    scores: Sequence[float] | np.ndarray, confidence: float = CONFIDENCE
+) -> tuple[float, float] | None:
+    """Student-t confidence interval of the mean (``scipy.stats.t.interval``).
+
+    Args:
+        scores: Per-seed values, shape ``(n_seeds,)``.
+        confidence: Confidence level in ``(0, 1)``.
+
+    Returns:
+        ``(low, high)`` in the units of ``scores``: ``mean ± t_{n-1} · s / sqrt(n)``; None
+        for fewer than 2 values (no interval); ``(mean, mean)`` when all values are equal.
+    """
+    x = _as_scores(scores, allow_empty=True)
+    if x.size < 2:
+        return None
+    mean = float(np.mean(x))
+    if _is_constant(x):
+        return mean, mean
+    low, high = stats.t.interval(confidence, x.size - 1, loc=mean, scale=stats.sem(x))
+    return float(low), float(high)
+
+
+def _welch_se_df(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Standard error of ``mean(x) - mean(y)`` and its Welch–Satterthwaite degrees of
+    freedom; both groups ``(n,)`` with ``n >= 2`` and not both constant."""
+    vx, vy = np.var(x, ddof=1) / x.size, np.var(y, ddof=1) / y.size
+    df = (vx + vy) ** 2 / (vx**2 / (x.size - 1) + vy**2 / (y.size - 1))
+    return float(np.sqrt(vx + vy)), float(df)
+
+
+def welch_interval(
+    scores: Sequence[float] | np.ndarray,
+    baseline: Sequence[float] | np.ndarray,
+    confidence: float = CONFIDENCE,
+) -> tuple[float, float] | None:
+    """Welch confidence interval of the difference of means ``mean(scores) - mean(baseline)``
+    (what ``scipy.stats.ttest_ind(equal_var=False).confidence_interval`` gives).
+
+    Args:
+        scores: Per-seed values of the condition, shape ``(n_seeds,)``.
+        baseline: Per-seed values of the baseline, shape ``(n_baseline_seeds,)``.
+        confidence: Confidence level in ``(0, 1)``.
+
+    Returns:
+        ``(low, high)`` in the units of the values; None when a group has fewer than 2
+        values; ``(d, d)`` when both groups are constant.
+    """
+    x, y = _as_scores(scores, allow_empty=True), _as_scores(baseline, allow_empty=True)
+    if x.size < 2 or y.size < 2:
+        return None
+    difference = float(np.mean(x) - np.mean(y))
+    if _is_constant(x) and _is_constant(y):
+        return difference, difference
+    se, df = _welch_se_df(x, y)
+    half = float(stats.t.ppf(0.5 + confidence / 2, df)) * se
+    return difference - half, difference + half
+
+
+def minimum_detectable_effect(
+    scores: Sequence[float] | np.ndarray,
+    baseline: Sequence[float] | np.ndarray,
+    power: float = MDE_POWER,
+    alpha: float = MDE_ALPHA,
+) -> float | None:
+    """Smallest true difference of means that a two-sided Welch test at ``alpha`` detects with
+    probability ``power``, for these group sizes and spreads.
+
+    Under a true difference ``delta`` Welch's statistic follows a noncentral t with the
+    Welch–Satterthwaite ``df`` and noncentrality ``delta / se`` (``se`` the standard error of
+    the difference); ``delta`` solves ``P(|T| > t_{1-alpha/2, df}) = power``, computed with
+    ``scipy.stats.nct``. For equal sizes and spreads this is statsmodels' ``TTestIndPower``
+    effect size times the standard deviation.
+
+    Args:
+        scores: Per-seed values of the condition, shape ``(n_seeds,)``.
+        baseline: Per-seed values of the baseline, shape ``(n_baseline_seeds,)``.
+        power: The test's power at the effect, in ``(alpha, 1)``.
+        alpha: Two-sided significance level.
+
+    Returns:
+        The effect ``> 0`` in the units of the values; None when a group has fewer than 2
+        values or both have zero spread (no spread to size it by).
+    """
+    x, y = _as_scores(scores, allow_empty=True), _as_scores(baseline, allow_empty=True)
+    if x.size < 2 or y.size < 2 or (_is_constant(x) and _is_constant(y)):
+        return None
+    se, df = _welch_se_df(x, y)
+    critical = float(stats.t.ppf(1 - alpha / 2, df))
+
+    def shortfall(delta: float) -> float:
+        nc = delta / se
+        # The wrong-side tail is below alpha / 2 and vanishes as nc grows; scipy's nct gives
+        # NaN for it far out (about 1e-12 and less), where it counts for nothing.
+        wrong_side = float(np.nan_to_num(stats.nct.cdf(-critical, df, nc), nan=0.0))
+        return float(stats.nct.sf(critical, df, nc)) + wrong_side - power
+
+    high = se * (critical + float(stats.t.ppf(power, df)))  # the normal-theory guess
+    while shortfall(high) < 0:
+        high *= 2
+    return float(optimize.brentq(shortfall, 0.0, high, xtol=1e-12 * high))
+
+
+def improvement_interval(
+    scores: Sequence[float] | np.ndarray,
+    baseline: Sequence[float] | np.ndarray,
+    seed: SeedLike,
+    confidence: float = CONFIDENCE,
+) -> tuple[float | None, float | None, str]:
+    """The CI of the improvement in [%] that the leaderboard shows, and how it was made.
+
+    Below ``SMALL_SAMPLE_SEEDS`` seeds in the smaller group, the Welch interval of the
+    difference of means rescaled by the baseline's observed mean,
+    ``100 · welch_interval / |mean(baseline)|`` (it excludes 0 exactly when Welch p < 1 -
+    confidence; the baseline mean is held fixed as the reference of the percentage); from
+    ``SMALL_SAMPLE_SEEDS`` on, rliable's stratified percentile bootstrap (:func:`improvement_ci`).
+
+    Returns:
+        ``(low, high, method)``, ``method`` ``"welch-t"`` or ``"percentile-bootstrap"``; the
+        ends are None with one seed in a group (no interval) or a baseline mean of 0.
+    """
+    x, y = _as_scores(scores), _as_scores(baseline)
+    small = min(x.size, y.size) < SMALL_SAMPLE_SEEDS
+    method = "welch-t" if small else BOOTSTRAP_METHOD + "-bootstrap"
+    base = float(np.mean(y))
+    if x.size < 2 or y.size < 2 or base == 0.0:
+        return None, None, method
+    if small:
+        interval = welch_interval(x, y, confidence)
+        assert interval is not None  # both groups have two or more values
+        return 100.0 * interval[0] / abs(base), 100.0 * interval[1] / abs(base), method
+    low, high = improvement_ci(x, y, seed, confidence)
+    return low, high, method
+
+
 def welch_p(scores: Sequence[float] | np.ndarray, baseline: Sequence[float] | np.ndarray) -> float:
     """Two-sided p-value of Welch's t-test (unequal variances).
 
@@ -354,10 +502,10 @@ class ConditionStats:
     """Sample standard deviation (``ddof=1``) of the per-seed scores [return]; 0 for one seed."""
     iqm: float
     """Interquartile mean of the per-seed scores [return]."""
-    iqm_ci_low: float
-    """Lower end of the percentile bootstrap CI of the IQM [return]."""
-    iqm_ci_high: float
-    """Upper end of the percentile bootstrap CI of the IQM [return]."""
+    iqm_ci_low: float | None
+    """Lower end of the percentile bootstrap CI of the IQM [return]; None for one seed."""
+    iqm_ci_high: float | None
+    """Upper end of the percentile bootstrap CI of the IQM [return]; None for one seed."""
     improvement_pct: float | None
     """Improvement of the mean over the baseline's mean [%]; None for the baseline."""
     improvement_ci_low: float | None
@@ -370,6 +518,24 @@ class ConditionStats:
     """Two-sided Mann–Whitney U p-value against the baseline; None for the baseline."""
     prob_improvement: float | None
     """P(X > Y) + 0.5 P(X = Y) against the baseline, in [0, 1]; None for the baseline."""
+    mean_ci_low: float | None = None
+    """Lower end of the Student-t 95 % CI of the mean [return]; None for one seed."""
+    mean_ci_high: float | None = None
+    """Upper end of the Student-t 95 % CI of the mean [return]; None for one seed."""
+    improvement_ci_method: str | None = None
+    """How the improvement's CI was made (:func:`improvement_interval`); None for the
+    baseline."""
+    difference: float | None = None
+    """mean - baseline mean [return]; None for the baseline."""
+    difference_ci_low: float | None = None
+    """Lower end of the Welch 95 % CI of the difference [return]; None without an interval."""
+    difference_ci_high: float | None = None
+    """Upper end of the Welch 95 % CI of the difference [return]; None without an interval."""
+    mde: float | None = None
+    """Minimum detectable difference at 80 % power, two-sided alpha 0.05 (Welch) [return];
+    None for the baseline or without spread."""
+    mde_pct: float | None = None
+    """``mde`` as % of the baseline's mean magnitude [%]."""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict of all fields: Python ints/floats, NaN and ±inf turned into None."""
@@ -394,20 +560,12 @@ def summarize(
     """
     x = _as_scores(scores)
     mean, std = mean_std(x)
-    low, high = iqm_ci(x, seed)
-    comparison: dict[str, float | None] = dict.fromkeys(
-        (
-            "improvement_pct",
-            "improvement_ci_low",
-            "improvement_ci_high",
-            "welch_p",
-            "mann_whitney_p",
-            "prob_improvement",
-        )
-    )
+    low, high = iqm_ci(x, seed) if x.size > 1 else (None, None)
+    mean_ci = t_interval(x)
+    comparison: dict[str, Any] = {}
     if baseline is not None:
         y = _as_scores(baseline)
-        imp_low, imp_high = improvement_ci(x, y, seed)
+        imp_low, imp_high, method = improvement_interval(x, y, seed)
         comparison = {
             "improvement_pct": improvement_percent(x, y),
             "improvement_ci_low": imp_low,
@@ -415,6 +573,8 @@ def summarize(
             "welch_p": welch_p(x, y),
             "mann_whitney_p": mann_whitney_p(x, y),
             "prob_improvement": probability_of_improvement(x, y),
+            "improvement_ci_method": method,
+            **difference_fields(x, y),
         }
     return ConditionStats(
         n_seeds=int(x.size),
@@ -423,8 +583,118 @@ def summarize(
         iqm=iqm(x),
         iqm_ci_low=low,
         iqm_ci_high=high,
-        **comparison,
+        **{k: comparison.get(k) for k in COMPARISON_FIELDS},
+        mean_ci_low=mean_ci[0] if mean_ci else None,
+        mean_ci_high=mean_ci[1] if mean_ci else None,
+        **{k: v for k, v in comparison.items() if k not in COMPARISON_FIELDS},
     )
+
+
+COMPARISON_FIELDS = (
+    "improvement_pct",
+    "improvement_ci_low",
+    "improvement_ci_high",
+    "welch_p",
+    "mann_whitney_p",
+    "prob_improvement",
+)
+"""The comparison fields of :class:`ConditionStats` without a default (None for the
+baseline)."""
+
+
+def difference_fields(x: np.ndarray, y: np.ndarray) -> dict[str, float | None]:
+    """The difference of means with its Welch CI and the minimum detectable effect.
+
+    Args:
+        x: Per-seed values of the condition, shape ``(n,)``, ``n >= 1``.
+        y: Per-seed values of the baseline, shape ``(m,)``, ``m >= 1``.
+
+    Returns:
+        ``difference``, ``difference_ci_low``, ``difference_ci_high``, ``mde`` (units of the
+        values) and ``mde_pct`` (% of ``|mean(y)|``; None for a zero mean); None where
+        :func:`welch_interval` or :func:`minimum_detectable_effect` give none.
+    """
+    interval = welch_interval(x, y)
+    mde = minimum_detectable_effect(x, y)
+    base = abs(float(np.mean(y)))
+    return {
+        "difference": float(np.mean(x) - np.mean(y)),
+        "difference_ci_low": interval[0] if interval else None,
+        "difference_ci_high": interval[1] if interval else None,
+        "mde": mde,
+        "mde_pct": 100.0 * mde / base if mde is not None and base > 0 else None,
+    }
+
+
+@dataclasses.dataclass(frozen=True)
+class MeasureStats:
+    """One measure of a (scenario, condition) over seeds (a leaderboard entry's measures that
+    resolve, docs/design-notes.md): Student-t CI of the mean, and against the baseline the
+    Welch CI of the difference, Welch's p and the minimum detectable effect."""
+
+    n: int
+    """Seeds with a value (a seed without one, e.g. no episode in the range, is left out)."""
+    n_missing: int
+    """Seeds without a value."""
+    mean: float | None
+    """Mean over the seeds with a value [units of the measure]; None without any."""
+    std: float | None
+    """Sample standard deviation (``ddof=1``); None below 2 values."""
+    ci_low: float | None
+    """Lower end of the Student-t 95 % CI of the mean; None below 2 values."""
+    ci_high: float | None
+    """Upper end of the Student-t 95 % CI of the mean; None below 2 values."""
+    difference: float | None = None
+    """mean - baseline mean; None for the baseline or without values."""
+    difference_ci_low: float | None = None
+    """Lower end of the Welch 95 % CI of the difference."""
+    difference_ci_high: float | None = None
+    """Upper end of the Welch 95 % CI of the difference."""
+    difference_pct: float | None = None
+    """``100 · difference / |baseline mean|`` [%]."""
+    welch_p: float | None = None
+    """Two-sided Welch t-test p-value against the baseline."""
+    mde: float | None = None
+    """Minimum detectable difference at 80 % power, two-sided alpha 0.05 (Welch)."""
+    mde_pct: float | None = None
+    """``mde`` as % of the baseline's mean magnitude [%]."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict of all fields (non-finite values as None)."""
+        return json_safe_fields(self)
+
+
+def summarize_measure(
+    values: Sequence[float | None], baseline: Sequence[float | None] | None = None
+) -> MeasureStats:
+    """Bundles the statistics of one measure over seeds.
+
+    Args:
+        values: Per seed, the measure or None (left out), shape ``(n_seeds,)``.
+        baseline: The baseline's per-seed values alike, or None when ``values`` are the
+            baseline's own (the comparison fields stay None).
+
+    Returns:
+        The measure's :class:`MeasureStats`.
+    """
+    x = np.asarray([v for v in values if v is not None], dtype=float)
+    interval = t_interval(x)
+    fields: dict[str, Any] = {
+        "n": int(x.size),
+        "n_missing": len(values) - int(x.size),
+        "mean": float(np.mean(x)) if x.size else None,
+        "std": float(np.std(x, ddof=1)) if x.size > 1 else None,
+        "ci_low": interval[0] if interval else None,
+        "ci_high": interval[1] if interval else None,
+    }
+    if baseline is not None:
+        y = np.asarray([v for v in baseline if v is not None], dtype=float)
+        if x.size and y.size:
+            fields.update(difference_fields(x, y))
+            base = float(np.mean(y))
+            fields["difference_pct"] = improvement_percent(x, y) if base != 0 else None
+            fields["welch_p"] = welch_p(x, y)
+    return MeasureStats(**fields)
 
 
 def iqm_curve(

@@ -13,16 +13,22 @@ from scipy import stats
 
 from hfbench.analysis.statistics import (
     ConditionStats,
+    difference_fields,
     first_success_episode,
     improvement_ci,
+    improvement_interval,
     improvement_percent,
     iqm,
     iqm_ci,
     mann_whitney_p,
     mean_std,
     median_or_none,
+    minimum_detectable_effect,
     probability_of_improvement,
     summarize,
+    summarize_measure,
+    t_interval,
+    welch_interval,
     welch_p,
 )
 
@@ -243,6 +249,10 @@ def test_median_or_none() -> None:
 def test_summarize_bundles_all_statistics() -> None:
     result = summarize(SPREAD, BASELINE, seed=0)
     mean, std = mean_std(SPREAD)
+    mean_ci = t_interval(SPREAD)
+    assert mean_ci is not None
+    improvement_low, improvement_high, method = improvement_interval(SPREAD, BASELINE, 0)
+    assert method == "welch-t"  # 8 and 5 seeds: below SMALL_SAMPLE_SEEDS
     assert result == ConditionStats(
         n_seeds=8,
         mean=mean,
@@ -251,13 +261,18 @@ def test_summarize_bundles_all_statistics() -> None:
         iqm_ci_low=iqm_ci(SPREAD, 0)[0],
         iqm_ci_high=iqm_ci(SPREAD, 0)[1],
         improvement_pct=improvement_percent(SPREAD, BASELINE),
-        improvement_ci_low=improvement_ci(SPREAD, BASELINE, 0)[0],
-        improvement_ci_high=improvement_ci(SPREAD, BASELINE, 0)[1],
+        improvement_ci_low=improvement_low,
+        improvement_ci_high=improvement_high,
         welch_p=welch_p(SPREAD, BASELINE),
         mann_whitney_p=mann_whitney_p(SPREAD, BASELINE),
         prob_improvement=probability_of_improvement(SPREAD, BASELINE),
+        mean_ci_low=mean_ci[0],
+        mean_ci_high=mean_ci[1],
+        improvement_ci_method=method,
+        **difference_fields(SPREAD, BASELINE),
     )
     assert result.mean == pytest.approx(11.5)
+    assert result.difference == pytest.approx(11.5 - 9.8)
 
 
 def test_summarize_baseline_itself_has_no_comparison() -> None:
@@ -291,7 +306,107 @@ def test_to_dict_is_json_safe_with_nan_as_none() -> None:
     assert as_dict["improvement_pct"] is None
     assert as_dict["improvement_ci_low"] is None
     assert as_dict["welch_p"] is None
-    assert as_dict["iqm_ci_low"] == 2.0
+    # One seed: no interval anywhere, never a point posing as one.
+    assert as_dict["iqm_ci_low"] is None and as_dict["iqm_ci_high"] is None
+    assert as_dict["mean_ci_low"] is None and as_dict["mean_ci_high"] is None
+    assert as_dict["difference_ci_low"] is None and as_dict["mde"] is None
     assert as_dict["prob_improvement"] == 1.0
     assert as_dict["n_seeds"] == 1
     assert set(as_dict) == {f.name for f in dataclasses.fields(ConditionStats)}
+
+
+# --- small-sample intervals and the minimum detectable effect -------------------------
+
+# Hand-made samples: five seeds against four, unequal spreads.
+FIVE = np.array([412.0, 655.0, 388.0, 701.0, 530.0])
+FOUR = np.array([402.0, 371.0, 455.0, 380.0])
+
+
+def test_t_interval_matches_scipy_and_a_hand_computed_case() -> None:
+    low, high = t_interval(FIVE)  # type: ignore[misc]
+    sem = np.std(FIVE, ddof=1) / np.sqrt(5)
+    expected = stats.t.interval(0.95, 4, loc=FIVE.mean(), scale=stats.sem(FIVE))
+    assert (low, high) == pytest.approx(expected, rel=1e-12)
+    assert high - FIVE.mean() == pytest.approx(stats.t.ppf(0.975, 4) * sem)
+    # [1, 2, 3]: mean 2, s = 1, t_{0.975, 2} = 4.302653: 2 ± 4.302653 / sqrt(3).
+    assert t_interval([1.0, 2.0, 3.0]) == pytest.approx((2 - 2.484138, 2 + 2.484138), abs=1e-6)
+
+
+def test_t_interval_is_none_for_one_seed_and_a_point_for_equal_values() -> None:
+    assert t_interval([8.3]) is None
+    assert t_interval([]) is None
+    assert t_interval([4.0, 4.0, 4.0]) == (4.0, 4.0)
+
+
+def test_welch_interval_matches_scipy() -> None:
+    expected = stats.ttest_ind(FIVE, FOUR, equal_var=False).confidence_interval(0.95)
+    assert welch_interval(FIVE, FOUR) == pytest.approx((expected.low, expected.high), rel=1e-12)
+    assert welch_interval([1.0], FOUR) is None
+
+
+def test_improvement_interval_below_ten_seeds_is_welch_and_agrees_with_welch_p() -> None:
+    low, high, method = improvement_interval(FIVE, FOUR, seed=0)
+    assert method == "welch-t"
+    w_low, w_high = welch_interval(FIVE, FOUR)  # type: ignore[misc]
+    base = FOUR.mean()
+    assert (low, high) == pytest.approx((100 * w_low / base, 100 * w_high / base))
+    # The interval excludes 0 exactly when Welch's p is below 0.05.
+    for shift in (0.0, 50.0, 150.0, 400.0):
+        lo, hi, _ = improvement_interval(FIVE + shift, FOUR, seed=0)
+        assert (lo > 0 or hi < 0) == (welch_p(FIVE + shift, FOUR) < 0.05)
+
+
+def test_improvement_interval_from_ten_seeds_is_rliables_bootstrap() -> None:
+    x, y = np.arange(10.0) + 5, np.arange(10.0) + 3
+    low, high, method = improvement_interval(x, y, seed=0)
+    assert method == "percentile-bootstrap"
+    assert (low, high) == improvement_ci(x, y, 0)
+
+
+def test_improvement_interval_is_none_with_one_seed() -> None:
+    assert improvement_interval([8.3], FOUR, seed=0)[:2] == (None, None)
+    assert improvement_interval(FIVE, [8.3], seed=0)[:2] == (None, None)
+
+
+def test_mde_of_equal_groups_is_statsmodels_effect_size_times_the_std() -> None:
+    # statsmodels' TTestIndPower().solve_power(nobs1=n, ratio=1, alpha=0.05, power=0.8):
+    # 2.024440 (n = 5) and 1.324947 (n = 10) standard deviations (statsmodels 0.15.0).
+    for n, d in ((5, 2.024440), (10, 1.324947)):
+        x = np.arange(float(n))
+        std = float(np.std(x, ddof=1))
+        assert minimum_detectable_effect(x, x + 7.0) == pytest.approx(d * std, rel=1e-5)
+
+
+def test_mde_has_the_power_it_claims() -> None:
+    mde = minimum_detectable_effect(FIVE, FOUR)
+    assert mde is not None
+    se = math.sqrt(np.var(FIVE, ddof=1) / 5 + np.var(FOUR, ddof=1) / 4)
+    df = stats.ttest_ind(FIVE, FOUR, equal_var=False).df
+    critical = stats.t.ppf(0.975, df)
+    power = stats.nct.sf(critical, df, mde / se) + stats.nct.cdf(-critical, df, mde / se)
+    assert power == pytest.approx(0.8, abs=1e-9)
+
+
+def test_mde_is_none_without_two_seeds_or_spread() -> None:
+    assert minimum_detectable_effect([1.0], FOUR) is None
+    assert minimum_detectable_effect([2.0, 2.0], [3.0, 3.0]) is None
+
+
+def test_difference_fields_state_the_mde_in_return_and_percent() -> None:
+    fields = difference_fields(FIVE, FOUR)
+    assert fields["difference"] == pytest.approx(FIVE.mean() - FOUR.mean())
+    assert fields["mde_pct"] == pytest.approx(100 * fields["mde"] / FOUR.mean())  # type: ignore[operator]
+
+
+def test_summarize_measure_leaves_out_missing_seeds_and_compares_with_welch() -> None:
+    result = summarize_measure([412.0, None, 655.0, 388.0, 701.0, 530.0], list(FOUR))
+    assert (result.n, result.n_missing) == (5, 1)
+    assert result.mean == pytest.approx(FIVE.mean())
+    assert (result.ci_low, result.ci_high) == pytest.approx(t_interval(FIVE))
+    assert result.welch_p == pytest.approx(welch_p(FIVE, FOUR))
+    assert (result.difference_ci_low, result.difference_ci_high) == pytest.approx(
+        welch_interval(FIVE, FOUR)
+    )
+    alone = summarize_measure([8.3])
+    assert (alone.mean, alone.ci_low, alone.ci_high, alone.difference) == (8.3, None, None, None)
+    assert summarize_measure([None, None]).mean is None
