@@ -18,8 +18,9 @@ spins (rear) off the road.
 Longitudinal motion keeps the kinematic car's interface: the throttle in [0, 1] commands
 a target speed ``throttle * max_speed``, tracked with gain ``speed_gain`` and the
 acceleration clipped to [min_accel, max_accel]; the tyres then deliver at most ``μ F_z``
-per axle. The force acts along the body's x axis, split between the axles in proportion
-to their load (so both reach their limit together).
+per axle. The force is split between the axles in proportion to their load (so both
+reach their limit together) and acts along each axle's wheels: every tyre's force stays
+inside its friction circle, so the car's acceleration never exceeds ``μ g``.
 
 Integration: explicit Euler on ``substeps`` sub-steps of the 0.1 s control period
 (10 ms each by default: stable down to the switch speed, where the lateral dynamics are
@@ -224,9 +225,11 @@ def step(
             alpha_r = -math.atan2(vy - lr * r, vx)
             fyf = tyre_force(alpha_f, fzf, mu, p, fxf)
             fyr = tyre_force(alpha_r, fzr, mu, p, fxr)
-            ax = (fx - fyf * sin_d) / m
-            ay = (fyf * cos_d + fyr) / m
-            dr = (lf * fyf * cos_d - lr * fyr) / p.yaw_inertia
+            front_x = fxf * cos_d - fyf * sin_d
+            front_y = fxf * sin_d + fyf * cos_d
+            ax = (front_x + fxr) / m
+            ay = (front_y + fyr) / m
+            dr = (lf * front_y - lr * fyr) / p.yaw_inertia
             vx, vy = vx + (ax + r * vy) * h, vy + (ay - r * vx) * h
             r += dr * h
             vx = max(vx, 0.0)
