@@ -14,10 +14,11 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from hfbench.analysis import aggregate, statistics
+from hfbench.analysis import aggregate, measures, statistics
 from hfbench.protocol import conditions
 from hfbench.records.run_files import validate
 from hfbench.records.run_record import RunRecord
+from hfbench.scenarios.vehicle.kinematic_bicycle import DT
 
 LEADERBOARD_SCHEMA_VERSION = 1
 BASELINE = conditions.BASELINE.name
@@ -42,7 +43,149 @@ def train_scores(runs: list[RunRecord]) -> list[float]:
     ]
 
 
-def _entry(runs: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class ProtocolRanges:
+    """What the measures of one (scenario, protocol) share over all its conditions' runs."""
+
+    step_matched: tuple[int, int] | None
+    """``[feedback_steps, smallest final step)`` [env steps]: episodes starting here count
+    for the step-matched after-window return; None where the runs share no such step."""
+    auc: tuple[int, int] | None
+    """``[largest first episode end, smallest final step)`` [env steps]: where every run's
+    return-vs-step curve is defined; None where the runs share no such step."""
+    lap_cap: float | None
+    """Largest return of a completed training lap over the runs; None without one."""
+
+
+def protocol_ranges(runs: list[RunRecord]) -> ProtocolRanges:
+    """The common step ranges and the lap cap of the runs of one (scenario, protocol)."""
+    finals = [measures.final_step(r.episodes.start_steps, r.episodes.lengths) for r in runs]
+    first_ends = [
+        r.episodes.start_steps[0] + r.episodes.lengths[0] if r.episodes.lengths else r.config.steps
+        for r in runs
+    ]
+    return ProtocolRanges(
+        step_matched=measures.common_range([r.config.feedback_steps for r in runs], finals),
+        auc=measures.common_range(first_ends, finals),
+        lap_cap=measures.lap_cap(
+            (x for r in runs for x in r.episodes.returns),
+            (x for r in runs for x in r.episodes.successes),
+        ),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class RunMeasures:
+    """One run's measures that resolve (``hfbench.analysis.measures``); None where the run
+    has none (no such episode, or a run file without the evaluation fields)."""
+
+    first_lap: tuple[int, int] | None
+    """(episode, env step) of the first lap begun after the feedback window (any lap for the
+    baseline, which has no expert and so no window)."""
+    step_matched_return: float | None
+    """Mean return of its episodes starting in ``ProtocolRanges.step_matched``."""
+    auc_return: float | None
+    """Normalised area under its return-vs-step curve over ``ProtocolRanges.auc``."""
+    eval_lap_time: float | None
+    """Mean lap time of its successful evaluation episodes [s]."""
+    eval_abs_lateral: float | None
+    """Mean over its evaluation episodes of their mean |lateral offset| [m]."""
+    eval_success_rate: float | None
+    """Share of its evaluation episodes that completed a lap, in [0, 1]."""
+
+
+def run_measures(run: RunRecord, ranges: ProtocolRanges) -> RunMeasures:
+    """The measures of one run within its protocol's ranges."""
+    e = run.episodes
+    matched = ranges.step_matched
+    auc = ranges.auc
+    successes = run.eval_successes
+    # The baseline has no expert, so no window: every lap of it is its own.
+    window = 0 if run.condition == BASELINE else run.config.feedback_steps
+    return RunMeasures(
+        first_lap=measures.first_lap_after_window(e.start_steps, e.lengths, e.successes, window),
+        step_matched_return=(
+            measures.mean_return_starting_in(e.start_steps, e.returns, *matched)
+            if matched
+            else None
+        ),
+        auc_return=measures.normalised_auc(e.end_steps(), e.returns, *auc) if auc else None,
+        eval_lap_time=measures.eval_lap_time(run.eval_lengths, successes, DT),
+        eval_abs_lateral=measures.mean_or_none(run.eval_mean_abs_lateral),
+        eval_success_rate=float(np.mean(successes)) if successes else None,
+    )
+
+
+def _range(bounds: tuple[int, int] | None) -> dict[str, int] | None:
+    return {"low": bounds[0], "high": bounds[1]} if bounds else None
+
+
+def _measure(values: list[float | None], baseline: list[float | None] | None) -> dict[str, Any]:
+    """A measure's per-seed values and :class:`statistics.MeasureStats` (against the
+    baseline's values where given)."""
+    return {"per_seed": values, **statistics.summarize_measure(values, baseline).to_dict()}
+
+
+def _first_lap(laps: list[tuple[int, int] | None]) -> dict[str, Any]:
+    episodes = [lap[0] if lap else None for lap in laps]
+    steps = [lap[1] if lap else None for lap in laps]
+    return {
+        "per_seed_episode": episodes,
+        "per_seed_step": steps,
+        "never": sum(lap is None for lap in laps),
+        "n_seeds": len(laps),
+        "median_episode": statistics.median_or_none(episodes),
+        "median_step": statistics.median_or_none(steps),
+        "episode": statistics.summarize_measure(episodes).to_dict(),
+        "step": statistics.summarize_measure(steps).to_dict(),
+    }
+
+
+def resolving_measures(
+    runs: list[RunRecord],
+    baseline: list[RunRecord] | None,
+    ranges: ProtocolRanges,
+    train_mean: float,
+) -> dict[str, Any]:
+    """The entry's measures that resolve (docs/design-notes.md, Measures that resolve).
+
+    Args:
+        runs: The condition's runs, seeds in order.
+        baseline: The baseline's runs of the same protocol, or None for the baseline itself.
+        ranges: The protocol's common ranges and lap cap.
+        train_mean: The entry's mean training return over seeds (the paper's metric).
+    """
+    mine = [run_measures(r, ranges) for r in runs]
+    theirs = [run_measures(r, ranges) for r in baseline] if baseline else None
+
+    def measure(name: str) -> dict[str, Any]:
+        values = [getattr(m, name) for m in mine]
+        other = [getattr(m, name) for m in theirs] if theirs is not None else None
+        return _measure(values, other)
+
+    return {
+        "first_lap_after_window": _first_lap([m.first_lap for m in mine]),
+        "step_matched_return": {
+            "range": _range(ranges.step_matched),
+            **measure("step_matched_return"),
+        },
+        "auc_return": {
+            "range": _range(ranges.auc),
+            "interpolation": measures.AUC_INTERPOLATION,
+            **measure("auc_return"),
+        },
+        "eval_lap_time": measure("eval_lap_time"),
+        "eval_abs_lateral": measure("eval_abs_lateral"),
+        "eval_success_rate": measure("eval_success_rate"),
+        "lap_cap": ranges.lap_cap,
+        "lap_cap_source": measures.LAP_CAP_SOURCE,
+        "saturated": measures.is_saturated(train_mean, ranges.lap_cap),
+    }
+
+
+def _entry(
+    runs: list[RunRecord], baseline: list[RunRecord] | None, ranges: ProtocolRanges
+) -> dict[str, Any]:
     first = runs[0]
     config = first.config
     scores = train_scores(runs)
@@ -75,6 +218,7 @@ def _entry(runs: list[RunRecord], baseline: list[RunRecord] | None) -> dict[str,
         },
         "steps_per_second": float(np.mean(rates)) if rates else None,
         "oracles": {"steer": config.steer_oracle, "head": config.head_oracle},
+        **resolving_measures(runs, baseline, ranges, stats["mean"]),
     }
 
 
@@ -151,6 +295,27 @@ class EncodingComparison:
     """Two-sided Mann–Whitney U p-value."""
     prob_discrete_higher: float | None
     """P(discrete > continuous) + 0.5 P(equal), over pairs of seeds, in [0, 1]."""
+    ci_method: str | None
+    """How ``difference_ci_*`` was made (``statistics.improvement_interval``)."""
+    difference: float | None
+    """discrete mean - continuous mean [return per episode]."""
+    difference_return_ci_low: float | None
+    """Lower end of its Welch 95 % CI [return per episode]; None with one seed in a group."""
+    difference_return_ci_high: float | None
+    """Upper end of its Welch 95 % CI [return per episode]; None with one seed in a group."""
+    mde: float | None
+    """Minimum detectable difference at 80 % power, two-sided alpha 0.05, Welch
+    [return per episode]; None with one seed in a group or no spread."""
+    mde_pct: float | None
+    """``mde`` as % of the continuous mean's magnitude [%]."""
+    measures: dict[str, Any]
+    """The same comparison on the measures that resolve: per measure name
+    (``step_matched_return``, ``auc_return``, ``eval_lap_time``, ``eval_abs_lateral``), the
+    discrete condition's ``statistics.MeasureStats`` against the continuous one."""
+
+
+COMPARED_MEASURES = ("step_matched_return", "auc_return", "eval_lap_time", "eval_abs_lateral")
+"""The measures that resolve which ``encodings`` also compares, discrete against continuous."""
 
 
 def encoding_comparisons(
@@ -179,6 +344,15 @@ def encoding_comparisons(
                 continue
             d_scores, c_scores = train_scores(d_runs), train_scores(c_runs)
             stats = statistics.summarize(d_scores, c_scores, BOOTSTRAP_SEED)
+            ranges = protocol_ranges([r for group in by_condition.values() for r in group])
+            d_measures = [run_measures(r, ranges) for r in d_runs]
+            c_measures = [run_measures(r, ranges) for r in c_runs]
+            compared = {
+                name: statistics.summarize_measure(
+                    [getattr(m, name) for m in d_measures], [getattr(m, name) for m in c_measures]
+                ).to_dict()
+                for name in COMPARED_MEASURES
+            }
             comparison = EncodingComparison(
                 scenario=scenario,
                 protocol_id=protocol,
@@ -196,6 +370,13 @@ def encoding_comparisons(
                 welch_p=stats.welch_p,
                 mann_whitney_p=stats.mann_whitney_p,
                 prob_discrete_higher=stats.prob_improvement,
+                ci_method=stats.improvement_ci_method,
+                difference=stats.difference,
+                difference_return_ci_low=stats.difference_ci_low,
+                difference_return_ci_high=stats.difference_ci_high,
+                mde=stats.mde,
+                mde_pct=stats.mde_pct,
+                measures=compared,
             )
             out.append(statistics.json_safe_fields(comparison))
     return out
@@ -216,10 +397,11 @@ def build(runs: list[RunRecord]) -> dict[str, Any]:
     entries = []
     for (_, _), by_condition in sorted(groups.items()):
         baseline = by_condition.get(BASELINE)
+        ranges = protocol_ranges([r for group in by_condition.values() for r in group])
         order = sorted(by_condition, key=lambda c: (c != BASELINE, c))
         for condition in order:
             compare_to = baseline if condition != BASELINE else None
-            entries.append(_entry(by_condition[condition], compare_to))
+            entries.append(_entry(by_condition[condition], compare_to, ranges))
     versions = sorted({tuple(sorted(r.versions.items())) for r in unique.values()})
     machines = sorted({r.machine["cpu"] for r in unique.values()})
     document = {
@@ -251,18 +433,69 @@ def format_number(value: float | None, digits: int = 1) -> str:
 _fmt = format_number
 
 
+def interval_cell(
+    value: float | None, low: float | None, high: float | None, digits: int = 1
+) -> str:
+    """``value [low, high]``; the value alone where there is no interval (one seed), never a
+    point posing as one; "—" without a value."""
+    text = format_number(value, digits)
+    if text == "—" or low is None or high is None:
+        return text
+    return f"{text} [{format_number(low, digits)}, {format_number(high, digits)}]"
+
+
+def mde_cell(stats: dict[str, Any]) -> str:
+    """The minimum detectable effect of a comparison: ``mde (mde_pct %)``, or "—"."""
+    if stats.get("mde") is None:
+        return "—"
+    pct = stats.get("mde_pct")
+    return format_number(stats["mde"]) + ("" if pct is None else f" ({pct:.0f} %)")
+
+
+def first_lap_cell(first_lap: dict[str, Any] | None, key: str = "median_episode") -> str:
+    """Median first lap after the window over the seeds that have one, with how many never
+    had one: ``33 (2 of 5 never)``; "—" for a leaderboard without the measure."""
+    if first_lap is None:
+        return "—"
+    digits = 0 if key == "median_step" else 1
+    text = format_number(first_lap[key], digits).removesuffix(".0")
+    if first_lap["never"]:
+        text += f" ({first_lap['never']} of {first_lap['n_seeds']} never)"
+    return text
+
+
+def measure_cell(measure: dict[str, Any] | None, digits: int = 1) -> str:
+    """A measure's mean with its Student-t 95 % CI (``interval_cell``); "—" without it."""
+    if measure is None:
+        return "—"
+    return interval_cell(measure["mean"], measure["ci_low"], measure["ci_high"], digits)
+
+
 COLUMNS = (
     "scenario",
     "condition",
     "seeds",
     "train return (mean ± std)",
+    "mean [95% CI]",
     "IQM [95% CI]",
-    "after window",
-    "eval",
     "improvement %",
     "p (Welch)",
+    "MDE (% of baseline)",
     "expert steps",
+    "saturated",
 )
+MEASURE_COLUMNS = (
+    "after window",
+    "eval",
+    "first lap after window (episode)",
+    "first lap after window (env step)",
+    "step-matched return [95% CI]",
+    "AUC return [95% CI]",
+    "eval lap [s]",
+    "eval mean abs. lateral [m]",
+)
+"""The measures that resolve: a second table (``measure_rows``) beside the paper's."""
+KEY_COLUMNS = 3  # scenario, condition, seeds (plus the protocol where several): both tables
 
 
 PROTOCOL_COLUMN = "protocol"
@@ -282,48 +515,91 @@ def columns(document: dict[str, Any]) -> tuple[str, ...]:
     return (COLUMNS[0], PROTOCOL_COLUMN, *COLUMNS[1:])
 
 
+def _key_cells(e: dict[str, Any], with_protocol: bool) -> list[str]:
+    cells = [e["scenario"], e["condition"], str(len(e["seeds"]))]
+    if with_protocol:
+        cells.insert(1, e["protocol_id"][:PROTOCOL_ID_CHARS])
+    return cells
+
+
 def rows(document: dict[str, Any]) -> list[list[str]]:
     """One row of text cells per entry, in the order of ``columns(document)``."""
     out = []
     with_protocol = several_protocols(document)
     for e in document["entries"]:
         t = e["train_return"]
-        improvement = "baseline" if e["condition"] == BASELINE else _fmt(e["improvement_pct"])
-        if e["condition"] != BASELINE and t["improvement_ci_low"] is not None:
+        baseline = e["condition"] == BASELINE
+        improvement = "baseline" if baseline else _fmt(e["improvement_pct"])
+        if not baseline and t["improvement_ci_low"] is not None:
             improvement += f" [{_fmt(t['improvement_ci_low'])}, {_fmt(t['improvement_ci_high'])}]"
+        saturated = e.get("saturated")
+        key = _key_cells(e, with_protocol)
         out.append(
             [
-                e["scenario"],
-                e["condition"],
-                str(len(e["seeds"])),
+                *key,
                 f"{_fmt(t['mean'])} ± {_fmt(t['std'])}",
-                f"{_fmt(t['iqm'])} [{_fmt(t['iqm_ci_low'])}, {_fmt(t['iqm_ci_high'])}]",
-                _fmt(e["post_window_return"]["mean"]),
-                _fmt(e["eval_return"]["mean"]),
+                interval_cell(t["mean"], t.get("mean_ci_low"), t.get("mean_ci_high")),
+                interval_cell(t["iqm"], t["iqm_ci_low"], t["iqm_ci_high"]),
                 improvement,
                 _fmt(t["welch_p"], 3),
+                "—" if baseline else mde_cell(t),
                 f"{e['expert_steps']:.0f}",
+                "—" if saturated is None else ("yes" if saturated else "no"),
             ]
         )
-        if with_protocol:
-            out[-1].insert(1, e["protocol_id"][:PROTOCOL_ID_CHARS])
     return out
 
 
-def to_markdown(document: dict[str, Any]) -> str:
-    """The leaderboard as a Markdown table."""
-    header = columns(document)
+def measure_columns(document: dict[str, Any]) -> tuple[str, ...]:
+    """The key columns of ``columns(document)``, then ``MEASURE_COLUMNS``."""
+    return (*columns(document)[: KEY_COLUMNS + several_protocols(document)], *MEASURE_COLUMNS)
+
+
+def measure_rows(document: dict[str, Any]) -> list[list[str]]:
+    """One row per entry of the measures that resolve, in the order of
+    ``measure_columns(document)``; "—" where a leaderboard or run file lacks a measure."""
+    out = []
+    with_protocol = several_protocols(document)
+    for e in document["entries"]:
+        # The pendulum has no lap to complete.
+        first_lap = e.get("first_lap_after_window") if e["scenario"] != PENDULUM_SCENARIO else None
+        out.append(
+            [
+                *_key_cells(e, with_protocol),
+                _fmt(e["post_window_return"]["mean"]),
+                _fmt(e["eval_return"]["mean"]),
+                first_lap_cell(first_lap),
+                first_lap_cell(first_lap, "median_step"),
+                measure_cell(e.get("step_matched_return")),
+                measure_cell(e.get("auc_return")),
+                measure_cell(e.get("eval_lap_time")),
+                measure_cell(e.get("eval_abs_lateral"), 2),
+            ]
+        )
+    return out
+
+
+def _markdown_table(header: tuple[str, ...], body: list[list[str]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows(document)]
+    return lines + ["| " + " | ".join(row) + " |" for row in body]
+
+
+def to_markdown(document: dict[str, Any]) -> str:
+    """The leaderboard as two Markdown tables: the paper's metric with its comparison, then
+    the measures that resolve."""
+    lines = _markdown_table(columns(document), rows(document))
+    lines += ["", *_markdown_table(measure_columns(document), measure_rows(document))]
     return "\n".join(lines) + "\n"
 
 
 def to_csv(document: dict[str, Any]) -> str:
-    """The leaderboard as CSV with the table's columns."""
+    """The leaderboard as CSV: the table's columns, then the measures' (one row per entry)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(columns(document))
-    writer.writerows(rows(document))
+    keys = KEY_COLUMNS + several_protocols(document)
+    writer.writerow((*columns(document), *measure_columns(document)[keys:]))
+    for row, extra in zip(rows(document), measure_rows(document), strict=True):
+        writer.writerow([*row, *extra[keys:]])
     return buffer.getvalue()
 
 
@@ -335,9 +611,18 @@ def wide_console() -> Console:
 
 def print_table(document: dict[str, Any]) -> None:
     """The leaderboard as a rich table on stdout."""
+    console = wide_console()
     table = Table(title="hfbench leaderboard (returns per episode)")
     for column in columns(document):
         table.add_column(column)
     for row in rows(document):
         table.add_row(*row)
-    wide_console().print(table)
+    console.print(table)
+    measures_table = Table(
+        title="measures that resolve (means over seeds, Student-t 95 % CI; first laps: median)"
+    )
+    for column in measure_columns(document):
+        measures_table.add_column(column)
+    for row in measure_rows(document):
+        measures_table.add_row(*row)
+    console.print(measures_table)

@@ -105,6 +105,12 @@ class RunRecord:
             sweep folder (``hfbench.records.policies``), or None (``--no-save-policy``, or a
             run file
             written before policies were saved).
+        eval_lengths: Lengths of the evaluation episodes [env steps], shape
+            ``(eval_episodes,)``, or None (a run file written before they were kept).
+        eval_successes: Whether each evaluation episode reached its goal (a lap), or None.
+        eval_mean_abs_lateral: Per evaluation episode, the mean |lateral offset| from the lane
+            centre over its steps [m], or None (no lateral offset: the pendulum, or an old run
+            file).
         extras: Top-level keys of the run file this version does not know, kept as read.
         schema_version: Version of ``run.schema.json`` the record follows.
     """
@@ -124,6 +130,9 @@ class RunRecord:
     wall_seconds: float
     steps_per_second: float | None
     policy_file: str | None = None
+    eval_lengths: list[int] | None = None
+    eval_successes: list[bool] | None = None
+    eval_mean_abs_lateral: list[float] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
     schema_version: int = RUN_SCHEMA_VERSION
 
@@ -150,6 +159,15 @@ class RunRecord:
             "policy_file": self.policy_file,
             "wall_seconds": self.wall_seconds,
             "steps_per_second": self.steps_per_second,
+            **{
+                name: list(value)
+                for name, value in (
+                    ("eval_lengths", self.eval_lengths),
+                    ("eval_successes", self.eval_successes),
+                    ("eval_mean_abs_lateral", self.eval_mean_abs_lateral),
+                )
+                if value is not None
+            },
             **self.extras,
         }
         validate(document, "run")
@@ -180,9 +198,17 @@ class RunRecord:
             wall_seconds=document["wall_seconds"],
             steps_per_second=document["steps_per_second"],
             policy_file=document.get("policy_file"),
+            eval_lengths=_list_or_none(document.get("eval_lengths")),
+            eval_successes=_list_or_none(document.get("eval_successes")),
+            eval_mean_abs_lateral=_list_or_none(document.get("eval_mean_abs_lateral")),
             extras={k: v for k, v in document.items() if k not in known},
             schema_version=document["schema_version"],
         )
+
+
+def _list_or_none(value: list[Any] | None) -> list[Any] | None:
+    """A copy of a run file's optional list, or None where the file lacks it."""
+    return None if value is None else list(value)
 
 
 def load_records(
