@@ -4,14 +4,16 @@ Parses the arguments and calls ``hfbench.drives.expert_drive``, which holds the 
 
 The expert of one oracle × channel × encoding drives ``--laps`` laps of a catalogue
 ``--scenario`` or of any ``--net`` (``--route``, ``--vclass`` as for ``hfbench run``) and
-the command prints laps completed, off-road events, mean absolute lateral offset [m] and
-mean speed [m/s].
+the command prints laps completed, off-road events, lap time [s], peak lateral
+acceleration [m/s²] against the grip μ g, mean absolute lateral offset [m] and mean speed
+[m/s], on the car of ``--vehicle`` and the road of ``--friction``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 
@@ -19,6 +21,9 @@ from hfbench.cli.arguments import add_road_arguments, non_negative_int, positive
 from hfbench.drives.expert_drive import FrameRecorder, drive_spec, run_drive
 from hfbench.oracles.experts.driving_expert import ORACLES
 from hfbench.oracles.human_model.encodings import CHANNELS, ENCODINGS
+from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.driving_env import DrivingConfig
+from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -30,6 +35,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--encoding", choices=ENCODINGS, default="continuous", help="encoding")
     p.add_argument("--laps", type=positive_int, default=1, help="laps (open roads: passes)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="seed of spawns, expert noise")
+    p.add_argument("--vehicle", choices=VEHICLES, default=VEHICLES[0], help="the ego car's model")
+    p.add_argument(
+        "--friction", type=float, default=1.0, help="road friction mu (dynamic car; 0.6 wet)"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--video", type=Path, help="mp4 of the expert's drive: camera | reconstruction")
     p.set_defaults(handler=main)
@@ -44,17 +53,21 @@ def main(args: argparse.Namespace) -> int:
         from hfbench.records.run_files import ensure_writable
 
         ensure_writable(args.video.parent if str(args.video.parent) else Path("."))
+    if not (math.isfinite(args.friction) and 0.0 < args.friction <= MAX_FRICTION):
+        raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {args.friction}")
+    config = DrivingConfig(vehicle=args.vehicle, friction=args.friction)
     result = run_drive(
-        spec, args.oracle, args.channel, args.encoding, args.laps, args.seed, recorder
+        spec, args.oracle, args.channel, args.encoding, args.laps, args.seed, recorder, config
     )
     if recorder is not None:
         recorder.write(args.video)
     if args.json:
         print(json.dumps(asdict(result)))
         return 0
+    car = f"{result.vehicle} car" + (f", friction {result.friction:g}" if result.grip_limit else "")
     print(
         f"{result.scenario}: {result.oracle} via {result.channel} ({result.encoding}), "
-        f"seed {result.seed}"
+        f"seed {result.seed}, {car}"
     )
     print(f"laps completed        {result.laps_completed} of {result.laps_requested}")
     print(f"off-road events       {result.off_road_events}")
@@ -62,6 +75,10 @@ def main(args: argparse.Namespace) -> int:
         print(f"collisions            {result.collisions}")
     if result.truncations:
         print(f"step-limit stops      {result.truncations}")
+    if result.lap_times:
+        print(f"lap time              {', '.join(f'{t:.1f}' for t in result.lap_times)} s")
+    grip = f" (grip mu g = {result.grip_limit:.2f})" if result.grip_limit else ""
+    print(f"peak lateral accel    {result.peak_lateral_accel:.2f} m/s²{grip}")
     print(f"mean |lateral offset| {result.mean_abs_lateral:.3f} m")
     print(f"mean speed            {result.mean_speed:.2f} m/s")
     return 0

@@ -2,8 +2,9 @@
 
 Shows what feedback the agent would get: the expert of one oracle × channel × encoding
 drives ``laps`` laps of a catalogue scenario or of any user network and ``DriveResult``
-holds laps completed, off-road events, mean absolute lateral offset [m] and mean speed
-[m/s].
+holds laps completed, off-road events, lap times [s], peak lateral acceleration [m/s²],
+mean absolute lateral offset [m] and mean speed [m/s], on the car and road friction of
+the env config (``DrivingConfig.vehicle``, ``friction``).
 
 Closed routes drive one episode of ``laps`` laps from a random spawn. Open routes
 (``s_bends``, ``hairpin``) have no laps (``DrivingEnv`` ends their episode at the road's
@@ -16,9 +17,9 @@ still to go, and gives up after ``laps`` such failures.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +29,10 @@ from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
 from hfbench.scenarios.envs.driving_spec import DrivingSpec, load_spec, spec_from_net
 from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
+from hfbench.scenarios.vehicle.single_track import GRAVITY
+
+if TYPE_CHECKING:
+    from hfbench.scenarios.render.camera import RoadRenderer
 
 StepHook = Callable[[DrivingEnv], None]
 """Called with the env after the reset and after every step (e.g. a video recorder)."""
@@ -39,6 +44,8 @@ class DriveResult:
 
     Attributes:
         scenario: Scenario name.
+        vehicle: The car model (``DrivingConfig.vehicle``).
+        friction: Road friction μ [-] (the kinematic car ignores it).
         oracle: ``lqr`` or ``pure_pursuit``.
         channel: ``steer`` or ``head``.
         encoding: ``continuous`` or ``discrete``.
@@ -52,9 +59,15 @@ class DriveResult:
         mean_abs_lateral: Mean absolute offset from the lane centre over all steps [m].
         max_abs_lateral: Largest absolute offset [m].
         mean_speed: Mean speed over all steps [m/s].
+        lap_times: Time of each completed lap or pass, from its episode's start [s]
+            (laps after the first of one episode: from the previous lap's end).
+        peak_lateral_accel: Largest |lateral acceleration| over all steps [m/s²].
+        grip_limit: μ g [m/s²] of the dynamic car; None for the kinematic car.
     """
 
     scenario: str
+    vehicle: str
+    friction: float
     oracle: str
     channel: str
     encoding: str
@@ -68,6 +81,35 @@ class DriveResult:
     mean_abs_lateral: float
     max_abs_lateral: float
     mean_speed: float
+    lap_times: list[float]
+    peak_lateral_accel: float
+    grip_limit: float | None
+
+
+@dataclass
+class DriveLog:
+    """What ``drive`` counted and recorded.
+
+    Attributes:
+        laps_completed: Laps (closed routes) or passes (open routes) driven.
+        off_road_events: Episodes ended by leaving the road (or facing the wrong way, or
+            stalling).
+        collisions: Episodes ended by hitting a background vehicle.
+        truncations: Episodes ended by the step limit.
+        lateral: |lateral offset| per step [m].
+        speed: Speed per step [m/s].
+        lateral_accel: |lateral acceleration| per step [m/s²].
+        lap_steps: Steps of each completed lap or pass.
+    """
+
+    laps_completed: int = 0
+    off_road_events: int = 0
+    collisions: int = 0
+    truncations: int = 0
+    lateral: list[float] = field(default_factory=list)
+    speed: list[float] = field(default_factory=list)
+    lateral_accel: list[float] = field(default_factory=list)
+    lap_steps: list[int] = field(default_factory=list)
 
 
 def drive(
@@ -77,7 +119,7 @@ def drive(
     seed: int,
     on_step: StepHook | None = None,
     config: DrivingConfig | None = None,
-) -> tuple[int, int, int, int, list[float], list[float]]:
+) -> DriveLog:
     """Drive ``laps`` laps with ``expert`` (see the module docstring for open routes).
 
     Args:
@@ -89,8 +131,7 @@ def drive(
         config: Env config to start from (``laps`` and ``max_steps`` are set here).
 
     Returns:
-        ``(laps_completed, off_road_events, collisions, truncations, |lateral| per
-        step [m], speed per step [m/s])``.
+        The counts and per-step records of the drive.
     """
     base = config if config is not None else DrivingConfig()
     probe = DrivingEnv(spec, base)
@@ -102,41 +143,48 @@ def drive(
     )
     env = DrivingEnv(spec, cfg)
     rng = expert_rng(seed)  # the trainer's expert generator
-    completed = off_road = collisions = truncations = 0
-    lateral: list[float] = []
-    speed: list[float] = []
+    log = DriveLog()
     episode_seed: int | None = seed
     try:
-        while completed < laps and off_road + collisions + truncations < laps:
+        while (
+            log.laps_completed < laps
+            and log.off_road_events + log.collisions + log.truncations < laps
+        ):
             options = None if closed else {"s": 0.0}
             env.reset(seed=episode_seed, options=options)
             episode_seed = None  # later episodes continue the env's generator
             expert.reset(rng)
             if on_step is not None:
                 on_step(env)
-            before = completed
-            while True:
+            before = log.laps_completed
+            lap_start = 0
+            for step in range(1, cfg.max_steps + 2):
                 _, _, terminated, truncated, info = env.step(expert.act(env))
                 state = env.privileged_state()
-                lateral.append(abs(state.lateral))
-                speed.append(state.speed)
+                log.lateral.append(abs(state.lateral))
+                log.speed.append(state.speed)
+                log.lateral_accel.append(abs(state.lateral_accel))
                 if on_step is not None:
                     on_step(env)
-                completed = before + (info["laps"] if closed else int(info["lap_completed"]))
-                if completed >= laps or info["lap_completed"]:
+                done = before + (info["laps"] if closed else int(info["lap_completed"]))
+                if done > log.laps_completed:
+                    log.lap_steps.extend([step - lap_start] * (done - log.laps_completed))
+                    lap_start = step
+                log.laps_completed = done
+                if log.laps_completed >= laps or info["lap_completed"]:
                     break
                 if terminated:
                     if info["collision"]:
-                        collisions += 1
+                        log.collisions += 1
                     else:
-                        off_road += 1
+                        log.off_road_events += 1
                     break
                 if truncated:
-                    truncations += 1
+                    log.truncations += 1
                     break
     finally:
         env.close()
-    return completed, off_road, collisions, truncations, lateral, speed
+    return log
 
 
 def drive_spec(
@@ -157,13 +205,13 @@ def drive_spec(
         UserError: Neither or both given, ``route`` or ``vclass`` with a catalogue
             scenario, an unknown scenario, or an unusable network.
     """
-    if (scenario is None) == (net is None):
-        raise UserError("give exactly one of a catalogue scenario and a network file")
-    if net is None:
+    if scenario is not None and net is None:
         if route or vclass != DEFAULT_VCLASS:
             raise UserError("--route and --vclass apply to --net only")
         return load_spec(scenario)
-    return spec_from_net(net, list(route) or None, vclass)
+    if net is not None and scenario is None:
+        return spec_from_net(net, list(route) or None, vclass)
+    raise UserError("give exactly one of a catalogue scenario and a network file")
 
 
 def run_drive(
@@ -174,6 +222,7 @@ def run_drive(
     laps: int = 1,
     seed: int = 0,
     on_step: StepHook | None = None,
+    config: DrivingConfig | None = None,
 ) -> DriveResult:
     """Build the expert, drive, and summarise.
 
@@ -185,31 +234,37 @@ def run_drive(
         laps: Laps (closed routes) or passes (open routes), ≥ 1.
         seed: Seeds the spawns and the expert's noise.
         on_step: Optional hook called after the reset and every step.
+        config: The env config (car, friction); defaults to ``DrivingConfig()``.
 
     Raises:
         ScenarioNotFound: ``spec`` names no driving scenario of the catalogue.
     """
     if isinstance(spec, str):
         spec = load_spec(spec)
+    cfg = config if config is not None else DrivingConfig()
     expert = make_driving_expert(channel, encoding, oracle)
-    completed, off_road, collisions, truncations, lateral, speed = drive(
-        spec, expert, laps, seed, on_step
-    )
+    log = drive(spec, expert, laps, seed, on_step, cfg)
+    dt = cfg.car.dt if cfg.vehicle == "kinematic" else cfg.single_track.dt
     return DriveResult(
         scenario=spec.name,
+        vehicle=cfg.vehicle,
+        friction=cfg.friction,
         oracle=oracle,
         channel=channel,
         encoding=encoding,
         seed=seed,
         laps_requested=laps,
-        laps_completed=completed,
-        off_road_events=off_road,
-        collisions=collisions,
-        truncations=truncations,
-        steps=len(lateral),
-        mean_abs_lateral=float(np.mean(lateral)) if lateral else 0.0,
-        max_abs_lateral=float(np.max(lateral)) if lateral else 0.0,
-        mean_speed=float(np.mean(speed)) if speed else 0.0,
+        laps_completed=log.laps_completed,
+        off_road_events=log.off_road_events,
+        collisions=log.collisions,
+        truncations=log.truncations,
+        steps=len(log.lateral),
+        mean_abs_lateral=float(np.mean(log.lateral)) if log.lateral else 0.0,
+        max_abs_lateral=float(np.max(log.lateral)) if log.lateral else 0.0,
+        mean_speed=float(np.mean(log.speed)) if log.speed else 0.0,
+        lap_times=[round(n * dt, 3) for n in log.lap_steps],
+        peak_lateral_accel=float(np.max(log.lateral_accel)) if log.lateral_accel else 0.0,
+        grip_limit=cfg.friction * GRAVITY if cfg.vehicle == "dynamic" else None,
     )
 
 
@@ -218,7 +273,7 @@ class FrameRecorder:
 
     def __init__(self) -> None:
         self.frames: list[np.ndarray] = []
-        self._renderer = None
+        self._renderer: RoadRenderer | None = None
 
     def __call__(self, env: Any) -> None:
         """Render the camera at the env's current pose."""
