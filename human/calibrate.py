@@ -17,6 +17,13 @@ the same true state. Least squares against them:
 Steps where the person's signal or the oracle's command sits at full lock (|value| >=
 ``SATURATION``) are left out: clipping is not part of the linear model. Episodes are fitted
 together, never across their boundaries.
+
+A twin is only as good as its fit: ``calibrate`` refuses a session whose best fit explains
+less than ``MIN_R2`` = 0.2 of the signal's variance (R² < 0.2), or whose gain is not
+positive (the person steered against the road, or the device's axis is inverted): such a
+session shows no relation between the input and the road (uniform random input fits with
+R² of 0.003-0.07, the best of the delays tried), and its "twin" would be noise. The simulated
+human with a 0.3 s delay and 0.05 noise fits with R² 0.97.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ MAX_DELAY = 2.0  # [s] longest reaction delay tried
 SATURATION = 0.98  # [-] steering commands beyond this are at the clip
 TAU_GRID = np.round(np.arange(0.05, 2.0001, 0.01), 4)  # [s] head time constants tried
 MIN_SAMPLES = 20  # fewer usable steps than this cannot be fitted
+MIN_R2 = 0.2  # [-] a fit explaining less of the signal's variance is refused (no relation)
 
 
 @dataclass(frozen=True)
@@ -161,16 +169,35 @@ def fit_head(
     return Fit("head", params, n, rmse, r2)
 
 
-def calibrate(table: Any, meta: dict[str, Any]) -> Fit:
-    """Fit the twin of a session (``recording.read_session``'s table and metadata)."""
+def calibrate(table: Any, meta: dict[str, Any], min_r2: float = MIN_R2) -> Fit:
+    """Fit the twin of a session (``recording.read_session``'s table and metadata).
+
+    Args:
+        table: The session's rows.
+        meta: Its metadata.
+        min_r2: The least share of the signal's variance the fit must explain [-].
+
+    Raises:
+        UserError: Too few usable steps, or no relation between input and road: R² below
+            ``min_r2`` or a gain that is not positive.
+    """
     episodes = _episodes(table)
     signal = np.asarray(table.column("signal").to_numpy(), dtype=np.float64)
     dt = float(meta["dt"])
     if meta["channel"] == "steer":
         oracle = np.asarray(table.column("oracle_steer").to_numpy(), dtype=np.float64)
-        return fit_steer(signal, oracle, episodes, dt)
-    gaze = np.asarray(table.column("gaze_yaw").to_numpy(), dtype=np.float64)
-    return fit_head(signal, gaze, episodes, dt, float(meta["head_gain"]))
+        fit = fit_steer(signal, oracle, episodes, dt)
+    else:
+        gaze = np.asarray(table.column("gaze_yaw").to_numpy(), dtype=np.float64)
+        fit = fit_head(signal, gaze, episodes, dt, float(meta["head_gain"]))
+    gain = fit.params["gain"]
+    if not fit.r2 >= min_r2 or not gain > 0:
+        raise UserError(
+            f"no relation between the {fit.channel} input and the road in this session "
+            f"(R² {fit.r2:.3f}, needs >= {min_r2}; gain {gain:+.3f}, needs > 0): "
+            "no channel profile written"
+        )
+    return fit
 
 
 # ---------------------------------------------------------------------- channel profiles

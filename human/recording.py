@@ -11,7 +11,8 @@ step (``x``, ``y`` [m], ``heading`` [rad], ``speed`` [m/s], ``s`` [m], ``lateral
 ``heading_error`` [rad], ``curvature`` [1/m]), the oracle on the same state
 (``oracle_steer`` [-1, 1], ``gaze_yaw`` [rad]), and the timing of real time
 (``compute`` [s] spent between steps: policy and gradient step; ``frame`` [s] spent in the
-step: device, env, drawing; ``slack`` [s] left before the step's tick, negative when late).
+step: device, env, drawing; ``slack`` [s] left before the step's tick, negative when late,
+NaN after the feedback window, which runs at full speed).
 The file's key-value metadata ``hfbench`` holds a JSON object: device, channel, encoding,
 dt, the run's config, the session's summary and more (``HumanSession.write``).
 """

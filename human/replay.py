@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from hfbench.human.display import HEIGHT, WIDTH, SessionDisplay
+from hfbench.human.display import SessionDisplay
 from hfbench.human.recording import read_session
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.driving_spec import load_spec, spec_from_net
@@ -68,16 +68,14 @@ def replay(
         raise UserError(f"cannot open a window ({error}); --video writes an mp4 instead") from None
     dt = float(meta["dt"])
     writer = None
-    if video is not None:
-        import cv2
+    if video is not None:  # H.264, as every video of the suite
+        from hfbench.scenarios.render.video import VideoWriter
 
-        video.parent.mkdir(parents=True, exist_ok=True)
-        writer = cv2.VideoWriter(
-            str(video), cv2.VideoWriter_fourcc(*"mp4v"), 1.0 / dt, (WIDTH, HEIGHT)
-        )
-        if not writer.isOpened():
+        try:
+            writer = VideoWriter(video, 1.0 / dt)
+        except UserError:
             display.close()
-            raise UserError(f"cannot write video {video} (OpenCV mp4v writer did not open)")
+            raise
     episode, episode_return = None, 0.0
     try:
         for row in rows:
@@ -92,13 +90,17 @@ def replay(
                 hud_lines(row, episode_return, meta),
             )
             if writer is not None:
-                writer.write(display.frame()[:, :, ::-1])
+                writer.write(display.frame())
             else:
                 time.sleep(dt / speed)
                 if _stop_requested(display):
                     break
-    finally:
+    except BaseException:
         if writer is not None:
-            writer.release()
+            writer.abort()
+        raise
+    finally:
         display.close()
+    if writer is not None:
+        writer.finish()
     return len(rows)

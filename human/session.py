@@ -4,9 +4,13 @@
 ``HumanExpert`` for the trainer. Per env step, whichever comes first (the expert asked for
 its action, or the env stepped) begins the step: window events are handled (pause, quit),
 the session waits for the step's tick (``dt / realtime_factor`` after the last), then the
-device is read on the true state. The expert turns the signal into the channel's command
-and encodes it with the condition's encoding (``hfbench.oracles.human_model.encodings.encode``, the
-same function as the simulated human's); the env's step ends the step: the row is recorded
+device is read on the true state. Only the feedback window is paced: once the person's
+part is over (``window_steps``), the run goes on at full speed, the window redrawn every
+``FREE_REDRAW_EVERY`` steps (a person would otherwise watch the agent drive alone for the
+rest of the budget, e.g. 21-94 minutes at the paper's 12.8 k-56 k steps). The expert turns
+the signal into the channel's command and encodes it with the condition's encoding
+(``hfbench.oracles.human_model.encodings.encode``, the same function as the simulated
+human's); the env's step ends the step: the row is recorded
 and the window redrawn.
 
 Keys: ``P`` or space pause and resume (or the profile's joystick button); ``Esc`` or
@@ -38,6 +42,7 @@ from hfbench.scenarios.common.errors import UserError
 
 PAUSE_POLL = 0.03  # [s] event polling while paused or waiting for a tick
 MAX_WAIT_SLICE = 0.01  # [s] the wait for a tick is cut into slices so keys stay responsive
+FREE_REDRAW_EVERY = 50  # [steps] after the window: redraw (and read keys) this often
 
 
 def command_of(signal: float, channel: str, head_gain: float) -> float:
@@ -170,6 +175,7 @@ class HumanSession:
         self._tick: float | None = None  # the first step's tick is when it begins
         self._read_at = 0.0
         self._last_end: float | None = None
+        self._wall_offset = 0.0  # [s] wall time of a resumed recording's last row
         self._dt = 0.1
         self._view: tuple[float, float, float, np.ndarray] = (0.0, 0.0, 0.0, np.zeros((0, 4)))
 
@@ -200,13 +206,18 @@ class HumanSession:
                     f"cannot open the session window ({error}); "
                     "SDL_VIDEODRIVER=dummy runs a session without one"
                 ) from None
-        self._start = time.perf_counter()
+        self._start = time.perf_counter() - self._wall_offset
         return RealtimeEnv(env, self), HumanExpert(self)
 
     @property
     def step_period(self) -> float:
-        """Wall time of one env step [s] (0 without pacing)."""
+        """Wall time of one env step of the feedback window [s] (0 without pacing; steps
+        after the window are never paced)."""
         return 0.0 if math.isinf(self.realtime_factor) else self._dt / self.realtime_factor
+
+    def paced(self, step: int) -> bool:
+        """Whether step ``step`` of the run waits for its tick: within the window only."""
+        return step < self.window_steps
 
     def turn(self, step: int) -> str:
         """Whose action step ``step`` executes: ``"expert"``, ``"policy"``, or ``"free"``
@@ -214,6 +225,23 @@ class HumanSession:
         if step >= self.window_steps:
             return "free"
         return "expert" if self.expert_acts(step) else "policy"
+
+    def resume(self, rows: list[dict[str, Any]], meta: dict[str, Any], steps: int) -> None:
+        """Go on from an interrupted session's recording: its first ``steps`` rows (the
+        steps its checkpoint holds) are kept, the clock and episodes continue after them,
+        and the metadata notes where each resumption began (``resumed_at_steps``).
+
+        Raises:
+            UserError: The recording holds fewer than ``steps`` rows.
+        """
+        if len(rows) < steps:
+            raise UserError(f"the interrupted recording has {len(rows)} steps, not {steps}")
+        self.rows = list(rows[:steps])
+        self._step = steps
+        self._episode = max((int(r["episode"]) for r in self.rows), default=-1)
+        self.paused_seconds = float((meta.get("summary") or {}).get("paused_s", 0.0))
+        self._wall_offset = float(self.rows[-1]["wall_time"]) if self.rows else 0.0
+        self.meta["resumed_at_steps"] = [*meta.get("resumed_at_steps", []), steps]
 
     # ------------------------------------------------------------------ events and time
 
@@ -229,7 +257,13 @@ class HumanSession:
                 self._paused = not self._paused
 
     def _wait_for_tick(self) -> float:
-        """Wait for this step's tick; returns the slack [s] found (negative: late)."""
+        """Wait for this step's tick; returns the slack [s] found (negative: late), NaN
+        after the window (full speed: no tick, keys read every ``FREE_REDRAW_EVERY`` steps)."""
+        if not self.paced(self._step) and not self._paused:
+            if self._step % FREE_REDRAW_EVERY == 0:
+                self._pump()
+            if not self._paused:
+                return math.nan
         self._pump()
         if self._tick is None:
             self._tick = time.perf_counter()
@@ -318,7 +352,8 @@ class HumanSession:
         self._episode_step += 1
         self._begun = False
         self._look(env)
-        self._redraw()
+        if self.paced(self._step) or self._step % FREE_REDRAW_EVERY == 0:
+            self._redraw()
         self._last_end = time.perf_counter()
         row["frame"] = self._last_end - self._read_at
 
@@ -330,6 +365,7 @@ class HumanSession:
         left = max(self.window_steps - self._step, 0)
         lines = [
             "PAUSED (P to resume)" if paused else f"next: {upcoming}",
+            *([] if self.paced(self._step) else ["window over: full speed"]),
             f"episode {max(self._episode, 0)}  step {self._episode_step}",
             f"window: {left} steps left",
             f"return {self._return:.1f}",
@@ -354,8 +390,11 @@ class HumanSession:
         steps (policy, gradient step: ``compute``) and the step itself (device, env,
         drawing: ``frame``); ``margin_*`` is one minus its share of the step period (1:
         idle, below 0: slower than real time), at the median and the 95th percentile step.
+        Timing counts the paced steps only (the window's, ``paced_steps``): the rest run
+        at full speed.
         """
-        compute = np.array([r["compute"] + r["frame"] for r in self.rows[1:]], dtype=np.float64)
+        paced = [r for r in self.rows[1:] if self.paced(r["step"])]  # the window's steps
+        compute = np.array([r["compute"] + r["frame"] for r in paced], dtype=np.float64)
         compute = compute[np.isfinite(compute)]  # a step cut short has no frame time
         period = self.step_period
         out: dict[str, Any] = {
@@ -366,7 +405,8 @@ class HumanSession:
             "realtime_factor": None if math.isinf(self.realtime_factor) else self.realtime_factor,
             "step_period_s": period,
             "paused_s": self.paused_seconds,
-            "late_steps": sum(r["slack"] < 0.0 for r in self.rows[1:]),
+            "late_steps": sum(r["slack"] < 0.0 for r in paced),
+            "paced_steps": min(len(self.rows), self.window_steps),
         }
         if compute.size:
             median, p95 = float(np.median(compute)), float(np.percentile(compute, 95))

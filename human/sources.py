@@ -86,11 +86,14 @@ class DeviceSpec:
         kind: One of ``DEVICES``.
         host: opentrack only: the address to listen on (loopback unless given).
         port: opentrack only: the UDP port, 0..65535 (0 = any free port).
+        joystick: gamepad and wheel only: which joystick (``--joystick``: an index or part
+            of its name, ``pick_joystick``); None takes the first.
     """
 
     kind: str
     host: str = "127.0.0.1"
     port: int = DEFAULT_OPENTRACK_PORT
+    joystick: str | None = None
 
     def __str__(self) -> str:
         return f"opentrack:{self.port}" if self.kind == "opentrack" else self.kind
@@ -177,33 +180,107 @@ class KeyboardSource:
         pass
 
 
+@dataclass(frozen=True)
+class JoystickInfo:
+    """One joystick, gamepad or wheel as SDL (through pygame) sees it.
+
+    Attributes:
+        index: SDL's device index (``--joystick N``).
+        name: The device's name (``--joystick NAME`` matches a part of it).
+        guid: SDL's GUID of the device model.
+        axes: Axes [-].
+        buttons: Buttons [-].
+        hats: Hats (d-pads) [-].
+    """
+
+    index: int
+    name: str
+    guid: str
+    axes: int
+    buttons: int
+    hats: int
+
+
+def list_joysticks() -> list[JoystickInfo]:
+    """Every joystick pygame sees now (an empty list is a normal answer: none plugged in).
+
+    Works without a display (``SDL_VIDEODRIVER=dummy``): only SDL's joystick subsystem is
+    started.
+    """
+    import pygame
+
+    pygame.joystick.init()
+    out = []
+    for index in range(pygame.joystick.get_count()):
+        device = pygame.joystick.Joystick(index)
+        out.append(
+            JoystickInfo(
+                index,
+                device.get_name(),
+                device.get_guid(),
+                device.get_numaxes(),
+                device.get_numbuttons(),
+                device.get_numhats(),
+            )
+        )
+    return out
+
+
+def pick_joystick(devices: list[JoystickInfo], choice: str | None) -> JoystickInfo:
+    """The device ``--joystick`` names: an index, or a case-insensitive part of one name;
+    None takes the first.
+
+    Raises:
+        UserError: No device, no such index, or a name matching none or several.
+    """
+    seen = "; ".join(f"{d.index}: {d.name}" for d in devices) or "none"
+    if not devices:
+        raise UserError("no joystick found (pygame sees none; hfbench human devices lists them)")
+    if choice is None:
+        return devices[0]
+    if choice.strip().isdigit():
+        by_index = [d for d in devices if d.index == int(choice)]
+        if not by_index:
+            raise UserError(f"--joystick {choice}: no such device (pygame sees {seen})")
+        return by_index[0]
+    matches = [d for d in devices if choice.casefold() in d.name.casefold()]
+    if len(matches) != 1:
+        which = "no device" if not matches else f"{len(matches)} devices"
+        raise UserError(f"--joystick {choice!r} matches {which} (pygame sees {seen})")
+    return matches[0]
+
+
 class JoystickSource:
     """A gamepad or wheel: the profile's axis, from ``JOYAXISMOTION`` events.
 
     Args:
         profile: Axis, sign, deadzone, scale and pause button.
-        open_device: Open the first joystick pygame sees (needed for a real device's events
-            to arrive); False listens to events only (tests post them).
+        open_device: Open a joystick pygame sees (needed for a real device's events to
+            arrive); False listens to events only (tests post them).
+        joystick: Which one (``pick_joystick``: an index or part of its name); None takes
+            the first.
 
     Raises:
-        UserError: ``open_device`` and pygame sees no joystick.
+        UserError: ``open_device`` and pygame sees no joystick, or none ``joystick`` names.
     """
 
     channel = "steer"
 
-    def __init__(self, profile: AxisProfile, open_device: bool = True) -> None:
+    def __init__(
+        self, profile: AxisProfile, open_device: bool = True, joystick: str | None = None
+    ) -> None:
         import pygame
 
         self._pygame = pygame
         self.profile = profile
         self.name = profile.name
         self._device = None
+        self._instance: int | None = None
         n_axes = max(profile.axis + 1, UNOPENED_AXES)
         if open_device:
-            pygame.joystick.init()
-            if pygame.joystick.get_count() == 0:
-                raise UserError(f"no joystick found for the {profile.name} (pygame sees none)")
-            self._device = pygame.joystick.Joystick(0)
+            chosen = pick_joystick(list_joysticks(), joystick)
+            self._device = pygame.joystick.Joystick(chosen.index)
+            self._instance = self._device.get_instance_id()
             self.name = f"{profile.name} ({self._device.get_name()})"
             n_axes = max(n_axes, self._device.get_numaxes())
         self._axes = [math.nan] * n_axes
@@ -211,6 +288,10 @@ class JoystickSource:
 
     def handle(self, event: Any) -> str | None:
         pg = self._pygame
+        if event.type not in (pg.JOYAXISMOTION, pg.JOYBUTTONDOWN):
+            return None
+        if self._instance is not None and getattr(event, "instance_id", None) != self._instance:
+            return None  # another device plugged in beside the chosen one
         if event.type == pg.JOYAXISMOTION and 0 <= event.axis < len(self._axes):
             self._axes[event.axis] = float(event.value)
         elif event.type == pg.JOYBUTTONDOWN and event.button == self.profile.pause_button:

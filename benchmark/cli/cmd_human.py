@@ -1,4 +1,5 @@
-"""``hfbench human``: replay a recorded session, or calibrate a person's simulated twin."""
+"""``hfbench human``: list the devices pygame sees, replay a recorded session, or calibrate
+a person's simulated twin."""
 
 from __future__ import annotations
 
@@ -12,6 +13,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``human replay`` and ``human calibrate``."""
     p = sub.add_parser("human", help="replay a human session, or fit a simulated twin to it")
     actions = p.add_subparsers(dest="action", required=True, parser_class=type(p))
+    devices = actions.add_parser("devices", help="list the joysticks, gamepads, wheels pygame sees")
+    devices.add_argument("--json", action="store_true", help="print them as JSON")
+    devices.set_defaults(handler=main_devices)
     replay = actions.add_parser("replay", help="replay a session's drive (window or mp4)")
     replay.add_argument("session", type=Path, help="a *.session.parquet file")
     replay.add_argument("--video", type=Path, help="write an mp4 there instead of a window")
@@ -24,6 +28,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--out", type=Path, help="channel profile to write (default: SESSION stem + .channel.toml)"
     )
     calibrate.set_defaults(handler=main_calibrate)
+
+
+def main_devices(args: argparse.Namespace) -> int:
+    """Print every joystick pygame sees (none is a normal answer: exit 0)."""
+    import json
+    from dataclasses import asdict
+
+    from hfbench.human.sources import list_joysticks
+
+    found = list_joysticks()
+    if args.json:
+        print(json.dumps([asdict(d) for d in found], indent=2))
+        return 0
+    if not found:
+        print("no joystick, gamepad or wheel found (pygame sees 0 devices); the keyboard and")
+        print("opentrack (UDP) need none: --human keyboard | opentrack[:PORT]")
+        return 0
+    for d in found:
+        print(f"{d.index}: {d.name}  ({d.axes} axes, {d.buttons} buttons, {d.hats} hats, {d.guid})")
+    print("choose one with: hfbench run --human gamepad|wheel --joystick N|NAME ...")
+    return 0
 
 
 def main_replay(args: argparse.Namespace) -> int:

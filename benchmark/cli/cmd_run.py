@@ -27,7 +27,15 @@ DEFAULT_TRAINER = "batched"  # human sessions train with sb3 (FeedbackSAC)
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = leaderboard.LEADERBOARD_FILE
 MEMORY_TRAIN_STEPS = 150  # --measure-memory trains this far: past the 100-step warm-up
-HUMAN_FLAGS = ("human", "human_profile", "realtime_factor", "channel_profile")
+HUMAN_FLAGS = (
+    "human",
+    "human_profile",
+    "realtime_factor",
+    "channel_profile",
+    "joystick",
+    "participant",
+    "session_notes",
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -106,6 +114,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--realtime-factor", type=float, help="--human: speed-up over real time (default 1)"
     )
+    p.add_argument(
+        "--joystick",
+        metavar="N|NAME",
+        help="--human gamepad/wheel: which joystick, by index or part of its name "
+        "(hfbench human devices lists them; default: the first)",
+    )
+    p.add_argument("--participant", metavar="ID", help="--human: the person's id, recorded")
+    p.add_argument("--session-notes", metavar="TEXT", help="--human: notes kept in the recording")
     p.add_argument(
         "--channel-profile", type=Path, help="a simulated twin (hfbench human calibrate)"
     )

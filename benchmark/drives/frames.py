@@ -7,8 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from hfbench.scenarios.common.errors import UserError
-
 VIDEO_FPS = 10.0  # [frames/s] one frame per env step of 0.1 s: real time
 
 
@@ -38,23 +36,19 @@ def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
 
 
 def write_video(path: Path, frames: np.ndarray, recon: np.ndarray, scale: int) -> None:
-    """mp4 of ``frames`` beside ``recon`` (both (N, H, W, 3) uint8 RGB), upscaled.
+    """mp4 (H.264, ``hfbench.scenarios.render.video``) of ``frames`` beside ``recon`` (both
+    (N, H, W, 3) uint8 RGB), upscaled.
 
     Raises:
-        UserError: OpenCV cannot open the file for writing.
+        UserError: The file cannot be written.
     """
     import cv2
 
+    from hfbench.scenarios.render.video import VideoWriter
+
     n, h, w, _ = frames.shape
     size = (2 * w * scale, h * scale)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), VIDEO_FPS, size)
-    if not writer.isOpened():
-        raise UserError(f"cannot write video {path} (OpenCV mp4v writer did not open)")
-    try:
+    with VideoWriter(path, VIDEO_FPS) as writer:
         for k in range(n):
             pair = np.hstack([frames[k], recon[k]])
-            big = cv2.resize(pair, size, interpolation=cv2.INTER_NEAREST)
-            writer.write(cv2.cvtColor(big, cv2.COLOR_RGB2BGR))
-    finally:
-        writer.release()
+            writer.write(cv2.resize(pair, size, interpolation=cv2.INTER_NEAREST))

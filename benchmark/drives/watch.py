@@ -22,9 +22,7 @@ expert (driving) or the LQR (pendulum).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from collections.abc import Callable, Generator
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -39,12 +37,11 @@ from hfbench.protocol.seeds import eval_seed, expert_rng
 from hfbench.records.policies import load_policy
 from hfbench.records.run_files import RUNS_FOLDER
 from hfbench.records.run_record import RunRecord
-from hfbench.scenarios.common.atomic_file import default_file_mode
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.unwrapped import box_action_space, driving_env
+from hfbench.scenarios.render.video import VideoWriter
 
 VIDEO_FPS = 10  # [frames/s] one frame per env step of dt = 0.1 s: real time
-VIDEO_CODEC = "libx264"  # H.264 in yuv420p: plays in browsers (the HTML report embeds it)
 # The expert asked in runs without one (the baseline's): the continuous one of each track.
 EXPERT_FOR_BASELINE = {"driving": STEER_CONTINUOUS.name, "pendulum": ORACLE_CONTINUOUS.name}
 POLICY_COLOUR = (40, 110, 230)
@@ -250,54 +247,6 @@ class _Replay:
         self.env.close()
 
 
-class _VideoWriter:
-    """Streams RGB frames to an H.264 mp4 through imageio-ffmpeg; the file appears complete
-    or not at all (temp file, then rename)."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, temp = tempfile.mkstemp(
-                dir=path.parent, prefix=f".{path.stem}.", suffix=f".partial{path.suffix or '.mp4'}"
-            )
-            os.close(fd)
-        except OSError as error:
-            raise UserError(f"cannot write video {path}: {error.strerror}") from None
-        self.temp = Path(temp)
-        self._writer: Generator[None, np.ndarray | None, None] | None = None
-        self.frames = 0
-
-    def write(self, frame: np.ndarray) -> None:
-        import imageio_ffmpeg
-
-        if self._writer is None:
-            h, w = frame.shape[:2]
-            self._writer = imageio_ffmpeg.write_frames(
-                str(self.temp),
-                (w, h),
-                fps=VIDEO_FPS,
-                codec=VIDEO_CODEC,
-                macro_block_size=16,
-                output_params=["-f", "mp4"],
-                ffmpeg_log_level="error",
-            )
-            self._writer.send(None)  # start the generator
-        self._writer.send(np.ascontiguousarray(frame))
-        self.frames += 1
-
-    def finish(self) -> None:
-        if self._writer is not None:
-            self._writer.close()
-        os.chmod(self.temp, default_file_mode())
-        os.replace(self.temp, self.path)
-
-    def abort(self) -> None:
-        if self._writer is not None:
-            self._writer.close()
-        self.temp.unlink(missing_ok=True)
-
-
 def _tile(frames: list[np.ndarray]) -> np.ndarray:
     """Frames side by side (one row up to 3, else rows of 2), padded to equal heights."""
     import cv2
@@ -346,7 +295,7 @@ def watch(
         names = ", ".join(sorted({r.config.scenario for r in runs}))
         raise UserError(f"--compare needs runs of one scenario, got: {names}")
     seed = eval_seed(runs[0].config.seed)
-    writer = _VideoWriter(video) if video is not None else None
+    writer = VideoWriter(video, VIDEO_FPS) if video is not None else None
     replays: list[_Replay] = []
     summaries: list[EpisodeSummary] = []
     try:

@@ -7,6 +7,7 @@ recording lies next to it: ``DIR/runs/<run file stem>.session.parquet``.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 from hfbench.human.axes import load_profile
@@ -78,7 +79,8 @@ def make_source(config: RunConfig, device: DeviceSpec, profile: str | None) -> S
     if device.kind == "keyboard":
         return KeyboardSource(load_profile(profile or "keyboard"))
     if device.kind in ("gamepad", "wheel"):
-        return JoystickSource(load_profile(profile or DEFAULT_PROFILE[device.kind]))
+        profile_ = load_profile(profile or DEFAULT_PROFILE[device.kind])
+        return JoystickSource(profile_, joystick=device.joystick)
     if device.kind == "opentrack":
         return OpenTrackSource(load_profile(profile or "opentrack"), device.host, device.port)
     params = dict(config.channel_params)
@@ -99,6 +101,8 @@ def make_session(
     profile: str | None = None,
     realtime_factor: float = 1.0,
     source: Source | None = None,
+    participant: str | None = None,
+    notes: str | None = None,
 ) -> HumanSession:
     """The session of one run (the device opened, the window not yet).
 
@@ -108,6 +112,8 @@ def make_session(
         profile: A device profile (shipped name or TOML path); None = the device's default.
         realtime_factor: Speed-up over real time, > 0.
         source: Use this device instead of opening one (tests).
+        participant: The person's id (``--participant``), kept in the recording.
+        notes: Free-text notes on the session (``--session-notes``), kept in the recording.
     """
     channel, encoding = _channel(config), get_condition(config.condition).encoding
     head = HeadChannelConfig(**dict(config.channel_params)) if channel == "head" else None
@@ -130,6 +136,8 @@ def make_session(
             "seed": config.seed,
             "run_id": config.run_id(),
             "config": config.to_dict(),
+            "participant": participant,
+            "notes": notes,
         },
     )
 
@@ -141,30 +149,52 @@ def run_human_sweep(
     profile: str | None = None,
     realtime_factor: float = 1.0,
     quiet: bool = False,
+    participant: str | None = None,
+    notes: str | None = None,
 ) -> SweepResult:
-    """Run each config not yet complete in ``out`` as a session, one after the other.
+    """Run each config not yet complete in ``out`` as a session, one after the other (the
+    baseline's configs, which have no expert, are left to ``run_sweep``).
 
     A session stopped by the person (Esc, closing the window, Ctrl-C) leaves its recording
-    as ``<stem>.interrupted.session.parquet`` and no run file.
+    as ``<stem>.interrupted.session.parquet``, its model, replay buffer and counters in
+    ``DIR/checkpoints/<stem>.session/`` and no run file; the same command again resumes it
+    at the step it reached (``hfbench.training.session_checkpoint``).
 
     Raises:
-        UserError: A bad pairing of device and condition, or the device cannot be opened.
+        UserError: A bad pairing of device and condition, the device cannot be opened, or
+            ``out`` holds another participant's sessions.
         KeyboardInterrupt: The person stopped a session.
     """
+    from hfbench.human.recording import read_session
+    from hfbench.training import session_checkpoint
     from hfbench.training.sb3_run import execute
 
-    check_pairing(configs, device)
+    # The baseline has no expert: ``run_sweep`` trains it after the sessions, without a person.
+    sessions = [c for c in configs if not get_condition(c.condition).is_baseline]
+    check_pairing(sessions, device)
     result = SweepResult()
-    for config in configs:
+    for config in sessions:
         path = run_path(out, config)
-        if load_run(path) is not None:
+        done = load_run(path)
+        if done is not None:
+            check_participant(path, done.get("human", {}).get("participant"), participant)
             result.skipped.append(path)
             continue
-        session = make_session(config, device, profile, realtime_factor)
+        interrupted = path.with_name(path.name.removesuffix(".json") + INTERRUPTED_SUFFIX)
+        checkpoint = checkpoint_path(out, config)
+        session = make_session(
+            config, device, profile, realtime_factor, participant=participant, notes=notes
+        )
+        if interrupted.is_file() and session_checkpoint.exists(checkpoint):
+            table, meta = read_session(interrupted)
+            check_participant(interrupted, meta.get("participant"), participant)
+            steps = session_checkpoint.steps_of(checkpoint)
+            session.resume(table.to_pylist(), meta, steps)
+            if not quiet:
+                print(f"resuming {interrupted.name} at step {steps}", flush=True)
         try:
-            record = execute(config, human=session)
+            record = execute(config, human=session, checkpoint=checkpoint)
         except KeyboardInterrupt:
-            interrupted = path.with_name(path.name.removesuffix(".json") + INTERRUPTED_SUFFIX)
             session.write(interrupted)
             raise
         finally:
@@ -174,14 +204,38 @@ def run_human_sweep(
         record.extras["human"] = {
             "device": str(device),
             "session_file": str(recording.relative_to(out)),
+            "participant": participant,
+            "notes": notes,
+            "resumed_at_steps": session.meta.get("resumed_at_steps", []),
             **record.extras["human"],
         }
         document = record.to_dict()
         write_json_atomic(path, document)
+        session_checkpoint.remove(checkpoint)
+        interrupted.unlink(missing_ok=True)
         result.completed.append(path)
         if not quiet:
-            print(f"session {recording}: {describe_run(document)}", flush=True)
+            print(f"session {recording}: {describe_run(record)}", flush=True)
     return result
+
+
+def checkpoint_path(out: Path, config: RunConfig) -> Path:
+    """Where an interrupted session of ``config`` keeps its checkpoint."""
+    return out / "checkpoints" / (config.file_name().removesuffix(".json") + ".session")
+
+
+def check_participant(path: Path, recorded: str | None, participant: str | None) -> None:
+    """A folder holds one participant's sessions: a complete or interrupted session of
+    another one is not skipped or resumed silently.
+
+    Raises:
+        UserError: ``path`` was recorded with another participant id.
+    """
+    if recorded != participant:
+        raise UserError(
+            f"{path.name} is participant {recorded or '(none)'}'s session, not "
+            f"{participant or '(none)'}'s: give each participant their own --out"
+        )
 
 
 def human_configs(configs: list[RunConfig], args: argparse.Namespace) -> list[RunConfig]:
@@ -192,16 +246,23 @@ def human_configs(configs: list[RunConfig], args: argparse.Namespace) -> list[Ru
     Raises:
         UserError: A bad profile, device, pairing or flag combination.
     """
-    from dataclasses import replace
-
     if getattr(args, "channel_profile", None) is not None:
         configs = apply_channel_profile(configs, args.channel_profile)
     if getattr(args, "human", None) is None:
-        if args.human_profile is not None or args.realtime_factor is not None:
-            raise UserError("--human-profile and --realtime-factor need --human")
+        session_flags = ("human_profile", "realtime_factor", "joystick", "participant")
+        if any(getattr(args, k, None) is not None for k in (*session_flags, "session_notes")):
+            raise UserError(
+                "--human-profile, --realtime-factor, --joystick, --participant and "
+                "--session-notes need --human"
+            )
         return configs
     device = parse_device(args.human)
-    check_pairing(configs, device)
+    if getattr(args, "joystick", None) is not None and device.kind not in ("gamepad", "wheel"):
+        raise UserError(f"--joystick applies to --human gamepad or wheel, not {device}")
+    if getattr(args, "conditions", None) is None:
+        configs = default_human_conditions(configs, device)
+    else:
+        check_pairing(configs, device)
     if getattr(args, "trainer", None) not in (None, "sb3"):  # an explicit --trainer batched
         raise UserError("--human runs train with the sb3 trainer only: use --trainer sb3")
     if args.backend != "local":
@@ -211,11 +272,42 @@ def human_configs(configs: list[RunConfig], args: argparse.Namespace) -> list[Ru
     return [replace(c, human=device.kind) for c in configs]
 
 
+def default_human_conditions(configs: list[RunConfig], device: DeviceSpec) -> list[RunConfig]:
+    """The runs of ``--human`` without ``--conditions``: a session for every condition of
+    the default sweep whose channel the device feeds, and the baseline (``sac``, trained
+    without the person after the sessions) that the leaderboard compares them with.
+
+    Raises:
+        UserError: No condition of the scenario takes feedback from the device.
+    """
+    fitting = [
+        c
+        for c in configs
+        if (channel := _channel(c)) is not None and device_channel(device, channel) == channel
+    ]
+    if not fitting:
+        raise UserError(
+            f"no condition of {configs[0].scenario!r} takes feedback from --human {device} "
+            "(name steer-* or head-* conditions with --conditions)"
+        )
+    baseline = [c for c in configs if get_condition(c.condition).is_baseline]
+    return [*baseline, *fitting]
+
+
 def run_from_args(args: argparse.Namespace, configs: list[RunConfig], out: Path) -> SweepResult:
     """``hfbench run --human ...`` (configs from ``human_configs``): run the sessions."""
-    device = parse_device(args.human)
+    device = replace(parse_device(args.human), joystick=getattr(args, "joystick", None))
     factor = 1.0 if args.realtime_factor is None else args.realtime_factor
-    return run_human_sweep(configs, out, device, args.human_profile, factor, quiet=args.quiet)
+    return run_human_sweep(
+        configs,
+        out,
+        device,
+        args.human_profile,
+        factor,
+        quiet=args.quiet,
+        participant=getattr(args, "participant", None),
+        notes=getattr(args, "session_notes", None),
+    )
 
 
 def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfig]:
@@ -224,8 +316,6 @@ def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfi
     Raises:
         UserError: A bad profile, or no condition of its channel among ``configs``.
     """
-    from dataclasses import replace
-
     from hfbench.human.calibrate import load_channel_profile
 
     channel, params = load_channel_profile(path)

@@ -22,6 +22,7 @@ from hfbench.protocol.seeds import eval_seed, expert_rng
 from hfbench.records.provenance import git_commit, machine, package_versions
 from hfbench.records.run_record import EpisodeLog, RunRecord, RunSummary
 from hfbench.records.transitions import TransitionLog, TransitionRecorder, write_transitions
+from hfbench.training import session_checkpoint
 from hfbench.training.feedback_sac import EpisodeRecorder, FeedbackSAC
 
 if TYPE_CHECKING:
@@ -35,6 +36,7 @@ def train(
     tensorboard_dir: str | None = None,
     human: HumanSession | None = None,
     record_transitions: bool = False,
+    checkpoint: Path | None = None,
 ) -> tuple[FeedbackSAC, EpisodeLog, float]:
     """Train one run.
 
@@ -48,6 +50,9 @@ def train(
             human: the env runs at real time and every step is recorded.
         record_transitions: Keep every executed step in ``model.transition_log`` (a
             ``transitions.TransitionLog`` in the model's spaces: SB3 may transpose images).
+        checkpoint: A folder (``hfbench.training.session_checkpoint``): where an interrupted
+            run (``KeyboardInterrupt``) saves its model, buffer and counters before the
+            interruption goes on, and, when one is there, what the run resumes from.
 
     Returns:
         The trained model, its episode log and the training wall time [s].
@@ -92,17 +97,29 @@ def train(
         # SB3's default logger makes an empty folder in the temp directory for every run.
         model.set_logger(Logger(folder=None, output_formats=[]))
     log = EpisodeLog()
-    callbacks: list[BaseCallback] = [EpisodeRecorder(log, progress, max_episodes=config.episodes)]
+    done = 0
+    if checkpoint is not None and session_checkpoint.exists(checkpoint):
+        log = session_checkpoint.restore(checkpoint, model)
+        done = model.num_timesteps
+    recorder = EpisodeRecorder(log, progress, max_episodes=config.episodes, start=done)
+    recorder.expert_at_start = model.expert_steps
+    callbacks: list[BaseCallback] = [recorder]
     if record_transitions:
         model.transition_log = TransitionLog(model.observation_space, model.action_space)  # type: ignore[arg-type]
         # First, so it reads the step before EpisodeRecorder resets the expert at an episode end.
         callbacks.insert(0, TransitionRecorder(model.transition_log))
     start = time.perf_counter()
-    model.learn(
-        total_timesteps=config.steps,
-        callback=callbacks,
-        tb_log_name=config.file_name().removesuffix(".json"),
-    )
+    try:
+        model.learn(
+            total_timesteps=config.steps - done,  # SB3 adds num_timesteps when resuming
+            callback=callbacks,
+            reset_num_timesteps=done == 0,
+            tb_log_name=config.file_name().removesuffix(".json"),
+        )
+    except KeyboardInterrupt:
+        if checkpoint is not None:
+            session_checkpoint.save(checkpoint, model, log)
+        raise
     return model, log, time.perf_counter() - start
 
 
@@ -200,6 +217,7 @@ def execute(
     human: HumanSession | None = None,
     transitions_file: Path | None = None,
     keep_policy: Callable[[FeedbackSAC], str] | None = None,
+    checkpoint: Path | None = None,
 ) -> RunRecord:
     """Train and evaluate one run; the record of its run file.
 
@@ -213,6 +231,7 @@ def execute(
             or None to keep none.
         keep_policy: Saves the trained model and returns its ``policy_file``
             (``hfbench.records.policies``); None keeps no policy (``"policy_file": null``).
+        checkpoint: Where an interrupted run saves itself and resumes from (``train``).
     """
     model, log, train_seconds = train(
         config,
@@ -220,6 +239,7 @@ def execute(
         tensorboard_dir=tensorboard_dir,
         human=human,
         record_transitions=transitions_file is not None,
+        checkpoint=checkpoint,
     )
     if transitions_file is not None and model.transition_log is not None:
         write_transitions(transitions_file, model.transition_log)

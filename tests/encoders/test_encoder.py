@@ -169,9 +169,11 @@ def test_render_cli_writes_pngs_and_video(tmp_path: Path, capsys) -> None:
     pngs = sorted(tmp_path.glob("frame_*.png"))
     assert len(pngs) == 4 and cv2.imread(str(pngs[0])).shape == (64, 64, 3)
     cap = cv2.VideoCapture(str(video))
+    fourcc = int(cap.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little").decode().lower()
     ok, first = cap.read()
     count = 1 + sum(1 for _ in iter(lambda: cap.read()[0], False))
     assert ok and first.shape == (128, 256, 3) and count == 4
+    assert fourcc in ("avc1", "h264")  # the suite's one video writer: H.264
 
 
 def test_render_cli_unknown_scenario(capsys) -> None:

@@ -50,9 +50,11 @@ def no_display(monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
 
 
-def drive(source, channel: str, encoding: str, steps: int, show: bool, events=None):
+def drive(source, channel: str, encoding: str, steps: int, show: bool, events=None,
+          window: int | None = None, realtime_factor: float = math.inf):  # fmt: skip
     """The expert (backed by a session on ``source``) drives every step of curvy_loop;
-    ``events(step)`` may post pygame events before a step. Returns the session."""
+    ``events(step)`` may post pygame events before a step; ``window`` is the feedback
+    window (default: every step). Returns the session."""
     env = DrivingEnv("curvy_loop", DrivingConfig(obs="truth"))
     env.reset(seed=0)
     session = HumanSession(
@@ -61,8 +63,8 @@ def drive(source, channel: str, encoding: str, steps: int, show: bool, events=No
         encoding,
         bins=50,
         head_gain=1.5,
-        window_steps=steps,
-        realtime_factor=math.inf,
+        window_steps=steps if window is None else window,
+        realtime_factor=realtime_factor,
         show=show,
         camera=False,
         meta={"config": {"scenario": "curvy_loop"}},
@@ -186,6 +188,19 @@ def test_pause_key_stops_the_clock_until_pressed_again():
     assert len(session.rows) == 3
 
 
+def test_only_the_feedback_window_is_paced_in_real_time():
+    """10 window steps at 2x real time take 0.5 s; the 50 steps after it run at full speed
+    (the window still drawn now and then), untimed."""
+    source = SimulatedSource("steer", LateralLQR(), PurePursuit())
+    session = drive(source, "steer", "continuous", 60, show=True, window=10, realtime_factor=2.0)
+    wall = [r["wall_time"] for r in session.rows]
+    assert wall[9] - wall[0] >= 9 * 0.05 - 0.01  # paced: one tick of 0.05 s per step
+    assert wall[59] - wall[10] < 0.5 * (49 * 0.05)  # not paced: far faster than the ticks
+    assert all(math.isnan(r["slack"]) for r in session.rows[10:])
+    summary = session.summary()
+    assert summary["paced_steps"] == 10 and summary["late_steps"] <= 9
+
+
 def test_a_gamepad_button_pauses_too():
     source = JoystickSource(load_profile("gamepad"), open_device=False)
 
@@ -280,6 +295,41 @@ def test_calibrate_recovers_the_simulated_humans_delay_and_noise(tmp_path, capsy
     assert params["gain"] == pytest.approx(1.0, abs=0.05)
 
 
+class RandomWheel:
+    """A steer device whose input has nothing to do with the road: uniform noise."""
+
+    name, channel, raw_names = "random wheel", "steer", ("axis0",)
+
+    def __init__(self) -> None:
+        self._rng = np.random.default_rng(5)
+
+    def handle(self, event):
+        return None
+
+    def read(self, state):
+        from hfbench.human.sources import Reading
+
+        value = float(self._rng.uniform(-1.0, 1.0))
+        return Reading((value,), value)
+
+    def reset(self, rng):
+        pass
+
+    def close(self):
+        pass
+
+
+def test_calibrate_refuses_a_session_without_relation_to_the_road(tmp_path, capsys):
+    session = drive(RandomWheel(), "steer", "continuous", 400, show=False)
+    path = tmp_path / "random.session.parquet"
+    session.write(path)
+    profile = tmp_path / "random.toml"
+    assert main(["human", "calibrate", str(path), "--out", str(profile)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no relation between" in err and "R²" in err
+    assert not profile.exists()
+
+
 def test_channel_profile_reaches_the_runs_expert(tmp_path):
     from hfbench.cli.cmd_run import build_configs
     from hfbench.cli.entry import build_parser
@@ -321,8 +371,10 @@ def test_replay_writes_one_video_frame_per_step(tmp_path, capsys):
     assert main(["human", "replay", str(path), "--video", str(video), "--no-camera"]) == 0
     capture = cv2.VideoCapture(str(video))
     frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    fourcc = int(capture.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little").decode().lower()
     capture.release()
     assert frames == 12
+    assert fourcc in ("avc1", "h264")  # H.264, which browsers play (not mp4v)
 
 
 def test_replay_of_a_non_session_is_one_line_exit_2(tmp_path, capsys):

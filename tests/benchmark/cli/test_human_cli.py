@@ -189,6 +189,27 @@ def test_simulated_human_session_is_recorded_next_to_the_run_file(tmp_path):
     assert session.stat().st_mtime_ns == before
 
 
+@pytest.mark.parametrize("quiet", [True, False], ids=["quiet", "not-quiet"])
+def test_a_human_session_ends_cleanly_with_and_without_quiet(tmp_path, capsys, quiet):
+    """Without ``--conditions``, ``--human`` runs a session per condition of the device's
+    channel and the baseline; without ``--quiet`` each session's line and the leaderboard
+    are printed (the session line once crashed on a dict)."""
+    out = tmp_path / "D"
+    argv = ["run", *TINY[:-1], "30", "--human", "simulated", "--realtime-factor", "inf"]
+    argv += ["--eval-episodes", "0", "--out", str(out), *(["--quiet"] if quiet else [])]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    runs = sorted(p.name.split("__")[1] for p in (out / "runs").glob("*.json"))
+    assert runs == sorted(["sac", "steer-continuous", "steer-discrete", "head-continuous",
+                           "head-discrete"])  # fmt: skip
+    assert len(list((out / "runs").glob("*.session.parquet"))) == 4  # none for the baseline
+    if quiet:
+        assert printed == ""
+    else:
+        assert printed.count("session ") == 4 and "leaderboard:" in printed
+        assert "steer-discrete" in printed.split("leaderboard (")[-1]  # the table itself
+
+
 def test_human_flags_without_human_are_one_line_exit_2(tmp_path, capsys):
     argv = ["run", *TINY, "--conditions", "steer-discrete", "--out", str(tmp_path)]
     assert main([*argv, "--realtime-factor", "10"]) == 2
@@ -234,3 +255,92 @@ def test_esc_stops_a_session_keeping_its_recording_and_no_run_file(tmp_path, cap
     (recording,) = out.glob("runs/*.interrupted.session.parquet")
     table, _ = read_session(recording)
     assert table.num_rows < 1000
+
+
+def test_an_interrupted_session_resumes_where_it_stopped(tmp_path, capsys):
+    """Esc after a few seconds stops the session (exit 130, recording and checkpoint
+    kept); the same command again resumes it at that step and completes the run, with the
+    participant and the notes in the recording and the run file."""
+    import pygame
+
+    out = tmp_path / "D"
+    argv = ["run", *TINY[:-1], "200", "--feedback-steps", "200", "--conditions", "steer-discrete",
+            "--human", "simulated", "--eval-episodes", "0", "--out", str(out),
+            "--participant", "P07", "--session-notes", "left-handed; second visit"]  # fmt: skip
+    stop = threading.Event()
+
+    def press_esc_later() -> None:  # 2 s after the window is up (SAC is built after it)
+        while pygame.display.get_surface() is None and not stop.wait(0.01):
+            pass
+        stop.wait(2.0)
+        while not stop.wait(0.02):
+            with contextlib.suppress(pygame.error):
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
+
+    presser = threading.Thread(target=press_esc_later, daemon=True)
+    presser.start()
+    try:
+        assert main([*argv, "--realtime-factor", "2", "--quiet"]) == 130
+    finally:
+        stop.set()
+        presser.join()
+    (interrupted,) = out.glob("runs/*.interrupted.session.parquet")
+    stopped_at = read_session(interrupted)[0].num_rows
+    assert 0 < stopped_at < 200
+    assert list(out.glob("checkpoints/*.session/model.zip"))
+    capsys.readouterr()
+
+    assert main([*argv, "--realtime-factor", "inf"]) == 0
+    assert f"at step {stopped_at}" in capsys.readouterr().out
+    (run_file,) = [p for p in out.glob("runs/*.json")]
+    run = load_run(run_file)
+    assert run is not None
+    table, meta = read_session(out / run["human"]["session_file"])
+    rows = table.to_pylist()
+    assert [r["step"] for r in rows] == list(range(200))  # no step lost or repeated
+    assert meta["resumed_at_steps"] == run["human"]["resumed_at_steps"] == [stopped_at]
+    assert meta["participant"] == run["human"]["participant"] == "P07"
+    assert meta["notes"] == "left-handed; second visit"
+    assert run["summary"]["expert_steps"] == 100 == sum(r["executed"] for r in rows)
+    assert not list(out.glob("runs/*.interrupted.session.parquet"))
+    assert not list(out.glob("checkpoints/*.session"))
+    # Another participant in the same folder is refused, not skipped silently.
+    assert main([*argv[:-4], "--participant", "P08", "--realtime-factor", "inf"]) == 2
+    assert "give each participant their own --out" in capsys.readouterr().err
+
+
+def test_devices_lists_what_pygame_sees_headless(capsys):
+    from hfbench.human.sources import list_joysticks
+
+    assert main(["human", "devices", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert len(listed) == len(list_joysticks())  # zero on a machine without one: exit 0 too
+    assert main(["human", "devices"]) == 0
+    assert capsys.readouterr().out.strip()
+
+
+def test_joystick_choice_by_index_or_name():
+    from hfbench.human.sources import JoystickInfo, pick_joystick
+    from hfbench.scenarios.common.errors import UserError
+
+    pads = [JoystickInfo(0, "Xbox Wireless Controller", "g0", 6, 11, 1),
+            JoystickInfo(1, "Logitech G29 Driving Force", "g1", 6, 25, 1)]  # fmt: skip
+    assert pick_joystick(pads, None).index == 0
+    assert pick_joystick(pads, "1").name.startswith("Logitech")
+    assert pick_joystick(pads, "g29").index == 1
+    for bad, message in (("2", "no such device"), ("o", "matches 2 devices"),
+                         ("wheel", "matches no device")):  # fmt: skip
+        with pytest.raises(UserError, match=message):
+            pick_joystick(pads, bad)
+    with pytest.raises(UserError, match="no joystick found"):
+        pick_joystick([], "0")
+
+
+def test_joystick_flag_needs_a_joystick_device(tmp_path, capsys):
+    argv = ["run", *TINY, "--conditions", "head-discrete", "--human", "opentrack"]
+    assert main([*argv, "--joystick", "0", "--out", str(tmp_path)]) == 2
+    assert "--joystick applies to --human gamepad or wheel" in capsys.readouterr().err
+    argv = ["run", *TINY, "--conditions", "steer-discrete", "--human", "wheel"]
+    assert main([*argv, "--joystick", "no such wheel", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "joystick" in err
