@@ -191,7 +191,9 @@ class DrivingEnv(gym.Env):
 
     Args:
         spec: A ``DrivingSpec`` or a catalogue scenario name.
-        config: Environment configuration; defaults to ``DrivingConfig()``.
+        config: Environment configuration: a ``DrivingConfig``, or a plain dict of its
+            fields (nested dicts for ``car`` and ``camera``, lists for tuples; an unknown
+            key is a ``ValueError``); defaults to ``DrivingConfig()``.
         render_mode: ``None``, ``"rgb_array"`` (``render()`` returns the chase view,
             ``hfbench.scenarios.render.chase_view``) or ``"human"`` (a pygame window, drawn at
             every reset and step).
@@ -203,10 +205,14 @@ class DrivingEnv(gym.Env):
     def __init__(
         self,
         spec: DrivingSpec | str = "curvy_loop",
-        config: DrivingConfig | None = None,
+        config: DrivingConfig | dict[str, Any] | None = None,
         render_mode: str | None = None,
     ) -> None:
         self.scenario = load_spec(spec) if isinstance(spec, str) else spec
+        if isinstance(config, dict):  # highway-env's and RL Zoo's way; EnvSpec JSON keeps it
+            from hfbench.scenarios.envs.config_dict import from_dict
+
+            config = from_dict(DrivingConfig, config)
         self.config = config if config is not None else DrivingConfig()
         if self.config.obs not in OBSERVATION_TYPES:
             known = ", ".join(OBSERVATION_TYPES)

@@ -18,7 +18,7 @@ def test_env_id_and_run_default_to_the_same_observation(name: str) -> None:
     (config,) = build_configs(args)[:1]
     assert config.obs == DEFAULT_OBSERVATION == get_scenario(name).observations[0]
     spec = gym.spec(DRIVING_ENV_IDS[name])
-    assert spec.kwargs["config"].obs == DEFAULT_OBSERVATION
+    assert spec.kwargs["config"]["obs"] == DEFAULT_OBSERVATION
 
 
 def test_env_id_builds_the_latent_observation() -> None:
