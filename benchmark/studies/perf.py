@@ -49,12 +49,13 @@ def rate(step: Callable[[], int], seconds: float) -> float:
     return count / (now - start)
 
 
-def driving_env_rate(scenario: str, obs: str, seconds: float) -> float:
-    """Env steps/s of a driving scenario under its LQR steering expert (resets included)."""
+def driving_env_rate(scenario: str, obs: str, seconds: float, vehicle: str = "dynamic") -> float:
+    """Env steps/s of a driving scenario under its LQR steering expert (resets included),
+    on the car ``vehicle`` (``DrivingConfig.vehicle``)."""
     from hfbench.oracles.experts.driving_expert import make_driving_expert
     from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
 
-    env = DrivingEnv(spec=scenario, config=DrivingConfig(obs=obs))
+    env = DrivingEnv(spec=scenario, config=DrivingConfig(obs=obs, vehicle=vehicle))
     expert = make_driving_expert("steer", "continuous", "lqr")
     rng = np.random.default_rng(0)
     env.reset(seed=0)
@@ -124,6 +125,7 @@ def training_rate(scenario: str, condition: str, obs: str, steps: int) -> float:
         feedback_steps=steps,
         obs=obs,
         eval_episodes=0,
+        trainer="sb3",
     )
     _, _, seconds = train(config)
     return steps / seconds
@@ -179,6 +181,10 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
     figures: dict[str, float | None] = {}
     plan: list[tuple[str, Callable[[], float | None]]] = [
         ("env_truth_steps_per_s", lambda: driving_env_rate("curvy_loop", "truth", t)),
+        (
+            "env_truth_kinematic_steps_per_s",
+            lambda: driving_env_rate("curvy_loop", "truth", t, vehicle="kinematic"),
+        ),
         ("env_truth_traffic_steps_per_s", lambda: driving_env_rate("highway_traffic", "truth", t)),
         ("env_camera_steps_per_s", lambda: driving_env_rate("curvy_loop", "camera", t)),
         (
@@ -227,6 +233,12 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         )
         if reference:
             ratios[f"{name}_vs_reference"] = value / reference
+    dynamic, kinematic = (
+        figures["env_truth_steps_per_s"],
+        figures["env_truth_kinematic_steps_per_s"],
+    )
+    if dynamic and kinematic:
+        ratios["env_truth_dynamic_vs_kinematic"] = dynamic / kinematic
     if config.sweep_steps > 0:
         for scenario, obs in SWEEPS:
             stem = f"sweep_{scenario}_{obs}"

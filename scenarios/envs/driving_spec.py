@@ -19,7 +19,7 @@ from hfbench.scenarios.sumo.network import CATALOGUE_DIR, catalogue_scenarios, s
 from hfbench.scenarios.vehicle.kinematic_bicycle import DT
 
 # The camera image encoded by the autoencoder is the paper's state, so latent is the default.
-DRIVING_OBSERVATIONS = ("latent", "camera", "truth")
+DRIVING_OBSERVATIONS = ("latent", "camera", "truth", "truth_scaled")
 USER_CRUISE_SPEED = 10.0  # [m/s] cruise speed of user networks (reward ≈ 1.1 per step)
 _STEP_MARGIN = 1.25  # episode step limit of user networks = margin × steps of one pass
 

@@ -36,6 +36,7 @@ MAX_CURVATURE_OBS = 2.0  # [1/m] bound of the curvature preview
 # Mode name -> "module:Class" of its observation model, imported on first use.
 OBSERVATION_TYPES: dict[str, str] = {
     "truth": "hfbench.scenarios.envs.observations:TruthObservation",
+    "truth_scaled": "hfbench.scenarios.envs.observations:ScaledTruthObservation",
     "camera": "hfbench.scenarios.render.camera:CameraObservation",
     "latent": "hfbench.encoders.latent:LatentObservation",
 }
@@ -78,9 +79,7 @@ class TruthObservation:
         n = len(env.config.preview_distances)
         k = MAX_CURVATURE_OBS
         low = np.array([-MAX_LATERAL_OBS, -math.pi, 0.0] + [-k] * n, dtype=np.float32)
-        high = np.array(
-            [MAX_LATERAL_OBS, math.pi, env.config.car.max_speed] + [k] * n, dtype=np.float32
-        )
+        high = np.array([MAX_LATERAL_OBS, math.pi, env.car.max_speed] + [k] * n, dtype=np.float32)
         self.space = gym.spaces.Box(low, high, dtype=np.float32)
         self._preview = tuple(float(d) for d in env.config.preview_distances)
 
@@ -91,3 +90,38 @@ class TruthObservation:
         preview = [clamp(state.road.curvature_fast(state.s + d), -k, k) for d in self._preview]
         lateral = clamp(state.lateral, -MAX_LATERAL_OBS, MAX_LATERAL_OBS)
         return np.array([lateral, state.heading_error, state.speed, *preview], dtype=np.float32)
+
+
+# Typical magnitudes of the truth features: each scaled feature is about ±1 over its usual
+# range (the road's edge, a 0.5 rad heading error, the cruise speed, the tightest catalogue
+# curve of 25 m radius), so no unit dominates the network's first layer.
+HEADING_SCALE = 0.5  # [rad]
+CURVATURE_SCALE = 1.0 / 25.0  # [1/m]
+
+
+class ScaledTruthObservation:
+    """The truth observation with every feature divided by its typical magnitude.
+
+    ``[lateral / half road width, heading error / 0.5 rad, speed / cruise speed,
+    curvature ahead × 25 m ...]``, dimensionless; the space's bounds are the truth mode's,
+    scaled the same way. The features of the plain ``truth`` mode mix metres, radians, m/s
+    and 1/m: the speed (about 10) is hundreds of times the curvature (about 0.04).
+    """
+
+    def __init__(self, env: DrivingEnv) -> None:
+        self._truth = TruthObservation(env)
+        half_width = 0.5 * (env.road.left_width + env.road.right_width)
+        n = len(env.config.preview_distances)
+        self._scale = np.array(
+            [half_width, HEADING_SCALE, env.cruise_speed] + [CURVATURE_SCALE] * n,
+            dtype=np.float32,
+        )
+        space = self._truth.space
+        self.space = gym.spaces.Box(
+            space.low / self._scale, space.high / self._scale, dtype=np.float32
+        )
+
+    def observe(self, env: DrivingEnv) -> np.ndarray:
+        """The truth observation, scaled and clipped to the space."""
+        scaled = self._truth.observe(env) / self._scale
+        return np.clip(scaled, self.space.low, self.space.high).astype(np.float32)
