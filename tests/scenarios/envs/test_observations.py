@@ -26,7 +26,7 @@ def test_every_mode_names_a_class_with_space_and_observe():
 
 def test_unknown_mode_is_a_value_error_naming_the_known_ones():
     env = DrivingEnv("curvy_loop")
-    with pytest.raises(ValueError, match="truth, camera, latent"):
+    with pytest.raises(ValueError, match="truth, truth_scaled, camera, latent"):
         observation_factory(env, "lidar")
     with pytest.raises(ValueError, match="lidar"):
         DrivingEnv("curvy_loop", DrivingConfig(obs="lidar"))
@@ -45,6 +45,22 @@ def test_truth_is_the_privileged_state_road_relative():
     assert env.observation_space.contains(obs)
     assert env.observation_space.high[0] == MAX_LATERAL_OBS
     env.close()
+
+
+def test_scaled_truth_is_the_truth_over_its_typical_magnitudes():
+    truth = DrivingEnv("curvy_loop", DrivingConfig(obs="truth"))
+    scaled = DrivingEnv("curvy_loop", DrivingConfig(obs="truth_scaled"))
+    obs, _ = truth.reset(seed=4, options={"lateral": 0.6})
+    obs_scaled, _ = scaled.reset(seed=4, options={"lateral": 0.6})
+    half_width = 0.5 * (truth.road.left_width + truth.road.right_width)
+    scale = [half_width, 0.5, truth.cruise_speed] + [1 / 25.0] * 4
+    for _ in range(5):
+        np.testing.assert_allclose(obs_scaled, obs / np.array(scale, np.float32), rtol=1e-6)
+        assert scaled.observation_space.contains(obs_scaled)
+        action = np.array([0.2, 0.1], dtype=np.float32)
+        obs, *_ = truth.step(action)
+        obs_scaled, *_ = scaled.step(action)
+    assert obs_scaled[2] == pytest.approx(obs[2] / truth.cruise_speed)  # speed: about 1
 
 
 def test_a_truth_env_imports_neither_camera_nor_encoders():
