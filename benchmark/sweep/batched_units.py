@@ -28,6 +28,7 @@ from hfbench.sweep.work_units import (
     os_error_reason,
 )
 from hfbench.training.batched.trainer import BatchTrainer, RunState, batch_id
+from hfbench.training.evaluation import Evaluation
 
 CHECKPOINTS_FOLDER = "checkpoints"
 TRAFFIC_UNSUPPORTED = (
@@ -120,7 +121,7 @@ def sb3_model(trainer: BatchTrainer, index: int) -> Any:
     return model
 
 
-def build_record(run: RunState, eval_returns: list[float], policy_file: str | None) -> RunRecord:
+def build_record(run: RunState, evaluation: Evaluation, policy_file: str | None) -> RunRecord:
     """The record of a finished batched run, field for field as ``run.execute`` builds it
     (``policy_file`` relative to the sweep folder, or None)."""
     from hfbench.training.sb3_run import build_record
@@ -128,7 +129,7 @@ def build_record(run: RunState, eval_returns: list[float], policy_file: str | No
     return build_record(
         run.config,
         run.log,
-        eval_returns,
+        evaluation,
         expert_steps=run.expert_steps,
         policy_steps=run.policy_steps,
         expert_policy_gap=run.expert_policy_gap,
@@ -164,7 +165,7 @@ def train_batch(
         Per run, in order: its ``RunOutput``, or a ``RunFailed`` where it stopped early.
     """
     from hfbench.records.policies import policy_bytes, policy_file
-    from hfbench.training.sb3_run import evaluate
+    from hfbench.training.evaluation import evaluate
 
     git_commit()  # the commit this batch trains with, before it trains
     run_configs = [RunConfig.from_dict(c) for c in configs]
@@ -190,10 +191,10 @@ def train_batch(
                 outcomes.append(RunFailed(name.removesuffix(".json"), run.error))
                 continue
             model = sb3_model(trainer, i)
-            eval_returns = evaluate(model, run.config)
+            evaluation = evaluate(model, run.config)
             policy = policy_bytes(model) if save_policies else None
             policy_name = policy_file(run.config) if save_policies else None
-            document = build_record(run, eval_returns, policy_name).to_dict()
+            document = build_record(run, evaluation, policy_name).to_dict()
             outcomes.append(RunOutput(name, document, policy))
     finally:
         trainer.close()

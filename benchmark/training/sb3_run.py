@@ -10,19 +10,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import Logger
-from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
 
 from hfbench.protocol.builders import make_env, make_expert
 from hfbench.protocol.config import RunConfig
 from hfbench.protocol.feedback import FeedbackSchedule
-from hfbench.protocol.seeds import eval_seed, expert_rng
+from hfbench.protocol.seeds import expert_rng
 from hfbench.records.provenance import git_commit, machine, package_versions
 from hfbench.records.run_record import EpisodeLog, RunRecord, RunSummary
 from hfbench.records.transitions import TransitionLog, TransitionRecorder, write_transitions
 from hfbench.training import session_checkpoint
+from hfbench.training.evaluation import Evaluation, evaluate
 from hfbench.training.feedback_sac import EpisodeRecorder, FeedbackSAC
 
 if TYPE_CHECKING:
@@ -123,26 +122,6 @@ def train(
     return model, log, time.perf_counter() - start
 
 
-def evaluate(model: FeedbackSAC, config: RunConfig) -> list[float]:
-    """Returns of ``config.eval_episodes`` episodes of the deterministic policy."""
-    if config.eval_episodes == 0:
-        return []
-    if model.get_env() is not None:
-        # libsumo holds one simulation per process: the training env's SUMO must go first.
-        model.get_env().close()
-    env = Monitor(make_env(config))
-    env.reset(seed=eval_seed(config.seed))
-    returns, _ = evaluate_policy(
-        model,
-        env,
-        n_eval_episodes=config.eval_episodes,
-        deterministic=True,
-        return_episode_rewards=True,
-    )
-    env.close()
-    return [float(r) for r in returns]
-
-
 def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> tuple[float | None, float | None]:
     """The training returns a leaderboard keeps apart (docs/design-notes.md, Metrics).
 
@@ -161,7 +140,7 @@ def summarize_episodes(log: EpisodeLog, feedback_steps: int) -> tuple[float | No
 def build_record(
     config: RunConfig,
     log: EpisodeLog,
-    eval_returns: list[float],
+    evaluation: Evaluation,
     expert_steps: int,
     policy_steps: int,
     expert_policy_gap: float,
@@ -174,7 +153,8 @@ def build_record(
     Args:
         config: The run.
         log: Its training episodes.
-        eval_returns: Returns of the deterministic evaluation episodes.
+        evaluation: The deterministic policy's evaluation episodes
+            (``hfbench.training.evaluation.evaluate``).
         expert_steps: Steps the expert's action was executed.
         policy_steps: Steps the policy's (or warm-up random) action was executed.
         expert_policy_gap: Sum over expert steps of |expert - policy| steering.
@@ -183,6 +163,7 @@ def build_record(
         policy_file: The saved policy relative to the sweep folder, or None.
     """
     train_mean, post_window_mean = summarize_episodes(log, config.feedback_steps)
+    eval_returns = list(evaluation.returns)
     return RunRecord(
         run_id=config.run_id(),
         protocol_id=config.protocol_id(),
@@ -204,6 +185,11 @@ def build_record(
             expert_policy_gap=expert_policy_gap / expert_steps if expert_steps else None,
         ),
         eval_returns=eval_returns,
+        eval_lengths=list(evaluation.lengths),
+        eval_successes=list(evaluation.successes),
+        eval_mean_abs_lateral=(
+            None if evaluation.mean_abs_lateral is None else list(evaluation.mean_abs_lateral)
+        ),
         policy_file=policy_file,
         wall_seconds=train_seconds,
         steps_per_second=env_steps / train_seconds if train_seconds > 0 else None,
@@ -244,11 +230,10 @@ def execute(
     if transitions_file is not None and model.transition_log is not None:
         write_transitions(transitions_file, model.transition_log)
     policy = keep_policy(model) if keep_policy is not None else None
-    eval_returns = evaluate(model, config)
     record = build_record(
         config,
         log,
-        eval_returns,
+        evaluate(model, config),
         expert_steps=model.expert_steps,
         policy_steps=model.policy_steps,
         expert_policy_gap=model.expert_policy_gap,
