@@ -7,22 +7,36 @@ episode's ``infos`` hold, per step, who acted and what the expert commanded:
 - ``expert_acted``: bool, True where the expert's action was executed;
 - ``expert_raw`` / ``expert_encoded``: ``(n + 1, action_dim)``, the expert's command before
   and after the feedback encoding, NaN on the policy's steps;
-- ``run_index``: which run (index into the dataset description's run list) the episode is of.
+- ``run_index``: which run (index into the dataset description's run list) the episode is of;
+- ``condition``: the run's feedback condition (``sac``, ``steer-discrete``, ...), so the
+  episodes of several conditions in one dataset stay apart
+  (``dataset.filter_episodes(lambda e: e.infos["condition"][0] == "steer-discrete")``).
 
-Infos have one row per observation (Minari's layout): row 0 belongs to the reset and is
-``expert_acted = False`` with NaN commands; row ``t + 1`` describes step ``t``.
+Infos have one row per observation, Minari's documented layout (``EpisodeData.infos``: "one
+more element compared to the number of steps", as its ``DataCollector`` records the reset's
+info first): row 0 belongs to the reset and is ``expert_acted = False`` with NaN commands;
+row ``t + 1`` describes step ``t``.
+
+The dataset's ``env_spec`` is the runs' env as a Gymnasium spec with plain-JSON kwargs (the
+registered id, or ``InvertedPendulum-v5``, with the run's full ``DrivingConfig`` as a dict),
+so ``minari.recover_environment(minari.load_dataset(NAME))`` makes it again. Runs on a user
+network (``--net``) have no registered id: their dataset has no env spec, and Minari says so.
+
+A run's last episode, cut by the step budget, ends with ``truncations[-1] = True`` (Gymnasium's
+meaning of an end that is not the task's); the transitions file keeps it with neither flag.
 """
 
 from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 
 from hfbench.records.provenance import package_versions
 from hfbench.records.run_files import load_run, runs_dir
@@ -57,7 +71,9 @@ def _space(low: np.ndarray, high: np.ndarray, dtype: np.dtype) -> gym.spaces.Box
     return gym.spaces.Box(low=low.astype(dtype), high=high.astype(dtype), dtype=dtype)
 
 
-def _infos(piece: dict[str, np.ndarray], run_index: int) -> dict[str, np.ndarray]:
+def _infos(
+    piece: dict[str, np.ndarray], run_index: int, condition: str
+) -> dict[str, np.ndarray | list[Any]]:
     """One row per observation: the reset row, then one per step."""
     a = piece["actions"].shape[1]
     nan_row = np.full((1, a), np.nan)
@@ -69,7 +85,33 @@ def _infos(piece: dict[str, np.ndarray], run_index: int) -> dict[str, np.ndarray
         "expert_raw": np.concatenate([nan_row, piece["expert_raw"]]),
         "expert_encoded": np.concatenate([nan_row, piece["expert_encoded"]]),
         "run_index": [run_index] * (n + 1),
+        "condition": [condition] * (n + 1),
     }
+
+
+def env_spec_of(document: dict[str, Any]) -> EnvSpec | None:
+    """The Gymnasium spec of a run's env, kwargs in plain JSON; None for a ``--net`` run.
+
+    The env is built as the run built it (``builders.make_env``), and its config written out
+    in full, so the spec makes the same env wherever hfbench is installed.
+    """
+    from hfbench.protocol.builders import make_env, track_of
+    from hfbench.protocol.config import RunConfig
+    from hfbench.scenarios.envs.config_dict import to_dict
+    from hfbench.scenarios.envs.pendulum import PENDULUM_ENV_ID, PENDULUM_MAX_STEPS
+    from hfbench.scenarios.envs.registry import get_scenario
+
+    config = RunConfig.from_dict(document["config"])
+    if config.net is not None:
+        return None
+    if track_of(config) == "pendulum":
+        return replace(gym.spec(PENDULUM_ENV_ID), max_episode_steps=PENDULUM_MAX_STEPS)
+    env = make_env(config)
+    try:
+        kwargs = {"spec": config.scenario, "config": to_dict(env.unwrapped.config)}
+    finally:
+        env.close()
+    return replace(gym.spec(get_scenario(config.scenario).env_id), kwargs=kwargs)
 
 
 def _run_files(folder: Path) -> list[tuple[Path, dict[str, Any]]]:
@@ -112,7 +154,8 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
     runs = _run_files(folder)
     if not runs:
         raise UserError(f"no run files under {runs_dir(folder)}")
-    recorded, left_out = [], []
+    recorded: list[tuple[Path, dict[str, Any], Path]] = []
+    left_out: list[tuple[Path, dict[str, Any], Path]] = []
     for path, document in runs:
         npz = transitions_path(folder, path.name)
         (recorded if npz.is_file() else left_out).append((path, document, npz))
@@ -144,9 +187,12 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
                 f"{spaces[2]['scenario']} / {spaces[2]['config']['obs']}: export one scenario "
                 "and observation mode per dataset"
             )
-        for piece in episodes(data):
-            if piece["rewards"].size == 0:
-                continue  # the reset after the last step: no transition
+        pieces = [p for p in episodes(data) if p["rewards"].size > 0]  # not the last reset
+        if pieces and not (pieces[-1]["terminations"][-1] or pieces[-1]["truncations"][-1]):
+            # The budget cut the last episode: a truncation, as Gymnasium's TimeLimit says.
+            pieces[-1]["truncations"] = pieces[-1]["truncations"].copy()
+            pieces[-1]["truncations"][-1] = True
+        for piece in pieces:
             buffers.append(
                 EpisodeBuffer(
                     id=len(buffers),
@@ -155,21 +201,31 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
                     rewards=piece["rewards"].tolist(),
                     terminations=piece["terminations"].tolist(),
                     truncations=piece["truncations"].tolist(),
-                    infos=_infos(piece, run_index),
+                    infos=_infos(piece, run_index, document["condition"]),
                 )
             )
             n_steps += int(piece["rewards"].size)
     assert spaces is not None
+    env_spec = env_spec_of(recorded[0][1])
+    for path, document, _ in recorded[1:]:
+        if env_spec_of(document) != env_spec:
+            raise UserError(
+                f"{path.name} ran in another env than {recorded[0][0].name} (scenario, "
+                "observation or encoder): export one env per dataset"
+            )
     run_list = "; ".join(
         f"{i}: {d['scenario']} {d['condition']} seed {d['seed']} (run {d['run_id']})"
         for i, (_, d, _) in enumerate(recorded)
     )
     with warnings.catch_warnings():
-        # Minari warns that no env spec, eval env or author e-mail is given: none applies here.
-        warnings.simplefilter("ignore", UserWarning)
+        # Minari warns that no eval env, e-mail or code link is given: none applies here. Its
+        # warning about a missing env spec (a --net run) is left to be seen.
+        for field in ("eval_env", "author_email", "code_permalink"):
+            warnings.filterwarnings("ignore", message=f"`{field}` is set to None")
         minari.create_dataset_from_buffers(
             dataset_id=dataset_id,
             buffer=buffers,
+            env=env_spec,
             observation_space=spaces[0],
             action_space=spaces[1],
             algorithm_name="SAC with expert feedback (hfbench)",
@@ -177,7 +233,7 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
             description=(
                 f"Training transitions of {len(recorded)} hfbench runs from {folder.name}, "
                 "with who acted per step in infos (expert_acted, expert_raw, expert_encoded, "
-                f"run_index). Runs: {run_list}. hfbench {package_versions()['hfbench']}."
+                f"run_index, condition). Runs: {run_list}. hfbench {package_versions()['hfbench']}."
             ),
             data_format=MINARI_DATA_FORMAT,
         )

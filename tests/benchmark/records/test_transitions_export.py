@@ -110,3 +110,55 @@ def test_batched_trainer_with_transitions_is_refused_in_one_line(tmp_path, capsy
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--trainer sb3" in err
     assert not (out / "runs").exists() or not any((out / "runs").iterdir())
+
+
+def test_minari_recovers_the_env_and_ends_the_budget_cut_episode(recorded, tmp_path,
+                                                                  monkeypatch):  # fmt: skip
+    import minari
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "datasets"))
+    assert main(["export", str(recorded), "--minari", "hfbench/pendulum-env-v0"]) == 0
+    dataset = minari.load_dataset("hfbench/pendulum-env-v0")
+    assert dataset.spec.env_spec is not None and dataset.spec.env_spec.id == "InvertedPendulum-v5"
+    env = dataset.recover_environment()
+    try:
+        obs, _ = env.reset(seed=0)
+        assert env.observation_space == dataset.observation_space and obs.shape == (4,)
+        env.step(env.action_space.sample())
+    finally:
+        env.close()
+    episodes = list(dataset.iterate_episodes())
+    for episode in episodes:  # every episode ends, the budget's cut one as a truncation
+        assert bool(episode.terminations[-1]) or bool(episode.truncations[-1])
+        # Minari's layout: infos, like observations, have one row more than steps.
+        assert len(episode.infos["expert_acted"]) == len(episode.observations)
+        assert len(episode.infos["expert_acted"]) == len(episode.rewards) + 1
+        assert set(episode.infos["condition"]) == {"oracle-discrete"}
+    assert bool(episodes[-1].truncations[-1]) and not bool(episodes[-1].terminations[-1])
+
+
+def test_minari_export_of_two_driving_conditions(tmp_path, monkeypatch):
+    """Two conditions in one dataset: each episode says its condition; the env comes back
+    with the runs' driving config (a plain dict in the env spec)."""
+    import minari
+
+    out = tmp_path / "driving"
+    argv = ["run", "--scenario", "curvy_loop", "--obs", "truth", "--conditions",
+            "sac,steer-discrete", "--seeds", "1", "--steps", "105", "--feedback-steps", "60",
+            "--eval-episodes", "0", "--trainer", "sb3", "--record-transitions", "--quiet",
+            "--no-save-policy", "--workers", "1", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "datasets"))
+    assert main(["export", str(out), "--minari", "hfbench/curvy-two-v0"]) == 0
+    dataset = minari.load_dataset("hfbench/curvy-two-v0")
+    conditions = {e.infos["condition"][0] for e in dataset.iterate_episodes()}
+    assert conditions == {"sac", "steer-discrete"}
+    sac = dataset.filter_episodes(lambda e: e.infos["condition"][0] == "sac")
+    assert 0 < sac.total_episodes < dataset.total_episodes
+    env = dataset.recover_environment()
+    try:
+        assert env.unwrapped.config.obs == "truth" and env.spec.id == "hfbench/CurvyLoop-v1"
+        obs, _ = env.reset(seed=1)
+        assert dataset.observation_space.contains(obs)
+    finally:
+        env.close()
