@@ -303,6 +303,138 @@ def returns_table(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _cell(value: float | None, low: float | None, high: float | None, digits: int = 1) -> str:
+    """``value [low, high]``, the value alone without an interval (one seed), "—" without it."""
+    return leaderboard.interval_cell(value, low, high, digits)
+
+
+def _signed(value: float | None, low: float | None = None, high: float | None = None) -> str:
+    """A difference with its sign and interval: ``+12.3 [-4.0, +28.6]``; "—" without it."""
+    if value is None:
+        return "—"
+    text = f"{value:+.1f}"
+    if low is not None and high is not None:
+        text += f" [{low:+.1f}, {high:+.1f}]"
+    return text
+
+
+def _mde(stats: dict[str, Any]) -> str:
+    """A comparison's minimum detectable effect: ``156.4 (31 %)``, or "—"."""
+    return leaderboard.mde_cell(stats)
+
+
+SATURATED_NOTE = (
+    "**saturated**: the mean training return is within 10 % of the lap cap (the largest "
+    "return of a completed training lap over the protocol's runs), where the paper's metric "
+    "cannot grow much whatever the feedback does."
+)
+
+
+def measures_table(document: dict[str, Any]) -> str:
+    """The measures that resolve per entry (docs/design-notes.md, Measures that resolve):
+    first lap after the window, step-matched after-window return, AUC, eval lap time and
+    lateral offset, and the saturation flag; with the protocols' common step ranges."""
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | condition | seeds | first lap after window: episode (median) "
+        "| env step (median) | step-matched return [95 % CI] | AUC return [95 % CI] "
+        "| eval lap [s] [95 % CI] | eval mean abs. lateral offset [m] [95 % CI] | saturated |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    ranges: list[str] = []
+    saturated: list[str] = []
+    for key, by_condition in groups.items():
+        for condition, entry in by_condition.items():
+            if "step_matched_return" not in entry:
+                return (
+                    "_This leaderboard was written without the measures that resolve; rebuild "
+                    "it with `hfbench leaderboard` on the run files._\n"
+                )
+            driving = key[0] != leaderboard.PENDULUM_SCENARIO
+            first_lap = entry["first_lap_after_window"] if driving else None
+            flag = entry["saturated"]
+            if flag:
+                saturated.append(f"{labels[key]} {condition}")
+            lines.append(
+                f"| {labels[key]} | {condition} | {len(entry['seeds'])} "
+                f"| {leaderboard.first_lap_cell(first_lap)} "
+                f"| {leaderboard.first_lap_cell(first_lap, 'median_step')} "
+                f"| {leaderboard.measure_cell(entry['step_matched_return'])} "
+                f"| {leaderboard.measure_cell(entry['auc_return'])} "
+                f"| {leaderboard.measure_cell(entry['eval_lap_time'])} "
+                f"| {leaderboard.measure_cell(entry['eval_abs_lateral'], 2)} "
+                f"| {'—' if flag is None else ('**yes**' if flag else 'no')} |"
+            )
+        first = next(iter(by_condition.values()))
+        matched, auc = first["step_matched_return"]["range"], first["auc_return"]["range"]
+        span = "none common" if matched is None else f"{matched['low']:,}–{matched['high']:,}"
+        auc_span = "none common" if auc is None else f"{auc['low']:,}–{auc['high']:,}"
+        cap = first["lap_cap"]
+        ranges.append(
+            f"- {labels[key]}: step-matched episodes start in {span} env steps; AUC over "
+            f"{auc_span} env steps; lap cap {_fmt(cap)}"
+        )
+    notes = [
+        "",
+        *ranges,
+        "",
+        SATURATED_NOTE
+        + (" Saturated here: " + ", ".join(saturated) + "." if saturated else " None here."),
+    ]
+    return "\n".join(lines + notes) + "\n"
+
+
+def comparisons_table(document: dict[str, Any]) -> str:
+    """Every comparison (each condition against ``sac``, and discrete against continuous per
+    channel) as a difference of means with its Welch 95 % CI and the minimum detectable effect
+    at 80 % power (two-sided alpha 0.05), on the paper's metric and the step-matched return."""
+    groups = _by_protocol(document)
+    labels = _labels(groups)
+    lines = [
+        "| scenario | comparison | seeds | paper's metric: difference [95 % CI] | MDE (% of "
+        "reference) | step-matched return: difference [95 % CI] | MDE (% of reference) "
+        "| AUC: difference [95 % CI] | MDE (% of reference) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    def row(label: str, name: str, seeds: str, *compared: dict[str, Any]) -> str:
+        cells = [label, name, seeds]
+        for stats in compared:  # the paper's metric, step-matched return, AUC
+            low, high = stats.get("difference_ci_low"), stats.get("difference_ci_high")
+            cells += [_signed(stats.get("difference"), low, high), _mde(stats)]
+        return "| " + " | ".join(cells) + " |"
+
+    for key, by_condition in groups.items():
+        baseline = by_condition.get(BASELINE)
+        n_base = len(baseline["seeds"]) if baseline else 0
+        for condition, entry in by_condition.items():
+            if condition == BASELINE or "step_matched_return" not in entry:
+                continue
+            seeds = f"{len(entry['seeds'])} / {n_base}"
+            measured = (entry["step_matched_return"], entry["auc_return"])
+            lines.append(
+                row(labels[key], f"{condition} − sac", seeds, entry["train_return"], *measured)
+            )
+    for c in document.get("encodings") or []:
+        if "measures" not in c:
+            continue
+        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        paper = {
+            "difference": c["difference"],
+            "difference_ci_low": c["difference_return_ci_low"],
+            "difference_ci_high": c["difference_return_ci_high"],
+            "mde": c["mde"],
+            "mde_pct": c["mde_pct"],
+        }
+        seeds = f"{c['n_discrete']} / {c['n_continuous']}"
+        measured = (c["measures"]["step_matched_return"], c["measures"]["auc_return"])
+        lines.append(row(label, f"{c['discrete']} − {c['continuous']}", seeds, paper, *measured))
+    if len(lines) == 2:
+        return "_No comparison here._\n"
+    return "\n".join(lines) + "\n"
+
+
 class PublishedRun(NamedTuple):
     """What the regeneration command needs of a run, rebuilt from a leaderboard entry (a
     published folder keeps its leaderboard, not its run files)."""
@@ -521,8 +653,17 @@ def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
 HOW_TO_READ = """\
 - **Improvement** is the paper's metric: the mean training return over *all* training episodes
   of a condition (averaged over seeds) against that of `sac`, as
-  `100 · (mean − mean_sac) / |mean_sac|`. The interval is a 95 % percentile bootstrap over seeds,
-  each group resampled on its own.
+  `100 · (mean − mean_sac) / |mean_sac|`. Below 10 seeds in either group its interval is
+  Welch's 95 % interval of the difference of means over `|mean_sac|` (it excludes 0 exactly
+  when Welch p < 0.05); from 10 seeds on a 95 % percentile bootstrap over seeds, each group
+  resampled on its own. Means get Student-t intervals. One seed gets no interval at all.
+- **Measures that resolve** (docs/design-notes.md): the paper's metric counts the expert's
+  work and saturates where a lap ends the episode, so each entry also gives the first lap
+  begun after the window, the mean return of episodes that start in one env-step range
+  common to every condition (step-matched), the area under the return-vs-step curve over a
+  common range, and the evaluation's lap time and lateral offset. Each comparison states its
+  minimum detectable effect (MDE): the true difference a Welch test would find with 80 %
+  power at these seeds and spreads; a difference well below it is not evidence of none.
 - **The training return during the feedback window includes the expert's actions.** Inside the
   window the expert acts on one step in `period`, so those episodes measure the expert as much
   as the agent. The returns table therefore also gives the mean return of episodes that start
@@ -539,7 +680,7 @@ HOW_TO_READ = """\
   profiles (the fraction of runs above each normalised score). The normalisation is relative to
   the sweep, so compare conditions within one report.
 - With few seeds the intervals are wide and the tests have little power; the significance table
-  gives the number of seeds behind each comparison. A CI collapsed to one point means one seed.
+  gives the number of seeds behind each comparison, and the comparisons table the MDE.
 - The paper's numbers come from 10 seeds, a human driver in CARLA (steer, head) and an
   algorithmic expert on the pendulum; our driving scenarios are SUMO tracks with oracle experts,
   so compare the direction and order of the effects, not their size.
@@ -601,7 +742,8 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         HOW_TO_READ,
         "## Table 2: improvement over SAC",
         "",
-        "Ours (95 % bootstrap CI) beside the paper's value for the same kind of feedback:",
+        "Ours (95 % CI: Welch below 10 seeds, else bootstrap) beside the paper's value for "
+        "the same kind of feedback:",
         "",
         table_2(document),
         "The paper's Table 2 as published:",
@@ -629,6 +771,19 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "Mean ± std over seeds [return per episode].",
         "",
         returns_table(document),
+        "## Measures that resolve",
+        "",
+        "Means over seeds with Student-t 95 % CIs (first laps: the median over the seeds that "
+        "had one); definitions in docs/design-notes.md, Measures that resolve.",
+        "",
+        measures_table(document),
+        "## Comparisons and their minimum detectable effects",
+        "",
+        "Differences of means [return per episode] with Welch 95 % CIs; the MDE at 80 % power "
+        "(two-sided alpha 0.05, Welch, noncentral t) for these seeds and spreads, also as % of "
+        "the reference's mean (`sac`, or the continuous condition).",
+        "",
+        comparisons_table(document),
         "## Across driving scenarios (rliable)",
         "",
         aggregate_table(document),
