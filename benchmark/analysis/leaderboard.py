@@ -592,14 +592,38 @@ def to_markdown(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _flat(entry: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """An entry's scalars under ``a_b`` names (``train_return_iqm_ci_low``); lists are left
+    out but for their length where they count seeds (``n_seeds``)."""
+    out: dict[str, Any] = {}
+    for key, value in entry.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{name}_"))
+        elif isinstance(value, list):
+            if key == "seeds":
+                out["n_seeds"] = len(value)
+        else:
+            out[name] = value
+    return out
+
+
 def to_csv(document: dict[str, Any]) -> str:
-    """The leaderboard as CSV: the table's columns, then the measures' (one row per entry)."""
+    """The leaderboard as CSV for spreadsheets and ``pandas.read_csv``: one row per entry,
+    every figure of ``leaderboard.json`` a plain number at full precision (``mean``,
+    ``ci_low``, ``ci_high``, ``welch_p``, ... under flattened names such as
+    ``train_return_iqm_ci_low``), an empty cell where the JSON has ``null``, a ``baseline``
+    column of ``True``/``False``; no display text (``±``, ``—``, ``baseline``)."""
+    flat = [{**_flat(e), "baseline": e["condition"] == BASELINE} for e in document["entries"]]
+    header: list[str] = []
+    for row in flat:
+        header += [k for k in row if k not in header]
     buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    keys = KEY_COLUMNS + several_protocols(document)
-    writer.writerow((*columns(document), *measure_columns(document)[keys:]))
-    for row, extra in zip(rows(document), measure_rows(document), strict=True):
-        writer.writerow([*row, *extra[keys:]])
+    writer = csv.DictWriter(buffer, fieldnames=header, restval="", lineterminator="\n")
+    writer.writeheader()
+    for row in flat:
+        writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v)
+                         for k, v in row.items()})  # fmt: skip
     return buffer.getvalue()
 
 
