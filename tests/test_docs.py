@@ -222,7 +222,7 @@ def test_the_span_classifier():
     assert is_code_name("BatchedSAC.update()") and is_code_name("RunConfig")
     assert is_code_name("OBSERVATION_TYPES") and is_code_name("make_env()")
     assert not is_code_name("latent") and not is_code_name("--trainer batched")
-    assert not is_code_name("spec.toml") and not is_code_name("hfbench/CurvyLoop-v1")
+    assert not is_code_name("spec.toml") and not is_code_name("hfbench/CurvyLoop-v2")
     assert is_path("benchmark/training/batched/sac.py") and is_path("tests/test_docs.py")
     assert is_path("scenarios/catalogue/") and is_path("pyproject.toml")
     assert not is_path("DIR/runs/<run>.json") and not is_path("results/runs/*.json")

@@ -1,4 +1,4 @@
-"""Gymnasium ids of the driving scenarios: ``hfbench/CurvyLoop-v1`` and friends.
+"""Gymnasium ids of the driving scenarios: ``hfbench/CurvyLoop-v2`` and friends.
 
 Each id's default kwargs hold the scenario name and the plain dict ``{"obs": "latent"}``:
 the ids observe what ``hfbench run`` trains on by default, the paper's camera image through
@@ -14,10 +14,13 @@ way) round-trips every id.
 adds its ``TimeLimit`` and tools that read the spec see the limit; the env truncates at the
 same step itself (``DrivingConfig.max_steps``, default the scenario's), so both agree. A
 config with a longer ``max_steps`` needs ``max_episode_steps=`` in ``gymnasium.make`` too,
-as for any Gymnasium id. Bump the version (``-v2``) when
-dynamics, reward or observation of a scenario change. v1: the reward pays the speed along
-the road, wrong-way driving or a stall ends the episode (v0 paid the speed alone), and the
-default observation is ``latent`` (v0: ``truth``).
+as for any Gymnasium id. Bump the version (``-v3``) when
+dynamics, reward or observation of a scenario change. v2: the default car is the
+friction-limited single track (``DrivingConfig.vehicle = "dynamic"``; its throttle action
+spans [-1, 1]) and the reward follows the direction the car moves in; v1 drove the
+kinematic bicycle (``vehicle="kinematic"`` still does). v1: the reward pays the speed
+along the road, wrong-way driving or a stall ends the episode (v0 paid the speed alone),
+and the default observation is ``latent`` (v0: ``truth``).
 """
 
 from __future__ import annotations
@@ -30,11 +33,11 @@ import gymnasium as gym
 from hfbench.scenarios.sumo.network import CATALOGUE_DIR
 
 DRIVING_ENV_IDS = {
-    "curvy_loop": "hfbench/CurvyLoop-v1",
-    "s_bends": "hfbench/SBends-v1",
-    "hairpin": "hfbench/Hairpin-v1",
-    "highway_traffic": "hfbench/HighwayTraffic-v1",
-    "urban_grid": "hfbench/UrbanGrid-v1",
+    "curvy_loop": "hfbench/CurvyLoop-v2",
+    "s_bends": "hfbench/SBends-v2",
+    "hairpin": "hfbench/Hairpin-v2",
+    "highway_traffic": "hfbench/HighwayTraffic-v2",
+    "urban_grid": "hfbench/UrbanGrid-v2",
 }
 DEFAULT_OBSERVATION = "latent"  # as `hfbench run` (the catalogue's first observation mode)
 DEFAULT_CONFIG: dict[str, Any] = {"obs": DEFAULT_OBSERVATION}  # each id's config kwargs

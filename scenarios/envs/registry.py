@@ -19,7 +19,7 @@ class Scenario:
         name: CLI name and JSON key, e.g. ``"curvy_loop"``.
         kind: The track: ``"pendulum"`` (MuJoCo) or ``"driving"`` (SUMO road network); the
             conditions that apply are the track's (``hfbench.protocol.conditions.conditions_of``).
-        env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v1"``.
+        env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v2"``.
         description: One line for ``hfbench list``.
         observations: Observation modes the scenario offers, the default first.
     """
@@ -49,6 +49,8 @@ def _driving_scenarios() -> list[Scenario]:
     scenarios = []
     for name in catalogue_names():
         spec = load_spec(name)
+        if spec.env_id is None:
+            raise ScenarioNotFound(f"catalogue scenario {name!r} names no env_id")
         scenarios.append(
             Scenario(
                 name=name,

@@ -157,7 +157,7 @@ def test_minari_export_of_two_driving_conditions(tmp_path, monkeypatch):
     assert 0 < sac.total_episodes < dataset.total_episodes
     env = dataset.recover_environment()
     try:
-        assert env.unwrapped.config.obs == "truth" and env.spec.id == "hfbench/CurvyLoop-v1"
+        assert env.unwrapped.config.obs == "truth" and env.spec.id == "hfbench/CurvyLoop-v2"
         obs, _ = env.reset(seed=1)
         assert dataset.observation_space.contains(obs)
     finally:

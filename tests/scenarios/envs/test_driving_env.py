@@ -135,7 +135,7 @@ def test_two_envs_in_lockstep_are_identical(env_id: str) -> None:
 
 def test_make_with_config_override() -> None:
     cfg = DrivingConfig(throttle_offset=0.0, preview_distances=(10.0,), max_steps=50)
-    env = gym.make("hfbench/CurvyLoop-v1", config=cfg)
+    env = gym.make("hfbench/CurvyLoop-v2", config=cfg)
     assert env.observation_space.shape == (4,)
     assert env.unwrapped.config is cfg and env.unwrapped.max_steps == 50
 

@@ -94,7 +94,7 @@ def test_full_lock_on_a_wide_user_network(tmp_path: Path) -> None:
 
 
 def test_highway_left_lock_at_half_throttle_no_longer_pays() -> None:
-    assert "hfbench/HighwayTraffic-v1" in gym.registry
+    assert "hfbench/HighwayTraffic-v2" in gym.registry
     inner = DrivingEnv("highway_traffic", DrivingConfig(obs="truth", traffic=False))
     lap = oracle_lap(inner)
     assert lap == pytest.approx(1953, rel=0.05)
