@@ -11,6 +11,7 @@ format (``DIR/policies/<run file stem>.zip``).
 from __future__ import annotations
 
 import os
+import sys
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -25,12 +26,20 @@ from hfbench.sweep.work_units import (
     RunOutput,
     SweepOptions,
     WorkUnit,
+    one_line,
     os_error_reason,
 )
-from hfbench.training.batched.trainer import BatchTrainer, RunState, batch_id
+from hfbench.training.batched.trainer import (
+    BatchTrainer,
+    RunState,
+    UnusableCheckpoint,
+    batch_id,
+    checkpoint_globals,
+)
 from hfbench.training.evaluation import Evaluation
 
 CHECKPOINTS_FOLDER = "checkpoints"
+UNUSABLE_SUFFIX = ".unusable"  # a checkpoint that did not load, renamed aside
 TRAFFIC_UNSUPPORTED = (
     "--trainer batched does not run traffic scenarios yet (libsumo holds one simulation per "
     "process); use --trainer sb3"
@@ -179,9 +188,18 @@ def train_batch(
             progress_queue.put((key, used))
 
     outcomes: list[Outcome] = []
+    checkpoint = checkpoint_path(Path(out), run_configs)
     try:
         try:
-            trainer.train(report, checkpoint_path(Path(out), run_configs), checkpoint_every)
+            try:
+                trainer.train(report, checkpoint, checkpoint_every)
+            except UnusableCheckpoint as error:  # raised before the first step is trained
+                trainer.close()
+                set_aside(checkpoint, str(error))
+                trainer = BatchTrainer(
+                    run_configs, device=device, precision=run_configs[0].precision, threads=threads
+                )
+                trainer.train(report, checkpoint, checkpoint_every)
         except OSError as error:  # its checkpoint could not be written: the disk is full, say
             reason = os_error_reason(error)
             return [RunFailed(c.file_name().removesuffix(".json"), reason) for c in run_configs]
@@ -199,6 +217,44 @@ def train_batch(
     finally:
         trainer.close()
     return outcomes
+
+
+def set_aside(checkpoint: Path, reason: str) -> Path:
+    """Rename an unusable checkpoint to ``<name>.unusable`` (kept for a look, replacing an
+    older one) and say so in one line on stderr; the batch then starts from step 0.
+
+    Returns:
+        The new name.
+    """
+    aside = checkpoint.with_name(checkpoint.name + UNUSABLE_SUFFIX)
+    os.replace(checkpoint, aside)
+    print(
+        f"hfbench: warning: {one_line(reason)}; set aside as {aside.name}, its batch starts "
+        "again from step 0",
+        file=sys.stderr,
+        flush=True,
+    )
+    return aside
+
+
+def refuse_planted_checkpoints(units: list[WorkUnit]) -> None:
+    """Refuse a sweep whose folder holds a checkpoint that names code (read, not loaded).
+
+    Raises:
+        UserError: A unit's checkpoint names globals beyond tensors and plain types.
+    """
+    from hfbench.scenarios.common.errors import UserError
+
+    for unit in units:
+        if unit.checkpoint is None or not unit.checkpoint.is_file():
+            continue
+        names = checkpoint_globals(unit.checkpoint)
+        if names:
+            shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+            raise UserError(
+                f"{unit.checkpoint} would run code when loaded ({shown}); it was not loaded "
+                "and nothing was trained: delete it if you did not plant it"
+            )
 
 
 def checkpoint_path(out: Path, configs: list[RunConfig]) -> Path:
@@ -221,7 +277,7 @@ def batch_units(
     local = options.backend == "local"
     threads = max(1, (os.cpu_count() or 1) // max(1, len(batches))) if local else 1
     every = options.checkpoint_every
-    return [
+    units = [
         WorkUnit(
             key=batch_id(batch),
             function=train_batch,
@@ -239,3 +295,5 @@ def batch_units(
         )
         for batch in batches
     ]
+    refuse_planted_checkpoints(units)
+    return units

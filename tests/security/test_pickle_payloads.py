@@ -132,3 +132,51 @@ def test_the_suites_loader_acts_as_sb3_load(tiny_sweep):
             a, _ = trusted.predict(obs, deterministic=True)
             b, _ = rebuilt.predict(obs, deterministic=True)
             assert np.array_equal(a, b)
+
+
+BATCHED = [
+    "run",
+    "--scenario",
+    "pendulum",
+    "--conditions",
+    "sac,oracle-discrete",
+    "--seeds",
+    "1",
+    "--steps",
+    "200",
+    "--feedback-steps",
+    "150",
+    "--eval-episodes",
+    "1",
+    "--checkpoint-every",
+    "100",
+    "--quiet",
+    "--trainer",
+    "batched",
+]
+
+
+def batch_checkpoint(argv: list[str], out: Path) -> Path:
+    """Where the single batch of the sweep ``argv`` (one worker) checkpoints in ``out``."""
+    from hfbench.cli.cmd_run import build_configs
+    from hfbench.cli.entry import build_parser
+    from hfbench.sweep.batched_units import batch_units
+    from hfbench.sweep.work_units import SweepOptions
+
+    configs = build_configs(build_parser().parse_args([*argv, "--out", str(out)]))
+    (unit,) = batch_units(configs, out, 1, SweepOptions())
+    return unit.checkpoint
+
+
+def test_a_payload_in_a_checkpoint_is_refused_before_anything_loads(tmp_path, capsys):
+    out, marker = tmp_path / "shared-results", tmp_path / "pwned-checkpoint"
+    checkpoint = batch_checkpoint(BATCHED, out)
+    checkpoint.parent.mkdir(parents=True)
+    torch.save({"version": 2, "step": 0, "hook": Payload(marker)}, checkpoint)
+    with contextlib.suppress(Exception):  # the payload is live: a trusting load runs it
+        torch.load(checkpoint, weights_only=False)
+    assert marker.exists()
+    marker.unlink()
+
+    _refused(capsys, [*BATCHED, "--out", str(out)], marker, "would run code when loaded (io.open)")
+    assert checkpoint.exists() and not (out / "runs").exists()  # kept for a look, no training

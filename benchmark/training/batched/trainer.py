@@ -12,12 +12,17 @@ than ``learning_starts`` steps are done.
 
 Checkpoints (``save_checkpoint``) hold the agents' full state and every executed action;
 resuming resets each env with its seed and replays those actions (and the expert's calls),
-which restores env, expert and their random streams exactly without pickling either.
+which restores env, expert and their random streams exactly without pickling either. A
+checkpoint holds tensors and plain types only and loads with ``weights_only=True``: it
+comes from a results folder and is not trusted (``SECURITY.md``); one that does not load
+or does not fit raises ``UnusableCheckpoint``, and one that names other globals is found
+by ``checkpoint_globals`` before anything loads it.
 """
 
 from __future__ import annotations
 
 import hashlib
+import pickle
 import sys
 import time
 from collections.abc import Callable
@@ -46,8 +51,52 @@ CHECKPOINT_SECONDS = 300.0
 PROGRESS_EVERY = 200  # env steps between progress reports
 
 
-class CheckpointMismatch(RuntimeError):
+class UnusableCheckpoint(RuntimeError):
+    """A checkpoint that cannot be resumed: truncated, corrupt, or not of this batch."""
+
+
+class CheckpointMismatch(UnusableCheckpoint):
     """A checkpoint's replay did not reproduce the recorded run (code or env changed)."""
+
+
+def checkpoint_globals(path: Path) -> list[str]:
+    """The globals a checkpoint's pickle names beyond what ``torch.load(weights_only=True)``
+    allows (``torch.serialization.get_unsafe_globals_in_checkpoint``): a checkpoint of the
+    suite names none, so any name is code planted in it. Read without unpickling.
+
+    Returns:
+        ``module.name`` of each such global; empty also where the file is not a readable
+        torch zip (then it is only unusable: ``load_checkpoint`` says so).
+    """
+    try:
+        return sorted(torch.serialization.get_unsafe_globals_in_checkpoint(path))
+    except (RuntimeError, ValueError, OSError, EOFError, KeyError):
+        return []
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays made Python numbers and tensors, so that
+    ``torch.load(weights_only=True)`` reads it back."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value)(_plain(v) for v in value)
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return torch.from_numpy(value.copy())
+    return value
+
+
+def _os_error(error: BaseException, path: Path) -> OSError | None:
+    """The ``OSError`` behind an error of writing ``path`` (a full disk makes ``torch.save``
+    raise ``RuntimeError`` with the ``OSError`` as its context), naming ``path``."""
+    cause: BaseException | None = error
+    while cause is not None:
+        if isinstance(cause, OSError):
+            return OSError(cause.errno, cause.strerror or str(cause), cause.filename or str(path))
+        cause = cause.__cause__ or cause.__context__
+    return None
 
 
 def _pose(info: dict[str, Any]) -> list[float] | None:
@@ -96,30 +145,36 @@ class RunState:
     expert_at_start: int = 0
     trajectory: list[list[float]] = field(default_factory=list)
 
+    BOOKKEEPING = (
+        "expert_steps",
+        "policy_steps",
+        "expert_policy_gap",
+        "error",
+        "done_at",
+        "final",
+        "train_seconds",
+        "episode_return",
+        "episode_length",
+        "episode_start",
+        "expert_at_start",
+        "trajectory",
+    )
+
     def bookkeeping(self) -> dict[str, Any]:
         """Counters, episode log and the running episode (what a checkpoint keeps)."""
-        names = (
-            "expert_steps",
-            "policy_steps",
-            "expert_policy_gap",
-            "error",
-            "done_at",
-            "final",
-            "train_seconds",
-            "episode_return",
-            "episode_length",
-            "episode_start",
-            "expert_at_start",
-            "trajectory",
-        )
-        return {"log": self.log.__dict__, **{n: getattr(self, n) for n in names}}
+        return {"log": self.log.__dict__, **{n: getattr(self, n) for n in self.BOOKKEEPING}}
 
     def restore(self, saved: dict[str, Any]) -> None:
-        """Inverse of ``bookkeeping``."""
+        """Inverse of ``bookkeeping``.
+
+        Raises:
+            KeyError: ``saved`` lacks a field or holds one that ``bookkeeping`` does not.
+        """
+        if set(saved) != {"log", *self.BOOKKEEPING}:
+            raise KeyError(f"bookkeeping fields {sorted(set(saved) ^ {'log', *self.BOOKKEEPING})}")
         self.log = EpisodeLog(**saved["log"])
-        for name, value in saved.items():
-            if name != "log":
-                setattr(self, name, value)
+        for name in self.BOOKKEEPING:
+            setattr(self, name, saved[name])
 
     @property
     def stopped(self) -> bool:
@@ -437,7 +492,13 @@ class BatchTrainer:
     # ------------------------------------------------------------------ checkpoints
 
     def save_checkpoint(self, path: Path) -> None:
-        """Write the batch's state atomically (temp file, fsync, rename)."""
+        """Write the batch's state atomically (temp file, fsync, rename): tensors and plain
+        types only, which ``torch.load(weights_only=True)`` reads.
+
+        Raises:
+            OSError: It cannot be written, naming ``path`` (also where torch's writer
+                raised ``RuntimeError`` for a full disk).
+        """
         state = {
             "version": CHECKPOINT_VERSION,
             "batch_id": batch_id(self.configs),
@@ -446,22 +507,50 @@ class BatchTrainer:
             "live": list(self.live),
             "agents": self.agents.state_dict(),
             "executed": torch.from_numpy(self.executed[:, : self.step].copy()),
-            "runs": [r.bookkeeping() for r in self.runs],
+            "runs": [_plain(r.bookkeeping()) for r in self.runs],
             "obs": [torch.from_numpy(np.asarray(r.obs, dtype=np.float32)) for r in self.runs],
         }
-        with stop_signals_held(), atomic_open(path) as f:
-            torch.save(state, f)
+        try:
+            with stop_signals_held(), atomic_open(path) as f:
+                torch.save(state, f)
+        except (RuntimeError, OSError) as error:  # OSError: the flush or fsync of the file
+            os_error = _os_error(error, path)
+            if os_error is None:
+                raise
+            raise os_error from None
 
     def load_checkpoint(self, path: Path) -> None:
-        """Continue from a checkpoint: replay the envs, then restore everything else.
+        """Continue from a checkpoint: replay the envs, then restore everything else. After
+        a raise the envs have been stepped: build a new trainer to start afresh.
 
         Raises:
+            UnusableCheckpoint: It does not load with ``weights_only=True`` (truncated,
+                corrupt, not a checkpoint) or its content does not fit this batch.
             CheckpointMismatch: It belongs to another batch or its replay diverges.
         """
-        state = torch.load(path, weights_only=False)
+        try:
+            # weights_only: tensors and plain types only; a pickled object is refused.
+            state = torch.load(path, weights_only=True)
+        except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, KeyError) as error:
+            reason = " ".join(str(error).split())[:120] or type(error).__name__
+            raise UnusableCheckpoint(f"{path} does not load ({reason})") from None
+        try:
+            self._resume(path, state)
+        except UnusableCheckpoint:
+            raise
+        except (KeyError, IndexError, TypeError, ValueError, AttributeError, RuntimeError) as error:
+            raise UnusableCheckpoint(
+                f"{path} does not fit this batch ({type(error).__name__}: {error})"
+            ) from None
+
+    def _resume(self, path: Path, state: Any) -> None:
+        if not isinstance(state, dict):
+            raise UnusableCheckpoint(f"{path} is not a checkpoint")
         if state["version"] != CHECKPOINT_VERSION or state["batch_id"] != batch_id(self.configs):
             raise CheckpointMismatch(f"{path} is not a checkpoint of this batch")
         steps = state["step"]
+        if not isinstance(steps, int) or not 0 <= steps <= self.steps:
+            raise UnusableCheckpoint(f"{path}: its step {steps!r} is not in 0..{self.steps}")
         self.executed[:, :steps] = state["executed"].numpy()
         for r, saved in zip(self.runs, state["runs"], strict=True):
             # Stopped runs need no replay: nothing of their env is used again.
