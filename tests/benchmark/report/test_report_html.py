@@ -1,8 +1,9 @@
 """``hfbench report --html``: one self-contained page, checked in a real browser.
 
-The browser check needs Debian's ``chromium`` (``.ci/run`` installs it). Without it the test
-fails, so that CI cannot pass with the check silently skipped; set ``HFBENCH_SKIP_BROWSER=1`` to
-skip it on purpose on a machine without a browser.
+The browser check needs Debian's ``chromium`` (``.ci/run`` installs it). In CI (``CI=true``,
+as ``.ci/run`` runs) a missing browser fails the test, so CI cannot pass with the check
+silently skipped; elsewhere it is skipped with the reason (a fresh clone's test command
+passes without it), and ``HFBENCH_SKIP_BROWSER=1`` skips it on purpose everywhere.
 """
 
 from __future__ import annotations
@@ -60,7 +61,10 @@ def _chromium() -> str:
             return path
     if os.environ.get("HFBENCH_SKIP_BROWSER") == "1":
         pytest.skip("HFBENCH_SKIP_BROWSER=1: no browser check")
-    pytest.fail("chromium is not installed (apt-get install chromium); .ci/run installs it")
+    if os.environ.get("CI", "").lower() in ("true", "1"):
+        pytest.fail("CI=true and chromium is not installed (apt-get install chromium)")
+    pytest.skip("chromium is not installed: the browser check runs in CI (CI=true fails "
+                "without it); apt-get install chromium to run it here")  # fmt: skip
 
 
 def _run_chromium(browser: str, *args: str) -> subprocess.CompletedProcess:
