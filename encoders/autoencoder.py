@@ -89,7 +89,8 @@ class ConvAutoencoder(nn.Module):
         for m in self.modules():
             if isinstance(m, nn.Conv2d | nn.ConvTranspose2d | nn.Linear):
                 nn.init.kaiming_normal_(m.weight, nonlinearity="relu")
-                nn.init.zeros_(m.bias)
+                if m.bias is not None:  # every layer here has one
+                    nn.init.zeros_(m.bias)
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
         """Latent (N, latent_size) of images (N, 3, H, W) in [0, 1]."""
@@ -233,10 +234,10 @@ def read_metadata(name: str) -> dict[str, Any]:
         raise EncoderWeightsError(f"encoder metadata {side} unreadable: {reason}") from None
     if not isinstance(meta, dict):
         raise EncoderWeightsError(f"encoder metadata {side} is not a JSON object")
-    missing = [key for key in REQUIRED_METADATA if key not in meta]
-    if missing:
+    absent = [key for key in REQUIRED_METADATA if key not in meta]
+    if absent:
         raise EncoderWeightsError(
-            f"encoder metadata {side} lacks {', '.join(repr(k) for k in missing)}; "
+            f"encoder metadata {side} lacks {', '.join(repr(k) for k in absent)}; "
             "retrain with 'hfbench encoder train'"
         )
     size = meta["input_size"]

@@ -11,6 +11,7 @@ import tomllib
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from hfbench.scenarios.common.errors import UserError
 
@@ -97,6 +98,7 @@ def load_profile(name_or_path: str | Path) -> AxisProfile:
         ok = isinstance(value, want) if want is not float else isinstance(value, int | float)
         if not ok or (want is int and isinstance(value, bool)):
             raise UserError(f"device profile {name_or_path}: {key} must be a {want.__name__}")
-    return AxisProfile(
-        **{k: (float(v) if kinds.get(k, float) is float else v) for k, v in data.items()}
-    )
+    checked: dict[str, Any] = {
+        k: (float(v) if kinds.get(k, float) is float else v) for k, v in data.items()
+    }
+    return AxisProfile(**checked)

@@ -202,7 +202,10 @@ def calibrate(table: Any, meta: dict[str, Any], min_r2: float = MIN_R2) -> Fit:
 
 # ---------------------------------------------------------------------- channel profiles
 
-CONFIG_OF = {"steer": SteerChannelConfig, "head": HeadChannelConfig}
+CONFIG_OF: dict[str, type[SteerChannelConfig] | type[HeadChannelConfig]] = {
+    "steer": SteerChannelConfig,
+    "head": HeadChannelConfig,
+}
 
 
 def write_channel_profile(path: Path, fit: Fit, source: str) -> None:

@@ -6,10 +6,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hfbench.scenarios.road.centre_line import Road
+
+if TYPE_CHECKING:
+    import pygame
 
 WIDTH, HEIGHT = 640, 400  # window [px]
 VIEW = 400  # the view from above is VIEW x VIEW [px]
@@ -117,7 +121,18 @@ class SessionDisplay:
         if self.window:
             pg.display.flip()
 
-    def _draw_car(self, view, cx, cy, ch, x, y, heading, colour) -> None:
+    def _draw_car(
+        self,
+        view: pygame.Surface,
+        cx: float,
+        cy: float,
+        ch: float,
+        x: float,
+        y: float,
+        heading: float,
+        colour: tuple[int, int, int],
+    ) -> None:
+        """A car at ``(cx, cy)`` [m] heading ``ch`` [rad], seen from the car at ``(x, y)``."""
         length, width = 4.5, 1.8
         c, s = math.cos(ch), math.sin(ch)
         corners = np.array(
@@ -128,7 +143,7 @@ class SessionDisplay:
                 [cx - c * length / 2 - s * width / 2, cy - s * length / 2 + c * width / 2],
             ]
         )
-        self.pg.draw.polygon(view, colour, self._to_screen(corners, x, y, heading))
+        self.pg.draw.polygon(view, colour, self._to_screen(corners, x, y, heading).tolist())
 
     def frame(self) -> np.ndarray:
         """The last drawn frame, RGB (HEIGHT, WIDTH, 3) uint8."""

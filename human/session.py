@@ -39,6 +39,7 @@ from hfbench.oracles.experts.driving_expert import gaze_yaw
 from hfbench.oracles.human_model.encodings import encode
 from hfbench.oracles.human_model.quantizer import Quantizer
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.unwrapped import driving_env
 
 PAUSE_POLL = 0.03  # [s] event polling while paused or waiting for a tick
 MAX_WAIT_SLICE = 0.01  # [s] the wait for a tick is cut into slices so keys stay responsive
@@ -81,7 +82,7 @@ class HumanExpert:
         command = session.pending["command"]
         encoded = encode(command, session.encoding, session.channel, session.quantizer, self._rng)
         session.mark_executed(encoded)
-        throttle = self.speed.throttle(env.privileged_state())
+        throttle = self.speed.throttle(driving_env(env).privileged_state())
         return np.array([encoded, throttle], dtype=np.float32)
 
 
@@ -101,7 +102,7 @@ class RealtimeEnv(gym.Wrapper):
         self.session.begin_step(self.env.unwrapped)
         obs, reward, terminated, truncated, info = self.env.step(action)
         self.session.end_step(self.env.unwrapped, action, float(reward))
-        return obs, reward, terminated, truncated, info
+        return obs, float(reward), terminated, truncated, info
 
 
 class HumanSession:
@@ -196,7 +197,7 @@ class HumanSession:
         """
         if expert_acts is not None:
             self.expert_acts = expert_acts
-        unwrapped = env.unwrapped
+        unwrapped = driving_env(env)
         self._dt = float(unwrapped.privileged_state().dt)
         if self.show:
             try:
@@ -305,7 +306,7 @@ class HumanSession:
         began = time.perf_counter()
         compute = 0.0 if self._last_end is None else began - self._last_end
         slack = self._wait_for_tick()
-        state = env.unwrapped.privileged_state()
+        state = driving_env(env).privileged_state()
         self._read_at = time.perf_counter()
         reading = self.source.read(state)
         self.pending = {
@@ -378,7 +379,7 @@ class HumanSession:
         self._display.draw(*self._view, lines)
 
     def _look(self, env: gym.Env) -> None:
-        state = env.unwrapped.privileged_state()
+        state = driving_env(env).privileged_state()
         self._view = (state.x, state.y, state.heading, state.vehicles)
 
     # ------------------------------------------------------------------ results

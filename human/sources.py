@@ -141,7 +141,7 @@ class KeyboardSource:
     """
 
     channel = "steer"
-    raw_names = ("left", "right", "wheel")
+    raw_names: tuple[str, ...] = ("left", "right", "wheel")
 
     def __init__(self, profile: AxisProfile | None = None) -> None:
         import pygame
@@ -326,7 +326,7 @@ class OpenTrackSource:
     """
 
     channel = "head"
-    raw_names = OPENTRACK_NAMES
+    raw_names: tuple[str, ...] = OPENTRACK_NAMES
 
     def __init__(self, profile: AxisProfile, host: str = "127.0.0.1", port: int = 4242) -> None:
         self.profile = profile
@@ -405,7 +405,7 @@ class SimulatedSource:
         head_config: HeadChannelConfig | None = None,
     ) -> None:
         self.channel = channel
-        self.raw_names = ("command",) if channel == "steer" else ("yaw",)
+        self.raw_names: tuple[str, ...] = ("command",) if channel == "steer" else ("yaw",)
         self.steer_oracle = steer_oracle
         self.gaze = gaze
         self.steer_config = steer_config or SteerChannelConfig()

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Hashable, Mapping, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from rliable import metrics
@@ -22,6 +22,8 @@ from hfbench.analysis import statistics
 
 NORMALISATION = "min-max per scenario: 0 = lowest per-seed score of the sweep, 1 = highest"
 OPTIMALITY_GAMMA = 1.0  # normalised scores at or above this count as optimal (rliable's gamma)
+
+Task = TypeVar("Task", bound=Hashable)
 
 
 def normalize_task(
@@ -48,7 +50,7 @@ def normalize_task(
 
 
 def score_matrices(
-    tasks: Mapping[Hashable, Mapping[str, Sequence[float] | np.ndarray]],
+    tasks: Mapping[Task, Mapping[str, Sequence[float] | np.ndarray]],
 ) -> dict[str, np.ndarray]:
     """Normalised score matrices per condition over the tasks every condition ran on.
 

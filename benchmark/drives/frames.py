@@ -20,7 +20,7 @@ def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
 
     env = DrivingEnv(load_spec(scenario), DrivingConfig(obs="camera"))
     steer, speed = PurePursuit(), SpeedKeeper()
-    out = []
+    out: list[np.ndarray] = []
     try:
         obs, _ = env.reset(seed=seed)
         while len(out) < frames:

@@ -41,5 +41,5 @@ def stop_signals_held() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-        for signum in dict.fromkeys(noted):
-            signal.raise_signal(signum)
+        for number in dict.fromkeys(noted):
+            signal.raise_signal(number)

@@ -133,7 +133,7 @@ def transitions_path(out: Path, run_file_name: str) -> Path:
 def write_transitions(path: Path, log: TransitionLog) -> None:
     """Write the log as a compressed ``.npz``, atomically (temp file, then rename)."""
     with atomic_open(path) as f:
-        np.savez_compressed(f, **log.arrays())
+        np.savez_compressed(f, allow_pickle=False, **log.arrays())  # numbers only
 
 
 def read_transitions(path: Path) -> dict[str, np.ndarray]:

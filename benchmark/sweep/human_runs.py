@@ -25,6 +25,7 @@ from hfbench.human.sources import (
 )
 from hfbench.oracles.experts.driving_expert import make_steer_and_gaze
 from hfbench.oracles.human_model.channels import HeadChannelConfig, SteerChannelConfig
+from hfbench.oracles.human_model.levels import level_names, load_level
 from hfbench.protocol.conditions import get_condition
 from hfbench.protocol.config import RunConfig
 from hfbench.records.run_files import load_run, write_json_atomic
@@ -69,13 +70,24 @@ def _channel(config: RunConfig) -> str | None:
     return condition.channel if condition.channel in ("steer", "head") else None
 
 
+def _session_channel(config: RunConfig) -> tuple[str, str]:
+    """The human channel and the encoding of a session's condition.
+
+    Raises:
+        UserError: The condition has no human channel (``check_pairing`` tells why).
+    """
+    channel, encoding = _channel(config), get_condition(config.condition).encoding
+    if channel is None or encoding is None:
+        raise UserError(f"condition {config.condition!r} takes no human feedback")
+    return channel, encoding
+
+
 def make_source(config: RunConfig, device: DeviceSpec, profile: str | None) -> Source:
     """The device of a session.
 
     Raises:
         UserError: Bad profile, no joystick, or the opentrack port cannot be bound.
     """
-    channel = _channel(config)
     if device.kind == "keyboard":
         return KeyboardSource(load_profile(profile or "keyboard"))
     if device.kind in ("gamepad", "wheel"):
@@ -83,15 +95,17 @@ def make_source(config: RunConfig, device: DeviceSpec, profile: str | None) -> S
         return JoystickSource(profile_, joystick=device.joystick)
     if device.kind == "opentrack":
         return OpenTrackSource(load_profile(profile or "opentrack"), device.host, device.port)
+    channel, _ = _session_channel(config)
     params = dict(config.channel_params)
     oracle = config.steer_oracle if channel == "steer" else config.head_oracle
-    steer_oracle, gaze = make_steer_and_gaze(oracle)
+    head_config = HeadChannelConfig(**params) if channel == "head" else None
+    steer_oracle, gaze = make_steer_and_gaze(oracle, head_config)
     return SimulatedSource(
         channel,
         steer_oracle,
         gaze,
         steer_config=SteerChannelConfig(**params) if channel == "steer" else None,
-        head_config=HeadChannelConfig(**params) if channel == "head" else None,
+        head_config=head_config,
     )
 
 
@@ -115,7 +129,7 @@ def make_session(
         participant: The person's id (``--participant``), kept in the recording.
         notes: Free-text notes on the session (``--session-notes``), kept in the recording.
     """
-    channel, encoding = _channel(config), get_condition(config.condition).encoding
+    channel, encoding = _session_channel(config)
     head = HeadChannelConfig(**dict(config.channel_params)) if channel == "head" else None
     steer_oracle, gaze = make_steer_and_gaze(config.steer_oracle)
     return HumanSession(
@@ -311,13 +325,22 @@ def run_from_args(args: argparse.Namespace, configs: list[RunConfig], out: Path)
 
 
 def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfig]:
-    """Give the conditions of the profile's channel the twin's constants.
+    """Give the conditions of the profile's channel the twin's constants; a shipped level's
+    name (``typical``: ``hfbench.oracles.human_model.levels``) instead gives the conditions
+    of each channel the level's constants (a file of that name comes first).
 
     Raises:
         UserError: A bad profile, or no condition of its channel among ``configs``.
     """
     from hfbench.human.calibrate import load_channel_profile
 
+    if not path.is_file() and str(path) in level_names():
+        return apply_human_level(configs, str(path))
+    if not path.exists():
+        raise UserError(
+            f"no such channel profile: {path} (a shipped level: {', '.join(level_names())}, "
+            "or a twin's TOML file from hfbench human calibrate)"
+        )
     channel, params = load_channel_profile(path)
     pairs = tuple(sorted(params.items()))
     out, matched = [], False
@@ -330,3 +353,23 @@ def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfi
             f"channel profile {path} is for the {channel} channel; no condition uses it"
         )
     return out
+
+
+def apply_human_level(configs: list[RunConfig], name: str) -> list[RunConfig]:
+    """Give the steer and head conditions the shipped level ``name``'s constants of their
+    channel (``HumanLevel.params``: the level's non-default ones; none for ``expert``).
+
+    Raises:
+        UserError: No steer or head condition among ``configs``.
+    """
+    level = load_level(name)
+    if not any(_channel(config) is not None for config in configs):
+        raise UserError(
+            f"channel profile {name} applies to steer-* and head-* conditions; none is run"
+        )
+    return [
+        config
+        if (channel := _channel(config)) is None
+        else replace(config, channel_params=level.params(channel))
+        for config in configs
+    ]

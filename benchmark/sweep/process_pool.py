@@ -105,9 +105,9 @@ def _terminate(executor: ProcessPoolExecutor, pending: set[Future]) -> None:
     for future in pending:
         future.cancel()
     thread = getattr(executor, "_executor_manager_thread", None)
-    with executor._shutdown_lock:  # type: ignore[attr-defined]
-        executor._cancel_pending_futures = True  # type: ignore[attr-defined]
-        executor._shutdown_thread = True  # type: ignore[attr-defined]
+    with executor._shutdown_lock:
+        executor._cancel_pending_futures = True
+        executor._shutdown_thread = True
         wakeup = getattr(executor, "_executor_manager_thread_wakeup", None)
         if wakeup is not None:
             wakeup.wakeup()
@@ -124,7 +124,7 @@ def _terminate(executor: ProcessPoolExecutor, pending: set[Future]) -> None:
 def _stop_manager(manager: SyncManager) -> None:
     """Shut the manager down, also when it was interrupted while starting."""
     with suppress(Exception):
-        manager.shutdown()  # type: ignore[attr-defined]  # set by start()
+        manager.shutdown()  # set by start()
     process = getattr(manager, "_process", None)
     if process is not None and process.is_alive():
         process.terminate()

@@ -11,6 +11,7 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
+    TaskID,
     TextColumn,
     TimeElapsedColumn,
 )
@@ -145,7 +146,7 @@ class LiveReporter:
             TextColumn("ETA {task.fields[eta]}"),
             console=self.console,
         )
-        self.task = None
+        self._task: TaskID | None = None
         self.unit = BudgetUnit.STEPS
         self.done = 0
         self.total = 0
@@ -160,7 +161,7 @@ class LiveReporter:
             self.console.print(f"{skipped} runs already complete, skipped")
         self.progress.start()
         self.total_budget = total
-        self.task = self.progress.add_task(
+        self._task = self.progress.add_task(
             "training", total=total, runs=f"0/{total_runs}", rate="—", eta="—", unit=unit.value
         )
 
@@ -174,6 +175,13 @@ class LiveReporter:
             self.progress.update(self.task, completed=used)
         else:
             self.progress.update(self.task, completed=used, rate=rate_eta[0], eta=rate_eta[1])
+
+    @property
+    def task(self) -> TaskID:
+        """The bar's task in ``progress`` (after ``start``)."""
+        if self._task is None:
+            raise RuntimeError("the progress bar is not started")
+        return self._task
 
     def run_done(self, run: RunRecord) -> None:
         """Print the run's line above the bar."""

@@ -14,6 +14,8 @@ import mujoco
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
+from hfbench.scenarios.envs.unwrapped import box_action_space, mujoco_env
+
 DEFAULT_STATE_COST = (1.0, 10.0, 1.0, 1.0)  # cart x [m], pole angle [rad], their rates
 DEFAULT_ACTION_COST = 0.1
 
@@ -42,7 +44,7 @@ def linearise(env: gym.Env) -> tuple[np.ndarray, np.ndarray]:
         ``(A, B)`` of shapes (4, 4) and (4, 1) for the state (qpos, qvel) over one env step
         (``frame_skip`` physics steps).
     """
-    base = env.unwrapped
+    base = mujoco_env(env)
     model, frame_skip = base.model, base.frame_skip
     data = mujoco.MjData(model)
     data.qpos[:] = 0.0
@@ -89,7 +91,7 @@ class PendulumLQR:
         q = np.diag(self.config.state_cost)
         r = np.array([[self.config.action_cost]])
         self.gain = lqr_gain(a, b, q, r)
-        space = env.action_space
+        space = box_action_space(env)
         self.low, self.high = space.low.astype(np.float64), space.high.astype(np.float64)
 
     def act_on_state(self, state: np.ndarray) -> np.ndarray:
@@ -98,5 +100,5 @@ class PendulumLQR:
 
     def __call__(self, env: gym.Env) -> np.ndarray:
         """Action for the env's current true state (its MuJoCo ``qpos`` and ``qvel``)."""
-        data = env.unwrapped.data
+        data = mujoco_env(env).data
         return self.act_on_state(np.concatenate([data.qpos, data.qvel]))

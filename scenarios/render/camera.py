@@ -243,7 +243,12 @@ class RoadRenderer:
             baseMass=0, baseVisualShapeIndex=shape, physicsClientId=self.client
         )
 
-    def _box(self, size: tuple[float, float, float], rgba: tuple, position=(0, 0, PARKED_Z)) -> int:
+    def _box(
+        self,
+        size: tuple[float, float, float],
+        rgba: tuple[float, float, float, float],
+        position: tuple[float, float, float] = (0.0, 0.0, PARKED_Z),
+    ) -> int:
         shape = p.createVisualShape(
             p.GEOM_BOX,
             halfExtents=[0.5 * v for v in size],

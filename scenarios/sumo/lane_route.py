@@ -28,10 +28,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from hfbench.scenarios.common.errors import InvalidNetwork, UserError
+
+if TYPE_CHECKING:
+    from sumolib.net import Net
+    from sumolib.net.connection import Connection
+    from sumolib.net.edge import Edge
+    from sumolib.net.lane import Lane
 
 DEFAULT_VCLASS = "passenger"
 LANE_CHANGE_LENGTH = 30.0  # [m] per lane changed: a 3.2 m shift bends at a radius ≈ 57 m
@@ -56,17 +63,17 @@ def check_vclass(vclass: str) -> str:
     return vclass
 
 
-def usable_lanes(edge, vclass: str) -> list:
+def usable_lanes(edge: Edge, vclass: str) -> list[Lane]:
     """Lanes of ``edge`` that ``vclass`` may drive, rightmost first."""
     return [ln for ln in edge.getLanes() if ln.allows(vclass)]
 
 
-def drivable_edge(edge, vclass: str) -> bool:
+def drivable_edge(edge: Edge, vclass: str) -> bool:
     """A normal edge (not internal, crossing or walking area) with a lane for ``vclass``."""
     return edge.getFunction() == "" and edge.getLength() > 0.0 and bool(usable_lanes(edge, vclass))
 
 
-def _links(lane, to_edge, vclass: str) -> list:
+def _links(lane: Lane, to_edge: Edge, vclass: str) -> list[Connection]:
     """Connections from ``lane`` onto a usable lane of ``to_edge``."""
     return [
         c
@@ -75,7 +82,7 @@ def _links(lane, to_edge, vclass: str) -> list:
     ]
 
 
-def _reachable(lane, vclass: str) -> list:
+def _reachable(lane: Lane, vclass: str) -> list[Lane]:
     """Lanes of the same edge reachable by lane changes: the run of usable neighbours."""
     lanes = lane.getEdge().getLanes()
     k = lane.getIndex()
@@ -87,7 +94,7 @@ def _reachable(lane, vclass: str) -> list:
     return lanes[lo : hi + 1]
 
 
-def edge_successors(edge, vclass: str) -> list:
+def edge_successors(edge: Edge, vclass: str) -> list[Edge]:
     """Edges ``vclass`` can drive onto from ``edge`` (U-turns back to its start excluded)."""
     out = []
     for nxt in edge.getOutgoing():
@@ -98,7 +105,7 @@ def edge_successors(edge, vclass: str) -> list:
     return out
 
 
-def no_route_reason(net, vclass: str) -> str:
+def no_route_reason(net: Net, vclass: str) -> str:
     """Which check fails on a network without any drivable route for ``vclass`` (one line)."""
     edges = [e for e in net.getEdges(withInternal=False) if e.getFunction() == ""]
     if not any(usable_lanes(e, vclass) for e in edges):
@@ -108,7 +115,7 @@ def no_route_reason(net, vclass: str) -> str:
     return f"no two edges usable by {vclass!r} are connected (no connection allows it)"
 
 
-def longest_route(net, vclass: str = DEFAULT_VCLASS) -> list[str]:
+def longest_route(net: Net, vclass: str = DEFAULT_VCLASS) -> list[str]:
     """Longest simple loop, else longest simple path, of edges ``vclass`` can drive [by m].
 
     Depth-first search without revisiting nodes, bounded by ``_SEARCH_BUDGET`` expansions
@@ -117,8 +124,8 @@ def longest_route(net, vclass: str = DEFAULT_VCLASS) -> list[str]:
     """
     edges = [e for e in net.getEdges(withInternal=False) if drivable_edge(e, vclass)]
     succ = {e: sorted(edge_successors(e, vclass), key=lambda n: -n.getLength()) for e in edges}
-    best_loop: tuple[float, list] = (0.0, [])
-    best_path: tuple[float, list] = (0.0, [])
+    best_loop: tuple[float, list[Edge]] = (0.0, [])
+    best_path: tuple[float, list[Edge]] = (0.0, [])
     budget = _SEARCH_BUDGET
     for start in sorted(edges, key=lambda e: (-e.getLength(), e.getID())):
         if budget <= 0:
@@ -152,8 +159,8 @@ class LanePlan:
         closed: The last exit connects back to the first entry: the route is a loop.
     """
 
-    entries: tuple
-    exits: tuple
+    entries: tuple[Lane, ...]
+    exits: tuple[Lane, ...]
     closed: bool
 
     @property
@@ -164,7 +171,7 @@ class LanePlan:
         )
 
 
-def _change_cost(a, b) -> float:
+def _change_cost(a: Lane, b: Lane) -> float:
     n = abs(a.getIndex() - b.getIndex())
     if n == 0:
         return 0.0
@@ -172,17 +179,31 @@ def _change_cost(a, b) -> float:
     return n + (_SHORT_CHANGE_COST if LANE_CHANGE_LENGTH * n > room else 0.0)
 
 
-def _plan(edges: list, vclass: str, preferred: int, start=None, close_to=None):
-    """Cheapest plan as (cost, entries, exits), or (None, k) when edge k+1 is unreachable."""
+class _Plan(NamedTuple):
+    """A plan of the lanes of a route, with its cost."""
 
-    def pref(lane) -> float:
+    cost: float  # lane changes, plus the penalties of ``_change_cost`` and ``_PREFERENCE_COST``
+    entries: list[Lane]  # lane entered on each edge, in route order
+    exits: list[Lane]  # lane left on each edge
+
+
+def _plan(
+    edges: list[Edge],
+    vclass: str,
+    preferred: int,
+    start: Lane | None = None,
+    close_to: Lane | None = None,
+) -> _Plan | int:
+    """The cheapest plan, or the index k of the last edge reached when edge k+1 is unreachable."""
+
+    def pref(lane: Lane) -> float:
         return _PREFERENCE_COST * abs(lane.getIndex() - preferred)
 
     first = [start] if start is not None else usable_lanes(edges[0], vclass)
     layer = {ln: pref(ln) for ln in first}
-    parents: list[dict] = []
+    parents: list[dict[Lane, tuple[float, Lane, Lane]]] = []
     for k in range(len(edges) - 1):
-        nxt: dict = {}
+        nxt: dict[Lane, tuple[float, Lane, Lane]] = {}
         for a, cost in layer.items():
             for b in _reachable(a, vclass):
                 cb = cost + _change_cost(a, b)
@@ -192,10 +213,10 @@ def _plan(edges: list, vclass: str, preferred: int, start=None, close_to=None):
                     if a2 not in nxt or c2 < nxt[a2][0]:
                         nxt[a2] = (c2, a, b)
         if not nxt:
-            return None, k
+            return k
         parents.append(nxt)
         layer = {a2: v[0] for a2, v in nxt.items()}
-    best = None
+    best: tuple[float, Lane, Lane] | None = None
     for a, cost in layer.items():
         for b in _reachable(a, vclass):
             if close_to is not None and not any(
@@ -206,18 +227,18 @@ def _plan(edges: list, vclass: str, preferred: int, start=None, close_to=None):
             if best is None or total < best[0]:
                 best = (total, a, b)
     if best is None:
-        return None, len(edges) - 1
+        return len(edges) - 1
     total, entry, exit_ = best
     entries, exits = [entry], [exit_]
     for k in range(len(edges) - 2, -1, -1):
         _, a, b = parents[k][entries[0]]
         entries.insert(0, a)
         exits.insert(0, b)
-    return total, entries, exits
+    return _Plan(total, entries, exits)
 
 
 def plan_lanes(
-    net_file: object, edges: Sequence, vclass: str = DEFAULT_VCLASS, preferred: int = 0
+    net_file: object, edges: Sequence[Edge], vclass: str = DEFAULT_VCLASS, preferred: int = 0
 ) -> LanePlan:
     """Choose the lanes of a route of sumolib edges.
 
@@ -246,24 +267,24 @@ def plan_lanes(
             )
     first, last = edges[0], edges[-1]
     if last.getToNode() is first.getFromNode():
-        best = None
+        best: _Plan | None = None
         for start in usable_lanes(first, vclass):
-            cost, *lanes = _plan(edges, vclass, preferred, start=start, close_to=start)
-            if cost is not None and (best is None or cost < best[0]):
-                best = (cost, *lanes)
+            loop = _plan(edges, vclass, preferred, start=start, close_to=start)
+            if isinstance(loop, _Plan) and (best is None or loop.cost < best.cost):
+                best = loop
         if best is not None:
-            return LanePlan(tuple(best[1]), tuple(best[2]), True)
-    cost, *rest = _plan(edges, vclass, preferred)
-    if cost is None:
-        a, b = edges[rest[0]], edges[rest[0] + 1]
+            return LanePlan(tuple(best.entries), tuple(best.exits), True)
+    plan = _plan(edges, vclass, preferred)
+    if not isinstance(plan, _Plan):
+        a, b = edges[plan], edges[plan + 1]
         raise InvalidNetwork(
             f"{net_file}: route edges {a.getID()} and {b.getID()} are not connected "
             f"for vehicle class {vclass!r}"
         )
-    return LanePlan(tuple(rest[0]), tuple(rest[1]), False)
+    return LanePlan(tuple(plan.entries), tuple(plan.exits), False)
 
 
-def _shape(lane) -> np.ndarray:
+def _shape(lane: Lane) -> np.ndarray:
     return np.array([p[:2] for p in lane.getShape()], dtype=float)
 
 
@@ -274,7 +295,7 @@ def _resample(shape: np.ndarray, fractions: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(at, s, shape[:, 0]), np.interp(at, s, shape[:, 1])], axis=-1)
 
 
-def lane_change_shape(entry, exit_) -> np.ndarray:
+def lane_change_shape(entry: Lane, exit_: Lane) -> np.ndarray:
     """Centre line along one edge from lane ``entry`` to lane ``exit_``; shape (m, 2) [m].
 
     Both lanes are sampled at equal fractions of their length and blended with weight
@@ -296,7 +317,7 @@ def lane_change_shape(entry, exit_) -> np.ndarray:
     return (1.0 - w)[:, None] * _resample(a, u) + w[:, None] * _resample(b, u)
 
 
-def internal_chain(net, lane, nxt) -> list:
+def internal_chain(net: Net, lane: Lane, nxt: Lane) -> list[Lane]:
     """Junction-internal lanes between ``lane`` and the next route lane ``nxt``."""
     for c in lane.getOutgoing():
         if c.getToLane() is not nxt:
@@ -316,7 +337,7 @@ def internal_chain(net, lane, nxt) -> list:
     return []
 
 
-def route_polyline(net, plan: LanePlan) -> tuple[np.ndarray, list[str]]:
+def route_polyline(net: Net, plan: LanePlan) -> tuple[np.ndarray, list[str]]:
     """The plan's centre line (n, 2) [m] and the ids of the lanes it follows, in order."""
     shapes: list[np.ndarray] = []
     ids: list[str] = []
