@@ -83,10 +83,11 @@ def update_rate(precision: str, seconds: float, agents: int = UPDATE_AGENTS) -> 
     spaces = AgentSpaces(4, np.array([-3.0]), np.array([3.0]))
     batched = BatchedSAC(spaces, list(range(agents)), sac, 2048, precision=precision)
     g = torch.Generator().manual_seed(0)
-    for buffer in (batched.buf_obs, batched.buf_next_obs, batched.buf_actions):
+    replay = batched.replay_buffer
+    for buffer in (replay.observations, replay.next_observations, replay.actions):
         buffer.normal_(generator=g)
-    batched.buf_rewards.uniform_(generator=g)
-    batched.pos, batched.full = 0, True
+    replay.rewards.uniform_(generator=g)
+    replay.pos, replay.full = 0, True
     for _ in range(3):
         batched.update()
     count, start = 0, time.perf_counter()

@@ -19,7 +19,7 @@ from typing import Any
 
 from hfbench.protocol.config import RunConfig
 
-LIMIT_MIB = 4096  # the issue's bound for a 50-run latent batch at the paper budget
+LIMIT_MIB = 4096  # bound for a 50-run latent batch at the paper budget (design-notes, Memory)
 MIB = 2**20
 
 
@@ -38,9 +38,7 @@ def _touch_budget(trainer: Any) -> int:
     """Write every page of the budget-sized arrays; returns their bytes."""
     import torch
 
-    from hfbench.training.batched.sac import BUFFER_NAMES
-
-    buffers = [getattr(trainer.agents, name) for name in BUFFER_NAMES]
+    buffers = trainer.agents.replay_buffer.tensors()
     with torch.no_grad():
         for buffer in buffers:
             buffer.add_(0.0)

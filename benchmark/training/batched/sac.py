@@ -2,11 +2,11 @@
 network stacked along a leading agent axis.
 
 Each agent has its own actor, twin critics, target critics, entropy coefficient, replay
-buffer and torch generator; one ``update()`` is one SB3 gradient step for every agent. The
-networks are stacks of weights shaped ``(G, in, out)`` multiplied with ``torch.baddbmm``
-(G = N for the actor, 2N for the critics). Adam acts elementwise, so one Adam over the
-stacked tensors is exactly N independent Adams. The losses are summed over agents before
-``backward``: no agent's gradient depends on another agent's data.
+buffer (``replay_buffer.py``) and torch generator; one ``update()`` is one SB3 gradient step
+for every agent. The networks are stacks of weights shaped ``(G, in, out)`` multiplied with
+``torch.baddbmm`` (G = N for the actor, 2N for the critics). Adam acts elementwise, so one
+Adam over the stacked tensors is exactly N independent Adams. The losses are summed over
+agents before ``backward``: no agent's gradient depends on another agent's data.
 
 What follows SB3 (``stable_baselines3/sac/sac.py::SAC.train``, ``sac/policies.py``,
 ``common/distributions.py::SquashedDiagGaussianDistribution``) is noted where it matters.
@@ -23,32 +23,13 @@ import torch
 from torch import Tensor
 
 from hfbench.protocol.config import SACConfig
+from hfbench.training.batched.replay_buffer import Batch, BatchedReplayBuffer
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # sac/policies.py: the actor's log-std clamp
 SQUASH_EPSILON = 1e-6  # SquashedDiagGaussianDistribution: log(1 - tanh^2 + eps)
 ENT_COEF_INIT = 1.0  # ent_coef="auto": log_ent_coef starts at log(1.0)
 HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 BF16_CPU_FLAGS = ("avx512_bf16", "amx_bf16")
-# The replay buffers, last in the saved state's tensors.
-BUFFER_NAMES = ("buf_obs", "buf_next_obs", "buf_actions", "buf_rewards", "buf_dones")
-
-
-class Batch(NamedTuple):
-    """One minibatch for every agent (SB3's ``ReplayBufferSamples``, stacked).
-
-    Attributes:
-        observations: (N, B, obs_dim) float32.
-        actions: (N, B, act_dim) float32, scaled to [-1, 1].
-        next_observations: (N, B, obs_dim) float32.
-        dones: (N, B, 1) float32: 1 where the episode terminated (not truncated).
-        rewards: (N, B, 1) float32.
-    """
-
-    observations: Tensor
-    actions: Tensor
-    next_observations: Tensor
-    dones: Tensor
-    rewards: Tensor
 
 
 class Losses(NamedTuple):
@@ -221,7 +202,6 @@ class BatchedSAC:
         self.sac = sac
         self.device = torch.device(device)
         self.precision = precision
-        self.buffer_size = buffer_size
         self.target_entropy = float(-np.prod((spaces.act_dim,)).astype(np.float32))
         dev = self.device
         self.generators = [torch.Generator(device=dev).manual_seed(int(s)) for s in seeds]
@@ -246,18 +226,7 @@ class BatchedSAC:
         self.actor_optimizer = torch.optim.Adam(self.actor_params(), lr=lr, fused=True)
         self.critic_optimizer = torch.optim.Adam(self.critic_params(), lr=lr, fused=True)
         self.ent_coef_optimizer = torch.optim.Adam([self.log_ent_coef], lr=lr)
-        shape = (self.n, buffer_size)
-        # Uninitialised: ``sample`` reads only written slots, and a large empty tensor takes
-        # memory page by page as transitions arrive (zeros would fill all of it at once).
-        self.buf_obs = torch.empty((*shape, obs_dim), device=dev)
-        self.buf_next_obs = torch.empty((*shape, obs_dim), device=dev)
-        self.buf_actions = torch.empty((*shape, act_dim), device=dev)
-        self.buf_rewards = torch.empty((*shape, 1), device=dev)
-        self.buf_dones = torch.empty((*shape, 1), device=dev)
-        # Agent k's replay row: ``retain`` drops agents without moving the buffers.
-        self.buffer_rows = torch.arange(self.n, device=dev)
-        self.pos = 0
-        self.full = False
+        self.replay_buffer = BatchedReplayBuffer(self.n, buffer_size, obs_dim, act_dim, dev)
         self.low = torch.as_tensor(spaces.action_low, dtype=torch.float32, device=dev)
         self.high = torch.as_tensor(spaces.action_high, dtype=torch.float32, device=dev)
         self.updates = 0
@@ -398,56 +367,6 @@ class BatchedSAC:
             scaled = torch.tanh(mean + self._normal(1).view_as(mean) * log_std.exp())
         return self.unscale_action(scaled[:, 0]).cpu().numpy().astype(np.float32)
 
-    # ------------------------------------------------------------------ replay buffer
-
-    def add(
-        self,
-        obs: np.ndarray,
-        scaled_actions: np.ndarray,
-        rewards: np.ndarray,
-        next_obs: np.ndarray,
-        terminated: np.ndarray,
-    ) -> None:
-        """Store one transition per agent (SB3's ``ReplayBuffer.add``; with
-        ``handle_timeout_termination`` a truncated step stores done = 0, so ``terminated``
-        is what goes in).
-
-        Args:
-            obs: (N, obs_dim).
-            scaled_actions: (N, act_dim) in [-1, 1].
-            rewards: (N,).
-            next_obs: (N, obs_dim): the final observation where an episode ended.
-            terminated: (N,) bool.
-        """
-        p, dev, rows = self.pos, self.device, self.buffer_rows
-        f32 = torch.float32
-        self.buf_obs[rows, p] = torch.as_tensor(obs, dtype=f32, device=dev)
-        self.buf_next_obs[rows, p] = torch.as_tensor(next_obs, dtype=f32, device=dev)
-        self.buf_actions[rows, p] = torch.as_tensor(scaled_actions, dtype=f32, device=dev)
-        self.buf_rewards[rows, p, 0] = torch.as_tensor(rewards, dtype=f32, device=dev)
-        self.buf_dones[rows, p, 0] = torch.as_tensor(terminated, dtype=f32, device=dev)
-        self.pos += 1
-        if self.pos == self.buffer_size:
-            self.full, self.pos = True, 0
-
-    def sample(self, batch_size: int) -> Batch:
-        """Uniform minibatch per agent, indices drawn from each agent's generator."""
-        upper = self.buffer_size if self.full else self.pos
-        idx = torch.stack(
-            [
-                torch.randint(0, upper, (batch_size,), generator=g, device=self.device)
-                for g in self.generators
-            ]
-        )
-        rows = self.buffer_rows.unsqueeze(1)
-        return Batch(
-            self.buf_obs[rows, idx],
-            self.buf_actions[rows, idx],
-            self.buf_next_obs[rows, idx],
-            self.buf_dones[rows, idx],
-            self.buf_rewards[rows, idx],
-        )
-
     # ------------------------------------------------------------------ learning
 
     def update(
@@ -465,7 +384,7 @@ class BatchedSAC:
         """
         sac = self.sac
         if batch is None:
-            batch = self.sample(sac.batch_size)
+            batch = self.replay_buffer.sample(sac.batch_size, self.generators)
         b = batch.observations.shape[1]
         # Two autocast regions: inside one, each weight is cast to bf16 once (autocast caches
         # the casts of leaf tensors), not at every product; the critic's optimiser step
@@ -533,7 +452,7 @@ class BatchedSAC:
 
         Their networks, Adam moments and random streams are carried over unchanged, so each
         kept agent goes on exactly as it would have in the larger batch. The replay buffers
-        are not moved: the kept agents' rows stay where they are (``buffer_rows``).
+        are not moved: the kept agents' rows stay where they are (``replay_buffer.rows``).
 
         Raises:
             ValueError: ``agents`` is empty, unsorted, repeats or is out of range.
@@ -559,7 +478,7 @@ class BatchedSAC:
         self.target_w = [t[pairs] for t in self.target_w]
         self.target_b = [t[pairs] for t in self.target_b]
         self.generators = [self.generators[k] for k in agents]
-        self.buffer_rows = self.buffer_rows[keep]
+        self.replay_buffer.retain(keep)
         self.n = len(agents)
 
     # ------------------------------------------------------------------ state
@@ -568,15 +487,16 @@ class BatchedSAC:
         """Everything that determines future updates: weights, optimisers, buffers,
         generators, counters (CPU tensors, for ``torch.save``)."""
         cpu = [t.detach().cpu() for t in self._tensors()]
+        buffer = self.replay_buffer
         return {
             "tensors": cpu,
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "critic_optimizer": self.critic_optimizer.state_dict(),
             "ent_coef_optimizer": self.ent_coef_optimizer.state_dict(),
             "generators": [g.get_state() for g in self.generators],
-            "buffer_rows": self.buffer_rows.cpu(),
-            "pos": self.pos,
-            "full": self.full,
+            "buffer_rows": buffer.rows.cpu(),
+            "pos": buffer.pos,
+            "full": buffer.full,
             "updates": self.updates,
         }
 
@@ -596,20 +516,19 @@ class BatchedSAC:
             t.shape != saved.shape for t, saved in zip(own, saved_tensors, strict=True)
         ):
             raise ValueError("the saved state is not of a batch of this shape")
-        if not torch.equal(state["buffer_rows"], self.buffer_rows.cpu()):
+        if not torch.equal(state["buffer_rows"], self.replay_buffer.rows.cpu()):
             raise ValueError("the saved state holds other agents than this batch")
-        learned = len(own) - len(BUFFER_NAMES)
+        learned = len(own) - len(self.replay_buffer.tensors())
         with torch.no_grad():
             for t, saved in zip(own[:learned], saved_tensors[:learned], strict=True):
                 t.copy_(saved)
-        for name, saved in zip(BUFFER_NAMES, saved_tensors[learned:], strict=True):
-            setattr(self, name, saved.to(device=self.device, dtype=torch.float32))
+        self.replay_buffer.take_over(saved_tensors[learned:], state["pos"], state["full"])
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self.ent_coef_optimizer.load_state_dict(state["ent_coef_optimizer"])
         for g, saved in zip(self.generators, state["generators"], strict=True):
             g.set_state(saved)
-        self.pos, self.full, self.updates = state["pos"], state["full"], state["updates"]
+        self.updates = state["updates"]
 
     def _tensors(self) -> list[Tensor]:
         return [
@@ -618,7 +537,7 @@ class BatchedSAC:
             *self.target_w,
             *self.target_b,
             self.log_ent_coef,
-            *(getattr(self, name) for name in BUFFER_NAMES),
+            *self.replay_buffer.tensors(),  # last: ``load_state_dict`` takes them over
         ]
 
     # ------------------------------------------------------------------ SB3 interop

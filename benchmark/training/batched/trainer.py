@@ -432,7 +432,7 @@ class BatchTrainer:
         """One env step of every run, then (after the warm-up) one update of every agent."""
         transition = self._env_step(self.step)
         assert transition is not None
-        self.agents.add(*transition)  # a run that stopped on this step stores it unused
+        self.agents.replay_buffer.add(*transition)  # a run stopped on this step: unused
         self._drop_stopped()
         self.step += 1
         if self.live and self.step > self.sac.learning_starts:

@@ -9,7 +9,8 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from hfbench.protocol.config import SACConfig
 from hfbench.scenarios.envs.pendulum import make_pendulum_env
-from hfbench.training.batched.sac import AgentSpaces, Batch, BatchedSAC, cpu_has_native_bf16
+from hfbench.training.batched.replay_buffer import Batch
+from hfbench.training.batched.sac import AgentSpaces, BatchedSAC, cpu_has_native_bf16
 
 BATCH = 256
 
@@ -113,7 +114,9 @@ def test_update_runs_on_cuda():
     spaces = AgentSpaces(4, env.action_space.low, env.action_space.high)
     agents = BatchedSAC(spaces, [0, 1], SACConfig(batch_size=8), buffer_size=16, device="cuda")
     for _ in range(16):
-        agents.add(np.zeros((2, 4)), np.zeros((2, 1)), np.ones(2), np.zeros((2, 4)), np.zeros(2))
+        agents.replay_buffer.add(
+            np.zeros((2, 4)), np.zeros((2, 1)), np.ones(2), np.zeros((2, 4)), np.zeros(2)
+        )
     losses = agents.update()
     assert torch.isfinite(losses.critic).all()
 
@@ -129,7 +132,9 @@ def test_a_resume_takes_over_the_saved_buffers_and_learns_on_from_them():
     rng = np.random.default_rng(0)
     for _ in range(12):
         obs = rng.standard_normal((2, 3))
-        saved.add(obs, rng.uniform(-1, 1, (2, 1)), rng.standard_normal(2), obs, np.zeros(2, bool))
+        saved.replay_buffer.add(
+            obs, rng.uniform(-1, 1, (2, 1)), rng.standard_normal(2), obs, np.zeros(2, bool)
+        )
     saved.update()
     stream = io.BytesIO()
     torch.save(saved.state_dict(), stream)
@@ -137,8 +142,8 @@ def test_a_resume_takes_over_the_saved_buffers_and_learns_on_from_them():
     state = torch.load(stream, weights_only=False)
     resumed = BatchedSAC(spaces, [0, 1], sac, buffer_size=20)
     resumed.load_state_dict(state)
-    assert resumed.buf_obs.data_ptr() == state["tensors"][-5].data_ptr()
-    assert resumed.buf_dones.data_ptr() == state["tensors"][-1].data_ptr()
+    assert resumed.replay_buffer.observations.data_ptr() == state["tensors"][-5].data_ptr()
+    assert resumed.replay_buffer.dones.data_ptr() == state["tensors"][-1].data_ptr()
     a, b = saved.update(), resumed.update()
     assert torch.equal(a.critic, b.critic) and torch.equal(a.actor, b.actor)
     with pytest.raises(ValueError, match="not of a batch of this shape"):
@@ -155,7 +160,7 @@ def _filled(seeds: list[int], rng: np.random.Generator) -> tuple[BatchedSAC, lis
         step = (obs, rng.uniform(-1, 1, (len(seeds), 1)), rng.standard_normal(len(seeds)))
         transitions.append((*step, obs + 0.1, rng.uniform(size=len(seeds)) < 0.1))
     for t in transitions[:20]:
-        agents.add(*t)
+        agents.replay_buffer.add(*t)
     for _ in range(3):
         agents.update()
     return agents, transitions
@@ -167,11 +172,11 @@ def test_retained_agents_go_on_exactly_as_in_the_full_batch():
     full, transitions = _filled([0, 1, 2], np.random.default_rng(0))
     cut, _ = _filled([0, 1, 2], np.random.default_rng(0))
     cut.retain([0, 2])
-    assert cut.n == 2 and cut.buffer_rows.tolist() == [0, 2]
+    assert cut.n == 2 and cut.replay_buffer.rows.tolist() == [0, 2]
     kept = [0, 2]
     for t in transitions[20:]:
-        full.add(*t)
-        cut.add(*(np.asarray(x)[kept] for x in t))
+        full.replay_buffer.add(*t)
+        cut.replay_buffer.add(*(np.asarray(x)[kept] for x in t))
         a, b = full.update(), cut.update()
         assert torch.equal(a.critic[kept], b.critic) and torch.equal(a.actor[kept], b.actor)
     obs = np.random.default_rng(1).standard_normal((3, 3)).astype(np.float32)

@@ -75,13 +75,13 @@ def test_buffer_holds_the_expert_actions_and_counters_add_up():
         if run.config.condition == "sac":
             continue
         for t in range(0, window, run.config.period):
-            expected = oracle.act_on_state(agents.buf_obs[i, t].numpy())
+            expected = oracle.act_on_state(agents.replay_buffer.observations[i, t].numpy())
             if run.config.condition == "oracle-discrete":
                 expected = quantizer(expected)
-            stored = agents.unscale_action(agents.buf_actions[i, t]).numpy()
+            stored = agents.unscale_action(agents.replay_buffer.actions[i, t]).numpy()
             assert stored == pytest.approx(expected, abs=1e-5)
         # The policy's steps of the window are not the expert's.
-        odd = agents.unscale_action(agents.buf_actions[i, 1:window:2]).numpy()[:, 0]
+        odd = agents.unscale_action(agents.replay_buffer.actions[i, 1:window:2]).numpy()[:, 0]
         if run.config.condition == "oracle-discrete":
             assert not np.isin(odd, quantizer.centres.astype(np.float32)).all()
     trainer.close()
