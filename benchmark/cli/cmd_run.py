@@ -8,9 +8,10 @@ from pathlib import Path
 
 from hfbench.analysis import leaderboard
 from hfbench.cli.arguments import add_road_arguments, non_negative_int, positive_int
+from hfbench.oracles.experts.driving_expert import ORACLES
 from hfbench.protocol.builders import conditions_for, validate
 from hfbench.protocol.conditions import BASELINE
-from hfbench.protocol.config import RunConfig
+from hfbench.protocol.config import TRAINERS, RunConfig, default_of
 from hfbench.protocol.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.records.run_files import ensure_writable, write_json_atomic
 from hfbench.records.run_record import load_records
@@ -23,7 +24,6 @@ from hfbench.sweep.progress import make_reporter
 from hfbench.sweep.work_units import EXIT_FAILED, SweepOptions, os_error_reason
 
 DEFAULT_OUT_ROOT = Path("results/runs")
-DEFAULT_TRAINER = "batched"  # human sessions train with sb3 (FeedbackSAC)
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
 LEADERBOARD_FILE = leaderboard.LEADERBOARD_FILE
 MEMORY_TRAIN_STEPS = 150  # --measure-memory trains this far: past the 100-step warm-up
@@ -55,7 +55,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--expert-acts",
         type=positive_int,
-        default=1,
+        default=default_of("expert_acts"),
         help="steps of every --period the expert takes (1; e.g. --period 3 --expert-acts 2)",
     )
     p.add_argument("--bins", type=positive_int, help="bins of the discrete encoding")
@@ -65,8 +65,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="autoencoder of the latent observation: plain (the paper's), readout, or a .pt path",
     )
     p.add_argument("--eval-episodes", type=non_negative_int, help="evaluation episodes")
-    p.add_argument("--steer-oracle", choices=("lqr", "pure_pursuit"), default="lqr")
-    p.add_argument("--head-oracle", choices=("lqr", "pure_pursuit"), default="pure_pursuit")
+    p.add_argument("--steer-oracle", choices=ORACLES, default=default_of("steer_oracle"))
+    p.add_argument("--head-oracle", choices=ORACLES, default=default_of("head_oracle"))
     p.add_argument("--workers", type=positive_int, help="worker processes (default: CPUs)")
     p.add_argument("--backend", choices=("local", "ray"), default="local")
     p.add_argument("--address", help="Ray cluster address for --backend ray (default: local Ray)")
@@ -81,7 +81,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument(
         "--trainer",
-        choices=("batched", "sb3"),
+        choices=TRAINERS,
         help="batched: all runs of a sweep in one batched SAC (default; sb3 with --human); "
         "sb3: one SB3 SAC each",
     )
@@ -204,6 +204,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     steps = args.steps or preset.steps
     if episodes is not None:
         steps = episodes * episode_step_limit(name, kind, args.net, _route(args), args.vclass)
+    trainer, precision = _trainer_and_precision(args)
     base = RunConfig(
         scenario=name,
         condition=BASELINE.name,
@@ -226,7 +227,8 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         route=_route(args),
         vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,
         net_sha256=network_digest(args.net) if args.net is not None else None,
-        **_trainer_fields(args),
+        trainer=trainer,
+        precision=precision,
     )
     if args.conditions is not None:
         conditions = parse_conditions(args.conditions)
@@ -249,15 +251,15 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     return configs
 
 
-def _trainer_fields(args: argparse.Namespace) -> dict[str, str]:
-    trainer = getattr(args, "trainer", None) or DEFAULT_TRAINER
+def _trainer_and_precision(args: argparse.Namespace) -> tuple[str, str]:
+    """The run's trainer (``RunConfig``'s default unless ``--trainer``) and precision."""
+    trainer = getattr(args, "trainer", None) or default_of("trainer")
     if trainer == "sb3" or getattr(args, "human", None) is not None:
-        return {"trainer": "sb3", "precision": "fp32"}  # human sessions run FeedbackSAC
+        return "sb3", "fp32"  # human sessions run FeedbackSAC
     from hfbench.training.batched.sac import resolve_device, resolve_precision
 
     try:
-        device = resolve_device(args.device)
-        return {"trainer": trainer, "precision": resolve_precision(args.precision, device)}
+        return trainer, resolve_precision(args.precision, resolve_device(args.device))
     except ValueError as error:
         raise UserError(str(error)) from None
 

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from enum import Enum
 from typing import Any
 
 CONFIG_VERSION = 1
 PENDULUM_SCENARIO = "pendulum"  # the registry's name of the MuJoCo track
+# The trainers, the default first: the suite's batched SAC, or one SB3 SAC per run.
+TRAINERS = ("batched", "sb3")
 
 
 class BudgetUnit(Enum):
@@ -96,9 +98,9 @@ class RunConfig:
         human: The device through which a person gives the feedback (``--human``: e.g.
             ``"wheel"``, ``"opentrack"``), or None for the simulated human.
         sac: SAC hyper-parameters.
-        trainer: ``"sb3"`` (one SB3 SAC per process) or ``"batched"``
-        (``hfbench.training.batched.sac``;
-            runs of a sweep trained together). Part of the protocol: trainers never mix.
+        trainer: ``"batched"`` (the default: ``hfbench.training.batched.sac``, the runs of a
+            sweep trained together) or ``"sb3"`` (one SB3 SAC per process). Part of the
+            protocol: trainers never mix.
         precision: Matrix-product precision of the trainer: ``"fp32"`` or ``"bf16"``
             (batched only; sb3 is always fp32).
         vehicle: The ego car's model (driving): ``"dynamic"`` (single track with tyres
@@ -130,7 +132,7 @@ class RunConfig:
     channel_params: tuple[tuple[str, float], ...] = ()
     human: str | None = None
     sac: SACConfig = field(default_factory=SACConfig)
-    trainer: str = "sb3"
+    trainer: str = TRAINERS[0]
     precision: str = "fp32"
     vehicle: str = "dynamic"
     friction: float = 1.0
@@ -189,3 +191,16 @@ class RunConfig:
         """Name of the run's result file, e.g. ``pendulum__sac__seed0__1a2b....json``."""
         scenario = self.scenario.replace(":", "-")
         return f"{scenario}__{self.condition}__seed{self.seed}__{self.run_id()}.json"
+
+
+def default_of(name: str) -> Any:
+    """``RunConfig``'s default of the field ``name``: what the CLI takes when the option is not
+    given, so that the two cannot disagree.
+
+    Raises:
+        KeyError: ``name`` is not a field with a plain default (``sac`` has a factory).
+    """
+    for f in fields(RunConfig):
+        if f.name == name and f.default is not MISSING:
+            return f.default
+    raise KeyError(f"RunConfig has no field {name!r} with a plain default")

@@ -46,6 +46,7 @@ def test_ray_sweep_reports_progress_and_writes_tensorboard(tmp_path: Path) -> No
         steps=STEPS,
         feedback_steps=200,
         eval_episodes=0,
+        trainer="sb3",
     )
     reporter = RecordingReporter()
     board = tmp_path / "tb"
