@@ -19,6 +19,7 @@ from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.registry import get_scenario
 from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.sumo.network import network_digest
+from hfbench.scenarios.vehicle.cars import VEHICLES
 from hfbench.sweep.orchestrator import run_sweep
 from hfbench.sweep.progress import make_reporter
 from hfbench.sweep.work_units import EXIT_FAILED, SweepOptions, os_error_reason
@@ -65,6 +66,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="autoencoder of the latent observation: plain (the paper's), readout, or a .pt path",
     )
     p.add_argument("--eval-episodes", type=non_negative_int, help="evaluation episodes")
+    p.add_argument(
+        "--vehicle",
+        choices=VEHICLES,
+        default=default_of("vehicle"),
+        help="driving: the ego car, dynamic (tyres that saturate; default) or kinematic "
+        "(the first published results' bicycle, no grip limit)",
+    )
+    p.add_argument(
+        "--friction",
+        type=float,
+        default=default_of("friction"),
+        help="driving, dynamic car: road friction mu (1.0 dry asphalt, 0.6 wet)",
+    )
     p.add_argument("--steer-oracle", choices=ORACLES, default=default_of("steer_oracle"))
     p.add_argument("--head-oracle", choices=ORACLES, default=default_of("head_oracle"))
     p.add_argument("--workers", type=positive_int, help="worker processes (default: CPUs)")
@@ -123,7 +137,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--participant", metavar="ID", help="--human: the person's id, recorded")
     p.add_argument("--session-notes", metavar="TEXT", help="--human: notes kept in the recording")
     p.add_argument(
-        "--channel-profile", type=Path, help="a simulated twin (hfbench human calibrate)"
+        "--channel-profile",
+        type=Path,
+        metavar="LEVEL|FILE",
+        help="the simulated human: a shipped level (expert, typical, novice; hfbench list) "
+        "or a person's twin (TOML of hfbench human calibrate); recorded in the run config",
     )
     p.set_defaults(handler=main)
 
@@ -223,6 +241,8 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         eval_episodes=preset.eval_episodes if args.eval_episodes is None else args.eval_episodes,
         steer_oracle=args.steer_oracle,
         head_oracle=args.head_oracle,
+        vehicle=args.vehicle,
+        friction=args.friction,
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
         vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,

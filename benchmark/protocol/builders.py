@@ -8,6 +8,7 @@ names the expert's kind; ``EXPERT_BUILDERS`` maps each kind to the function that
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -20,6 +21,7 @@ from hfbench.oracles.human_model.quantizer import Quantizer
 from hfbench.protocol.conditions import (
     COMBINED_CHANNEL,
     Condition,
+    Encoding,
     Track,
     conditions_of,
     get_condition,
@@ -28,10 +30,13 @@ from hfbench.protocol.config import RunConfig
 from hfbench.scenarios.common.errors import InvalidNetwork, UserError
 from hfbench.scenarios.envs.pendulum import make_pendulum_env
 from hfbench.scenarios.envs.registry import get_scenario
+from hfbench.scenarios.envs.unwrapped import box_action_space
 from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.sumo.network import network_digest
+from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES
 
 if TYPE_CHECKING:
+    from hfbench.scenarios.envs.driving_env import DrivingConfig
     from hfbench.scenarios.envs.driving_spec import DrivingSpec
 
 
@@ -74,6 +79,10 @@ def validate(config: RunConfig) -> None:
         raise UserError("--expert-acts must be between 1 and --period")
     if config.feedback_steps < 0:
         raise UserError("--feedback-steps must be >= 0")
+    if config.vehicle not in VEHICLES:
+        raise UserError(f"--vehicle must be one of {', '.join(VEHICLES)}, got {config.vehicle!r}")
+    if not (math.isfinite(config.friction) and 0.0 < config.friction <= MAX_FRICTION):
+        raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {config.friction}")
 
 
 def spec_for(config: RunConfig) -> DrivingSpec:
@@ -90,20 +99,25 @@ def make_env(config: RunConfig, render_mode: str | None = None) -> gym.Env:
     """The training env of a run (a new one per call); ``render_mode`` as Gymnasium's."""
     if track_of(config) == "pendulum":
         return make_pendulum_env(render_mode=render_mode)
-    from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
+    from hfbench.scenarios.envs.driving_env import DrivingEnv
 
-    driving = DrivingConfig(obs=config.obs, encoder=config.encoder) if config.encoder else None
-    return DrivingEnv(
-        spec=spec_for(config),
-        config=driving or DrivingConfig(obs=config.obs),
-        render_mode=render_mode,
+    return DrivingEnv(spec=spec_for(config), config=driving_config(config), render_mode=render_mode)
+
+
+def driving_config(config: RunConfig) -> DrivingConfig:
+    """The driving env's config of a run: observation, encoder, vehicle and friction."""
+    from hfbench.scenarios.envs.driving_env import DrivingConfig
+
+    encoder = {"encoder": config.encoder} if config.encoder else {}
+    return DrivingConfig(
+        obs=config.obs, vehicle=config.vehicle, friction=config.friction, **encoder
     )
 
 
 def _pendulum_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:
     quantizer = None
     if condition.encoding == "discrete":
-        space = env.action_space
+        space = box_action_space(env)
         quantizer = Quantizer(float(space.low[0]), float(space.high[0]), config.bins)
     return OracleExpert(PendulumLQR(env), quantizer)
 
@@ -114,7 +128,7 @@ def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Ex
 
     assert condition.channel is not None and condition.encoding is not None
     if condition.channel == COMBINED_CHANNEL:
-        return _combined_expert(condition, config)
+        return _combined_expert(condition.encoding, config)
     oracle = config.steer_oracle if condition.channel == "steer" else config.head_oracle
     steer = head = None
     if config.channel_params:  # a person's twin (--channel-profile) for this channel
@@ -128,11 +142,11 @@ def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Ex
     )
 
 
-def _combined_expert(condition: Condition, config: RunConfig) -> Expert:
+def _combined_expert(encoding: Encoding, config: RunConfig) -> Expert:
     from hfbench.oracles.experts.driving_expert import CombinedDrivingExpert, make_driving_expert
 
-    steer = make_driving_expert("steer", condition.encoding, config.steer_oracle, config.bins)
-    head = make_driving_expert("head", condition.encoding, config.head_oracle, config.bins)
+    steer = make_driving_expert("steer", encoding, config.steer_oracle, config.bins)
+    head = make_driving_expert("head", encoding, config.head_oracle, config.bins)
     return CombinedDrivingExpert(steer, head, Quantizer(-1.0, 1.0, config.bins))
 
 
