@@ -10,7 +10,6 @@ global backend switch) and written as PNG and SVG; each function returns the pat
 
 from __future__ import annotations
 
-import json
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
@@ -29,7 +28,7 @@ from matplotlib.ticker import MaxNLocator
 from hfbench.analysis import aggregate, leaderboard
 from hfbench.analysis.curves import iqm_by_episode, iqm_by_steps, window_end_episode
 from hfbench.protocol.conditions import BASELINE, colour, condition_order, paper_improvement
-from hfbench.records.run_files import ensure_writable, runs_dir, validate
+from hfbench.records.run_files import ensure_writable, parse_json, runs_dir, validate
 from hfbench.records.run_record import RunRecord, load_records
 from hfbench.scenarios.common.errors import UserError
 
@@ -487,7 +486,7 @@ def load_sweep(
     published = not any(runs_dir(folder).glob("*.json"))
     if leaderboard_only and published and path.is_file():
         try:
-            document = json.loads(path.read_text())
+            document = parse_json(path.read_text())
             validate(document, "leaderboard")
         except (ValueError, jsonschema.ValidationError) as error:
             message = str(error).splitlines()[0]

@@ -21,13 +21,11 @@ expert (driving) or the LQR (pendulum).
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import jsonschema
 import numpy as np
 
 from hfbench.protocol.builders import make_env, make_expert, track_of
@@ -35,7 +33,7 @@ from hfbench.protocol.conditions import ORACLE_CONTINUOUS, STEER_CONTINUOUS, get
 from hfbench.protocol.config import RunConfig
 from hfbench.protocol.seeds import eval_seed, expert_rng
 from hfbench.records.policies import load_policy
-from hfbench.records.run_files import RUNS_FOLDER
+from hfbench.records.run_files import RUNS_FOLDER, InvalidRunFile, read_run
 from hfbench.records.run_record import RunRecord
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.unwrapped import box_action_space, driving_env
@@ -120,8 +118,10 @@ def load_watched_run(path: Path) -> WatchedRun:
     if not path.is_file():
         raise UserError(f"no such run file: {path}")
     try:
-        record = RunRecord.from_dict(json.loads(path.read_text()))
-    except (OSError, ValueError, TypeError, KeyError, jsonschema.ValidationError):
+        record = RunRecord.from_dict(read_run(path))  # strict JSON, schema, known names
+    except InvalidRunFile as error:
+        raise UserError(f"{path}: not a valid hfbench run file ({error.reason})") from None
+    except (ValueError, TypeError, KeyError):
         raise UserError(f"{path}: not a valid hfbench run file") from None
     if not record.policy_file:
         raise UserError(

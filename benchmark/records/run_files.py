@@ -1,8 +1,16 @@
-"""Run files on disk: atomic writes, loading, schema validation."""
+"""Run files on disk: atomic writes, loading, schema validation.
+
+Run files come from shared results folders and are not trusted (``SECURITY.md``): a file
+is valid only where it parses as strict JSON (``parse_json``: finite numbers, integers
+within 64 bits, at most ``MAX_JSON_DEPTH`` levels of nesting, so that a file of 200,000
+brackets is one invalid file rather than a ``RecursionError``), matches the run schema and
+names conditions of the condition table.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 from functools import cache
 from importlib import resources
@@ -11,10 +19,61 @@ from typing import Any, TextIO
 
 import jsonschema
 
+from hfbench.protocol.conditions import CONDITIONS
 from hfbench.scenarios.common.atomic_file import TEMP_SUFFIX, atomic_open
 from hfbench.scenarios.common.errors import UserError
 
 RUNS_FOLDER = "runs"
+MAX_JSON_DEPTH = 64  # levels of nesting; a run file has 5
+MAX_JSON_INTEGER = 2**63  # [1] larger integers are no count, step or seed of a run
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):  # 1e400
+        raise ValueError(f"number {text[:20]} is not finite")
+    return value
+
+
+def _bounded_int(text: str) -> int:
+    value = int(text)
+    if abs(value) >= MAX_JSON_INTEGER:
+        raise ValueError(f"integer {text[:20]}... is out of range")
+    return value
+
+
+def _no_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a finite number")
+
+
+def nesting_depth(document: Any) -> int:
+    """Levels of nesting of parsed JSON (a scalar: 0), counted without recursion."""
+    depth, level = 0, [(document, 1)]
+    while level:
+        value, d = level.pop()
+        if isinstance(value, dict | list):
+            depth = max(depth, d)
+            items = value.values() if isinstance(value, dict) else value
+            level.extend((item, d + 1) for item in items if isinstance(item, dict | list))
+    return depth
+
+
+def parse_json(text: str, max_depth: int = MAX_JSON_DEPTH) -> Any:
+    """JSON from a results folder, strictly: no NaN, Infinity or numbers that overflow to
+    them (``1e400``), no integer beyond 64 bits, at most ``max_depth`` levels of nesting.
+
+    Raises:
+        ValueError: Not such JSON (``json.JSONDecodeError`` included), one line.
+    """
+    try:
+        document = json.loads(
+            text, parse_float=_finite_float, parse_int=_bounded_int, parse_constant=_no_constant
+        )
+    except RecursionError:  # the C decoder's own limit, below max_depth of Python frames
+        raise ValueError(f"nested deeper than {max_depth} levels") from None
+    if nesting_depth(document) > max_depth:
+        raise ValueError(f"nested deeper than {max_depth} levels")
+    return document
 
 
 @cache
@@ -87,20 +146,34 @@ def read_run(path: Path) -> dict[str, Any]:
             run schema; the reason is one line.
     """
     try:
-        document = json.loads(path.read_text())
+        document = parse_json(path.read_text())
     except OSError as error:
         raise InvalidRunFile(path, error.strerror or type(error).__name__) from None
-    except ValueError as error:  # JSONDecodeError, UnicodeDecodeError
-        raise InvalidRunFile(path, f"not valid JSON ({error})") from None
+    except ValueError as error:  # JSONDecodeError, UnicodeDecodeError, parse_json's own
+        raise InvalidRunFile(path, f"not valid JSON ({_short(str(error))})") from None
     try:
         validate(document, "run")
     except jsonschema.ValidationError as error:
         where = "/".join(str(part) for part in error.absolute_path) or "top level"
-        message = " ".join(error.message.split())
-        if len(message) > 120:
-            message = message[:117] + "..."
-        raise InvalidRunFile(path, f"does not match the run schema at {where}: {message}") from None
+        raise InvalidRunFile(
+            path, f"does not match the run schema at {where}: {_short(error.message)}"
+        ) from None
+    for where, name in (
+        ("condition", document["condition"]),
+        ("config/condition", document["config"]["condition"]),
+    ):
+        if name not in CONDITION_NAMES:
+            raise InvalidRunFile(path, f"unknown condition {_short(repr(name))} at {where}")
     return document
+
+
+CONDITION_NAMES = frozenset(c.name for c in CONDITIONS)
+
+
+def _short(text: str, limit: int = 120) -> str:
+    """One line of at most ``limit`` characters."""
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def load_run(path: Path) -> dict[str, Any] | None:
@@ -139,9 +212,14 @@ def load_runs(
             CLI passes ``sys.stderr``).
 
     Raises:
-        InvalidRunFiles: Some file is invalid and ``skip_invalid`` is False.
+        InvalidRunFiles: Some file is invalid and ``skip_invalid`` is False (where one
+            file is, the error names it and nothing is written to ``warn``).
     """
     runs, invalid = scan_runs(folders)
+    if len(invalid) == 1 and not skip_invalid:  # one file, one line
+        raise InvalidRunFiles(
+            f"{invalid[0]}; fix or remove it, or pass --skip-invalid to go on without it"
+        )
     if warn is not None:
         for error in invalid:
             print(f"hfbench: {'warning' if skip_invalid else 'error'}: {error}", file=warn)

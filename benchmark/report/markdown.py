@@ -5,7 +5,6 @@ files."""
 
 from __future__ import annotations
 
-import json
 import os
 import shlex
 from collections import defaultdict
@@ -16,7 +15,7 @@ from hfbench.analysis import leaderboard, plots
 from hfbench.analysis.plots import PLOTS_FOLDER, load_sweep
 from hfbench.protocol.conditions import Track, channels_of, condition_order, find, get_condition
 from hfbench.protocol.config import RunConfig
-from hfbench.records.run_files import ensure_writable, runs_dir
+from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
 from hfbench.records.run_record import RunRecord
 from hfbench.report.html_page import write_html
 from hfbench.scenarios.common.errors import UserError
@@ -603,7 +602,7 @@ def _trainer_equivalence(folder: Path) -> list[str]:
     if not path.is_file():
         return []
     try:
-        document = json.loads(path.read_text())
+        document = parse_json(path.read_text())
         text = trainer_equivalence.section(document)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise UserError(f"{path} is not a trainer-equivalence file: {error}") from None
@@ -620,10 +619,20 @@ def _open_questions(folder: Path) -> list[str]:
     if not path.is_file():
         return []
     try:
-        text = open_questions.section(json.loads(path.read_text()))
+        text = open_questions.section(parse_json(path.read_text()))
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise UserError(f"{path} is not an open-questions file: {error}") from None
     return ["## The paper's open questions (its Sec. 9)", "", text]
+
+
+MARKDOWN_SPECIALS = "\\`*_[]<>|"  # what could start a link, raw HTML, a code span or a cell
+
+
+def md_text(value: object) -> str:
+    """A string from a run file, as Markdown that renders as that text (one line, the
+    characters of ``MARKDOWN_SPECIALS`` backslash-escaped): run files are not trusted."""
+    text = " ".join(str(value).split())
+    return "".join(f"\\{c}" if c in MARKDOWN_SPECIALS else c for c in text)
 
 
 def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
@@ -632,7 +641,7 @@ def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
     version_sets = document["provenance"]["versions"]
     for versions in version_sets:
         keys = ("hfbench", "stable-baselines3", "torch", "gymnasium", "numpy")
-        text = ", ".join(f"{k} {versions.get(k) or '?'}" for k in keys if k in versions)
+        text = ", ".join(f"{k} {md_text(versions.get(k) or '?')}" for k in keys if k in versions)
         lines.append(f"- versions: {text}")
     if len(version_sets) > 1:
         lines.append("- **the runs were made with different package versions**")
@@ -641,10 +650,10 @@ def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
         key=str,
     )
     for cpu, cores, python in machines:
-        lines.append(f"- CPU: {cpu} ({cores} cores), Python {python}")
+        lines.append(f"- CPU: {md_text(cpu)} ({md_text(cores)} cores), Python {md_text(python)}")
     if not runs:
-        lines += [f"- CPU: {cpu}" for cpu in document["provenance"]["machine"]]
-    commits = ", ".join(document["provenance"]["git_commits"])
+        lines += [f"- CPU: {md_text(cpu)}" for cpu in document["provenance"]["machine"]]
+    commits = ", ".join(md_text(c) for c in document["provenance"]["git_commits"])
     lines.append(f"- git commit: {commits}")
     lines.append(f"- run files: {document['provenance']['runs']}")
     return lines
