@@ -14,31 +14,8 @@ import numpy as np
 from hfbench.analysis import statistics
 
 
-def aggregate_curves(
-    returns_per_seed: Sequence[Sequence[float]],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean and spread over seeds of the return per episode, aligned by episode index.
-
-    Seeds finish different numbers of episodes within one step budget; only the indices
-    every seed reached (the common prefix) are kept, so each point averages all seeds.
-
-    Args:
-        returns_per_seed: Per seed, the returns of its episodes in order, shapes
-            ``(n_episodes_s,)``; at least one seed.
-
-    Returns:
-        ``(episode, mean, std)``, each of shape ``(n_common,)`` with
-        ``n_common = min_s n_episodes_s``: the 1-based episode index, the mean over seeds and
-        the sample standard deviation over seeds (``ddof=1``; 0 for a single seed).
-    """
-    episode, matrix = returns_by_episode(returns_per_seed)
-    mean = matrix.mean(axis=0)
-    std = matrix.std(axis=0, ddof=1) if matrix.shape[0] > 1 else np.zeros(episode.size)
-    return episode, mean, std
-
-
 def returns_by_episode(
-    returns_per_seed: Sequence[Sequence[float]],
+    returns_per_seed: Sequence[Sequence[float] | np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray]:
     """The returns of the episode indices every seed reached, as a matrix.
 
@@ -85,8 +62,8 @@ def end_steps(start_steps: Sequence[int], lengths: Sequence[int]) -> np.ndarray:
 
 
 def returns_on_step_grid(
-    end_steps_per_seed: Sequence[Sequence[int]],
-    returns_per_seed: Sequence[Sequence[float]],
+    end_steps_per_seed: Sequence[Sequence[int] | np.ndarray],
+    returns_per_seed: Sequence[Sequence[float] | np.ndarray],
     grid: np.ndarray,
 ) -> np.ndarray:
     """The return of each seed's latest finished episode at each step of a grid.
@@ -114,8 +91,8 @@ def returns_on_step_grid(
 
 
 def aggregate_by_steps(
-    end_steps_per_seed: Sequence[Sequence[int]],
-    returns_per_seed: Sequence[Sequence[float]],
+    end_steps_per_seed: Sequence[Sequence[int] | np.ndarray],
+    returns_per_seed: Sequence[Sequence[float] | np.ndarray],
     grid: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Mean and spread over seeds of the return of the latest finished episode, on a step grid.
@@ -143,8 +120,8 @@ def aggregate_by_steps(
 
 
 def iqm_by_steps(
-    end_steps_per_seed: Sequence[Sequence[int]],
-    returns_per_seed: Sequence[Sequence[float]],
+    end_steps_per_seed: Sequence[Sequence[int] | np.ndarray],
+    returns_per_seed: Sequence[Sequence[float] | np.ndarray],
     grid: np.ndarray,
     seed: statistics.SeedLike,
     n_resamples: int = 500,
@@ -169,7 +146,7 @@ def iqm_by_steps(
 
 
 def iqm_by_episode(
-    returns_per_seed: Sequence[Sequence[float]],
+    returns_per_seed: Sequence[Sequence[float] | np.ndarray],
     seed: statistics.SeedLike,
     n_resamples: int = 500,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

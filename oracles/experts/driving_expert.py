@@ -40,6 +40,7 @@ from hfbench.oracles.human_model.quantizer import DEFAULT_BINS, Quantizer
 from hfbench.scenarios.common.scalar import wrap_angle
 from hfbench.scenarios.envs.driving_env import DrivingState
 
+from hfbench.scenarios.envs.unwrapped import driving_env
 ORACLES = ("lqr", "pure_pursuit")
 
 
@@ -128,11 +129,11 @@ class DrivingExpert:
     def observe(self, env: gym.Env) -> None:
         """A step on which the policy acts: the human keeps watching, so the reaction delay
         and the head lag run in env time, not only on the expert's own steps."""
-        self._advance(env.privileged_state())
+        self._advance(driving_env(env).privileged_state())
 
     def act(self, env: gym.Env) -> np.ndarray:
         """``[steer, throttle]`` (float32) for the unwrapped driving env's current state."""
-        state = env.privileged_state()
+        state = driving_env(env).privileged_state()
         action = np.array([self.steer(state), self.speed.throttle(state)], dtype=np.float32)
         raw = np.array([self._last_raw, action[1]], dtype=np.float32)
         self.last_command = ExpertCommand(raw, action.copy())

@@ -145,11 +145,6 @@ class HeadChannel:
         self._yaw: float | None = None
         self._rng = np.random.default_rng(0)
 
-    @property
-    def head_yaw(self) -> float | None:
-        """The true head yaw [rad] (None before the first input of an episode)."""
-        return self._yaw
-
     def reset(self, rng: np.random.Generator) -> None:
         """Start an episode: the next gaze sets the head yaw; ``rng`` drives the noise."""
         self._yaw = None

@@ -8,10 +8,9 @@ speed, lateral offset, laps) and, in the ``camera`` and ``latent`` modes, an ins
 the front camera frame the policy sees.
 
 Why a 2-D drawing with OpenCV rather than a second pybullet camera behind the car: the
-pybullet TinyRenderer's cost grows with the pixel count, and a 480 × 320 frame of
-``curvy_loop`` took 17–20 times as long as this drawing of it, measured side by side in
-one process on a 2-core CPU (350–400 ms against 20 ms per frame, on a loaded machine);
-the drawing is a few filled polygons and polylines, needs no display or GPU, and shows
+pybullet TinyRenderer's cost grows with the pixel count (a large frame costs many times
+this drawing: docs/design-notes.md, "Environments and rendering"); the drawing is a few
+filled polygons and polylines, needs no display or GPU, and shows
 what a reader of a lane-keeping video wants to see (where the car is in its lane, the
 road and traffic ahead) without perspective hiding it. The inset comes from a
 ``RoadRenderer`` of the env's own ``CameraConfig`` (its own pybullet client, built on the
@@ -30,7 +29,9 @@ import cv2
 import numpy as np
 
 if TYPE_CHECKING:
-    from hfbench.scenarios.envs.driving_env import DrivingEnv
+    import pygame
+
+    from hfbench.scenarios.envs.driving_env import DrivingEnv, DrivingState
     from hfbench.scenarios.render.camera import RoadRenderer
 
 VIEW_WIDTH = 480  # [px] 3:2 and a multiple of 16 (H.264 macroblocks)
@@ -259,7 +260,7 @@ class ChaseView:
             self._inset(img, state)
         return img
 
-    def _inset(self, img: np.ndarray, state) -> None:
+    def _inset(self, img: np.ndarray, state: DrivingState) -> None:
         if self._camera is None:
             from hfbench.scenarios.render.camera import RoadRenderer
 
@@ -331,7 +332,7 @@ class ChaseWindow:
         self._pygame = pygame
         self.fps = float(fps)
         self.title = title
-        self._screen = None
+        self._screen: pygame.Surface | None = None
         self._clock = pygame.time.Clock()
 
     def show(self, frame: np.ndarray) -> None:

@@ -1,8 +1,8 @@
 """One pybullet scene per road and camera, shared by every env of a process that drives it.
 
-A ``RoadRenderer`` holds its own pybullet client with the road's meshes, about 30 MiB on
-``curvy_loop`` (measured: ten renderers of that road took 296 MiB). A batch of 50 latent
-runs used to build 50 identical scenes. Without background traffic a frame depends only on
+A ``RoadRenderer`` holds its own pybullet client with the road's meshes (tens of MiB:
+docs/design-notes.md, "Memory of a large batch"), so a batch of 50 latent runs would
+build 50 identical scenes. Without background traffic a frame depends only on
 the pose it is rendered from: the renderer's one other state, which road chunks are shown,
 is recomputed from the pose on every frame. So envs of the same road and camera can render
 from one scene and get the same pixels as from scenes of their own. With traffic each env

@@ -18,10 +18,10 @@ Two ways to project a point:
 
 from __future__ import annotations
 
-import bisect
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -31,9 +31,28 @@ from hfbench.scenarios.road.corner_rounding import limit_curvature
 from hfbench.scenarios.sumo import lane_route
 from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
 
+if TYPE_CHECKING:
+    from sumolib.net import Net
+
 CURVATURE_WINDOW = 2.0  # [m] heading is differentiated over s ± CURVATURE_WINDOW / 2
 _GRID_STEP = 0.25  # [m] spacing of the curvature look-up table
 _MERGE_DISTANCE = 1e-3  # [m] consecutive points closer than this are merged
+
+
+class Projection(NamedTuple):
+    """Points projected on a road's centre line (``Road.project``): floats or arrays alike.
+
+    Attributes:
+        s: Arc length [m].
+        lateral: Signed offset from the centre line [m], positive left.
+        heading_error: Heading minus road heading [rad] in [-π, π); NaN without a heading.
+        curvature: Road curvature at ``s`` [1/m].
+    """
+
+    s: float | np.ndarray
+    lateral: float | np.ndarray
+    heading_error: float | np.ndarray
+    curvature: float | np.ndarray
 
 
 class Road:
@@ -302,7 +321,7 @@ class Road:
         x: float | np.ndarray,
         y: float | np.ndarray,
         heading: float | np.ndarray | None = None,
-    ) -> tuple:
+    ) -> Projection:
         """Project points on the centre line.
 
         Scalars use a local search from the previous scalar call (cached on the road);
@@ -314,16 +333,15 @@ class Road:
             heading: Vehicle heading [rad], same shape; ``None`` gives NaN heading errors.
 
         Returns:
-            ``(s, lateral_offset, heading_error, curvature)``: arc length [m], signed
-            offset [m] (positive left), heading minus road heading [rad] in [-π, π),
-            road curvature [1/m] at ``s``; scalars or arrays like the input.
+            Arc length, signed offset, heading error and curvature (``Projection``),
+            scalars or arrays like the input.
         """
         if np.ndim(x) == 0 and np.ndim(y) == 0:
             s, lat, i, t = self.locate(float(x), float(y), self._hint)
             self._hint = i
             th = self._theta_list[i] + t * (self._theta_list[i + 1] - self._theta_list[i])
             he = math.nan if heading is None else float(wrap_angle(float(heading) - th))
-            return s, lat, he, self.curvature_fast(s)
+            return Projection(s, lat, he, self.curvature_fast(s))
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         shape = xa.shape
         xa, ya = xa.ravel(), ya.ravel()
@@ -336,24 +354,23 @@ class Road:
             s = s % self.length
         th = self._theta[i] + t * (self._theta[i + 1] - self._theta[i])
         if heading is None:
-            he = np.full_like(s, np.nan)
+            errors = np.full_like(s, np.nan)
         else:
-            he = wrap_angle(np.broadcast_to(np.asarray(heading, dtype=float), shape).ravel() - th)
+            errors = wrap_angle(
+                np.broadcast_to(np.asarray(heading, dtype=float), shape).ravel() - th
+            )
         k = np.interp(s, self._curv_grid_s, self._curv_grid)
-        return s.reshape(shape), lat.reshape(shape), he.reshape(shape), k.reshape(shape)
+        return Projection(
+            s.reshape(shape), lat.reshape(shape), errors.reshape(shape), k.reshape(shape)
+        )
 
     def heading_fast(self, segment: int, t: float) -> float:
         """Unwrapped road heading [rad] inside ``segment`` at parameter ``t`` (from ``locate``)."""
         th = self._theta_list
         return th[segment] + t * (th[segment + 1] - th[segment])
 
-    def segment_at(self, s: float) -> int:
-        """Index of the segment containing arc length ``s`` [m] (a hint for ``locate``)."""
-        s = float(self.wrap_s(s))
-        return min(max(bisect.bisect_right(self._s_list, s) - 1, 0), self._n_seg - 1)
 
-
-def read_net(net_file: str | Path):
+def read_net(net_file: str | Path) -> Net:
     """Read a ``.net.xml`` with internal lanes via sumolib.
 
     Raises:

@@ -149,8 +149,3 @@ def scenario_network(name: str) -> Path:
     """The built ``.net.xml`` of catalogue scenario ``name`` (built on first use)."""
     src = scenario_dir(name)
     return build_network(src / f"{name}.nod.xml", src / f"{name}.edg.xml", name)
-
-
-def build_all() -> dict[str, Path]:
-    """Build every catalogue scenario's network; returns their paths by scenario name."""
-    return {name: scenario_network(name) for name in catalogue_scenarios()}

@@ -2,7 +2,7 @@
 
 The ego is a SUMO vehicle that SUMO does not drive: every step it is placed at the
 bicycle model's pose with ``vehicle.moveToXY(..., keepRoute=2)`` (free mapping to the
-nearest lane, ≈ 7-30 µs; keepRoute 1 or 3 get slow on long routes: docs/design-notes.md,
+nearest lane, the fast one; keepRoute 1 or 3 get slow on long routes: docs/design-notes.md,
 "SUMO"), so the background vehicles see it and follow it; then SUMO advances one step.
 
 **libsumo holds one simulation per process.** Only one ``TrafficSim`` may be open at

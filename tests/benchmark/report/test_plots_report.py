@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from matplotlib import image
 
-from hfbench.analysis.curves import aggregate_by_steps, aggregate_curves, window_end_episode
+from hfbench.analysis.curves import aggregate_by_steps, returns_by_episode, window_end_episode
 from hfbench.analysis.plots import load_sweep, plot_trajectories
 from hfbench.cli.cmd_run import build_configs
 from hfbench.cli.entry import build_parser, main
@@ -45,19 +45,18 @@ def assert_valid_svg(path: Path) -> None:
     assert text.startswith("<?xml") and "<svg" in text and text.rstrip().endswith("</svg>")
 
 
-def test_aggregate_curves_keeps_the_common_prefix():
-    episode, mean, std = aggregate_curves([[1.0, 2.0, 3.0, 4.0], [3.0, 6.0, 9.0]])
+def test_returns_by_episode_keeps_the_common_prefix():
+    episode, matrix = returns_by_episode([[1.0, 2.0, 3.0, 4.0], [3.0, 6.0, 9.0]])
     np.testing.assert_array_equal(episode, [1, 2, 3])
-    np.testing.assert_allclose(mean, [2.0, 4.0, 6.0])
-    # Sample std (ddof=1) of the pairs (1, 3), (2, 6), (3, 9).
-    np.testing.assert_allclose(std, [np.sqrt(2.0), np.sqrt(8.0), np.sqrt(18.0)])
+    np.testing.assert_array_equal(matrix, [[1.0, 2.0, 3.0], [3.0, 6.0, 9.0]])
 
 
-def test_aggregate_curves_of_one_seed_has_zero_spread():
-    episode, mean, std = aggregate_curves([[5.0, 7.0]])
+def test_returns_by_episode_of_one_seed_is_one_row():
+    episode, matrix = returns_by_episode([[5.0, 7.0]])
     np.testing.assert_array_equal(episode, [1, 2])
-    np.testing.assert_allclose(mean, [5.0, 7.0])
-    np.testing.assert_array_equal(std, [0.0, 0.0])
+    np.testing.assert_array_equal(matrix, [[5.0, 7.0]])
+    with pytest.raises(ValueError, match="at least one seed"):
+        returns_by_episode([])
 
 
 def test_aggregate_by_steps_uses_the_latest_finished_episode():
