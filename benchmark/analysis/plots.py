@@ -19,9 +19,11 @@ from typing import Any
 import jsonschema
 import numpy as np
 from matplotlib import colormaps
+from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
+from matplotlib.container import Container
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
@@ -187,8 +189,10 @@ def plot_learning_curves(
         iqm, low, high = iqm_by_steps(ends_per_seed, returns, grid, seed, CURVE_RESAMPLES)
         by_step.plot(grid, iqm, color=c, linewidth=1.6)
         by_step.fill_between(grid, low, high, color=c, alpha=0.2, lw=0)
-        ends = [window_end_episode(r.episodes.start_steps, r.config.feedback_steps) for r in runs]
-        ends = [e for e in ends if e is not None]
+        window_ends = (
+            window_end_episode(r.episodes.start_steps, r.config.feedback_steps) for r in runs
+        )
+        ends = [e for e in window_ends if e is not None]
         if condition != BASELINE.name and ends:
             by_episode.axvline(float(np.mean(ends)), color=c, linestyle="--", lw=1.0, alpha=0.8)
             has_window = True
@@ -380,7 +384,7 @@ def plot_improvement(
         color="0.35",
     )
     ax.grid(axis="y", alpha=0.3)
-    handles = [
+    handles: list[Artist | Container] = [
         ax.errorbar(
             [], [], yerr=[], color="black", capsize=5, label="this sweep, 95 % bootstrap CI"
         )
@@ -431,7 +435,8 @@ def plot_trajectories(
         road = np.asarray(road_xy, dtype=float).reshape(-1, 2)
         ax.plot(road[:, 0], road[:, 1], color="0.75", linewidth=6, zorder=0, label="road centre")
     cmap = colormaps["viridis"]
-    norm = Normalize(vmin=min(chosen), vmax=max(max(chosen), min(chosen) + 1))
+    first, last = min(chosen), max(max(chosen), min(chosen) + 1)
+    norm = Normalize(vmin=first, vmax=last)
     for e in chosen:
         xy = np.asarray(trajectories[e - 1], dtype=float).reshape(-1, 2)  # (n_poses, 2) [m]
         ax.plot(xy[:, 0], xy[:, 1], color=cmap(norm(e)), linewidth=1.0, alpha=0.8)
@@ -439,7 +444,7 @@ def plot_trajectories(
     bar = figure.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="episode")
     bar.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     end = window_end_episode(run.episodes.start_steps, run.config.feedback_steps)
-    if run.condition != BASELINE.name and end is not None and norm.vmin <= end <= norm.vmax:
+    if run.condition != BASELINE.name and end is not None and first <= end <= last:
         bar.ax.axhline(end, color="red", linewidth=2)
         bar.ax.text(1.5, end, "window\nends", color="red", fontsize="x-small", va="center",
                     transform=bar.ax.get_yaxis_transform())  # fmt: skip

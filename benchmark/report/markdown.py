@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 from hfbench.analysis import leaderboard, plots
 from hfbench.analysis.plots import PLOTS_FOLDER, load_sweep
 from hfbench.protocol.conditions import Track, channels_of, condition_order, find, get_condition
-from hfbench.protocol.config import RunConfig
+from hfbench.protocol.config import LATER_FIELDS, RunConfig, default_of
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
 from hfbench.records.run_record import RunRecord
 from hfbench.report.html_page import write_html
@@ -26,7 +26,7 @@ BASELINE = leaderboard.BASELINE
 FEEDBACK_TYPES = ("continuous", "discrete")
 PENDULUM_COLUMN = "pendulum (ideal controller)"
 # Defaults of ``hfbench run`` that need no flag in the regeneration command.
-DEFAULT_ORACLES = {"steer_oracle": "lqr", "head_oracle": "pure_pursuit"}
+ORACLE_FIELDS = ("steer_oracle", "head_oracle")
 
 
 _fmt = leaderboard.format_number
@@ -84,6 +84,11 @@ def _labels(
     return labels
 
 
+def _table_head(*columns: str) -> list[str]:
+    """The first two lines of a Markdown table with these column titles."""
+    return ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+
 def _name(track: Track, channel: str, encoding: str) -> str | None:
     """The name of the track's condition with that channel and encoding, or None."""
     condition = find(track, channel, encoding)
@@ -109,15 +114,15 @@ def table_2(document: dict[str, Any]) -> str:
                 columns.append((header, track, channel, paper_header, key))
     if not columns:
         return "_No feedback condition in this folder._\n"
-    header = ["feedback"]
+    titles = ["feedback"]
     for name, _, _, paper_header, _ in columns:
-        header += [name, paper_header]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        titles += [name, paper_header]
+    lines = _table_head(*titles)
     for kind in FEEDBACK_TYPES:
         row = [kind]
         for _, track, channel, _, key in columns:
             condition = find(track, channel, kind)
-            entry = groups[key].get(_name(track, channel, kind))
+            entry = groups[key].get(condition.name) if condition is not None else None
             if entry is None:
                 row.append("not run")
             else:
@@ -137,10 +142,7 @@ def against_the_paper(document: dict[str, Any]) -> str:
     continuous) and whether that is significant (Mann–Whitney p < 0.05)."""
     groups = _by_protocol(document)
     labels = _labels(groups)
-    lines = [
-        "| scenario | condition | ours [95 % CI] | paper | the paper's value is |",
-        "|---|---|---|---|---|",
-    ]
+    lines = _table_head("scenario", "condition", "ours [95 % CI]", "paper", "the paper's value is")
     for key, by_condition in groups.items():
         for name, entry in by_condition.items():
             condition = get_condition(name)
@@ -160,9 +162,13 @@ def against_the_paper(document: dict[str, Any]) -> str:
         return "_No condition with a paper value here._\n"
     order = [
         "",
-        "| scenario | channel | discrete − continuous | Mann–Whitney p "
-        "| the paper's order (discrete above) |",
-        "|---|---|---|---|---|",
+        *_table_head(
+            "scenario",
+            "channel",
+            "discrete − continuous",
+            "Mann–Whitney p",
+            "the paper's order (discrete above)",
+        ),
     ]
     for c in document.get("encodings") or []:
         label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
@@ -179,10 +185,7 @@ def against_the_paper(document: dict[str, Any]) -> str:
 
 def paper_table_2() -> str:
     """The paper's Table 2 as published (improvement over SAC [%])."""
-    lines = [
-        "| feedback | CARLA: steer | CARLA: head | pendulum |",
-        "|---|---|---|---|",
-    ]
+    lines = _table_head("feedback", "CARLA: steer", "CARLA: head", "pendulum")
     columns: list[tuple[Track, str]] = [("driving", c) for c in channels_of("driving")]
     columns += [("pendulum", c) for c in channels_of("pendulum")]
     for kind in FEEDBACK_TYPES:
@@ -199,11 +202,15 @@ def significance_table(document: dict[str, Any]) -> str:
     """Per condition against ``sac``: improvement with CI, Welch and Mann–Whitney p, P(X > Y)."""
     groups = _by_protocol(document)
     labels = _labels(groups)
-    lines = [
-        "| scenario | condition | n seeds (condition / sac) | improvement [95 % CI] "
-        "| Welch p | Mann–Whitney p | P(improvement) |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    lines = _table_head(
+        "scenario",
+        "condition",
+        "n seeds (condition / sac)",
+        "improvement [95 % CI]",
+        "Welch p",
+        "Mann–Whitney p",
+        "P(improvement)",
+    )
     for key, by_condition in groups.items():
         baseline = by_condition.get(BASELINE)
         n_base = str(len(baseline["seeds"])) if baseline else "0"
@@ -235,11 +242,17 @@ def encodings_table(document: dict[str, Any]) -> str:
         return "_No channel here ran with both encodings._\n"
     groups = _by_protocol(document)
     labels = _labels(groups)
-    lines = [
-        "| scenario | channel | n seeds (discrete / continuous) | discrete | continuous "
-        "| difference [95 % CI] | Welch p | Mann–Whitney p | P(discrete higher) |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    lines = _table_head(
+        "scenario",
+        "channel",
+        "n seeds (discrete / continuous)",
+        "discrete",
+        "continuous",
+        "difference [95 % CI]",
+        "Welch p",
+        "Mann–Whitney p",
+        "P(discrete higher)",
+    )
     for c in comparisons:
         label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
         difference = _pct(c["difference_pct"], c["difference_ci_low"], c["difference_ci_high"])
@@ -264,10 +277,9 @@ def aggregate_table(document: dict[str, Any]) -> str:
         )
     if summary is None:
         return "_No driving scenario in this folder._\n"
-    lines = [
-        "| condition | scenarios | runs per scenario | IQM [95 % CI] | optimality gap [95 % CI] |",
-        "|---|---|---|---|---|",
-    ]
+    lines = _table_head(
+        "condition", "scenarios", "runs per scenario", "IQM [95 % CI]", "optimality gap [95 % CI]"
+    )
     rows = sorted(summary["conditions"], key=lambda a: condition_order(a["condition"]))
     for a in rows:
         iqm = f"{_fmt(a['iqm'], 2)} [{_fmt(a['iqm_ci_low'], 2)}, {_fmt(a['iqm_ci_high'], 2)}]"
@@ -285,11 +297,15 @@ def returns_table(document: dict[str, Any]) -> str:
     """The three returns of every entry (mean ± std over seeds) and the expert's share."""
     groups = _by_protocol(document)
     labels = _labels(groups)
-    lines = [
-        "| scenario | condition | seeds | train return, all episodes (paper's metric) "
-        "| episodes after the window | eval, deterministic policy | expert steps (share) |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    lines = _table_head(
+        "scenario",
+        "condition",
+        "seeds",
+        "train return, all episodes (paper's metric)",
+        "episodes after the window",
+        "eval, deterministic policy",
+        "expert steps (share)",
+    )
     for key, by_condition in groups.items():
         for condition, entry in by_condition.items():
             share = entry["expert_steps"] / entry["steps"] if entry["steps"] else 0.0
@@ -463,8 +479,9 @@ def runs_from_leaderboard(document: dict[str, Any]) -> list[PublishedRun]:
                 bins=e["bins"],
                 obs=e["obs"],
                 eval_episodes=e.get("eval_episodes", 0),
-                steer_oracle=oracles.get("steer") or DEFAULT_ORACLES["steer_oracle"],
-                head_oracle=oracles.get("head") or DEFAULT_ORACLES["head_oracle"],
+                steer_oracle=oracles.get("steer") or default_of("steer_oracle"),
+                head_oracle=oracles.get("head") or default_of("head_oracle"),
+                trainer=LATER_FIELDS["trainer"],  # entries name no trainer: as before one did
             )
             run_id = f"{e['protocol_id']}/{e['condition']}/{seed}"
             out.append(PublishedRun(run_id, e["scenario"], e["protocol_id"], e["condition"],
@@ -520,8 +537,8 @@ def regenerate_command(
         words += ["--precision", config.precision]
     else:
         words += ["--trainer", config.trainer]
-    for name, default in DEFAULT_ORACLES.items():
-        if getattr(config, name) != default:
+    for name in ORACLE_FIELDS:
+        if getattr(config, name) != default_of(name):
             words += ["--" + name.replace("_", "-"), getattr(config, name)]
     words += ["--out", str(folder)]
     return shlex.join(words)
