@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from rich.console import Console
 from rich.table import Table
 
-from hfbench.analysis.leaderboard import wide_console
 from hfbench.protocol.conditions import CONDITIONS, conditions_of
 from hfbench.protocol.presets import describe, preset_names
 from hfbench.scenarios.envs.registry import list_scenarios
@@ -37,6 +37,13 @@ def catalogue() -> dict:
         "conditions": {c.name: c.help for c in CONDITIONS},
         "presets": {name: describe(name) for name in preset_names()},
     }
+
+
+def wide_console() -> Console:
+    """The terminal's width, or 200 columns when piped (as the leaderboard's tables; the
+    leaderboard module itself, with SciPy and rliable behind it, is not imported here)."""
+    console = Console()
+    return console if console.is_terminal else Console(width=200)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -1,5 +1,10 @@
 """The ``hfbench`` command line. Each subcommand lives in its own ``cmd_*`` module, which
-provides ``add_parser(subparsers)`` and ``main(args) -> int``."""
+provides ``add_parser(subparsers)`` and ``main(args) -> int``.
+
+Only the module of the command being run is imported: the others appear in ``hfbench
+--help`` through their one-line help in ``COMMANDS`` alone, so ``hfbench --help`` and
+``hfbench list`` start without torch, SB3, SciPy or the simulators (under a second).
+"""
 
 from __future__ import annotations
 
@@ -15,22 +20,48 @@ from hfbench.scenarios.common.errors import UserError
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 
-# Subcommand name → module that implements it.
+# Subcommand name → (module that implements it, its line in ``hfbench --help``; the module's
+# ``add_parser`` gives the same line: tests/benchmark/cli/test_fast_start.py checks it).
 COMMANDS = {
-    "list": "hfbench.cli.cmd_list",
-    "run": "hfbench.cli.cmd_run",
-    "leaderboard": "hfbench.cli.cmd_leaderboard",
-    "drive": "hfbench.cli.cmd_drive",
-    "perf": "hfbench.cli.cmd_perf",
-    "scenarios": "hfbench.cli.cmd_scenarios",
-    "plot": "hfbench.cli.cmd_plot",
-    "report": "hfbench.cli.cmd_report",
-    "encoder": "hfbench.cli.cmd_encoder",
-    "render": "hfbench.cli.cmd_render",
-    "export": "hfbench.cli.cmd_export",
-    "watch": "hfbench.cli.cmd_watch",
-    "human": "hfbench.cli.cmd_human",
+    "list": ("hfbench.cli.cmd_list", "list scenarios, conditions and presets"),
+    "run": (
+        "hfbench.cli.cmd_run",
+        "train SAC with and without feedback, write the leaderboard",
+    ),
+    "leaderboard": ("hfbench.cli.cmd_leaderboard", "merge run folders into a leaderboard"),
+    "drive": (
+        "hfbench.cli.cmd_drive",
+        "let the simulated human drive a scenario (no learning)",
+    ),
+    "perf": (
+        "hfbench.cli.cmd_perf",
+        "measure the throughput of every part against references",
+    ),
+    "scenarios": ("hfbench.cli.cmd_scenarios", "manage the scenario catalogue's SUMO networks"),
+    "plot": (
+        "hfbench.cli.cmd_plot",
+        "draw learning curves, improvement bars and trajectories",
+    ),
+    "report": ("hfbench.cli.cmd_report", "write DIR/report.md from a sweep folder"),
+    "encoder": ("hfbench.cli.cmd_encoder", "train or evaluate the camera autoencoder"),
+    "render": (
+        "hfbench.cli.cmd_render",
+        "write camera frames (PNG) and a video of a scenario",
+    ),
+    "export": (
+        "hfbench.cli.cmd_export",
+        "write the transitions of runs made with --record-transitions as a dataset",
+    ),
+    "watch": (
+        "hfbench.cli.cmd_watch",
+        "replay a run's saved policy (prints returns, films it)",
+    ),
+    "human": (
+        "hfbench.cli.cmd_human",
+        "replay a human session, or fit a simulated twin to it",
+    ),
 }
+EVERY = "*"  # ``build_parser(EVERY)``: every command's full parser
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -42,20 +73,36 @@ class OneLineParser(argparse.ArgumentParser):
         sys.exit(EXIT_USAGE)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full parser with every subcommand."""
+def build_parser(command: str | None = EVERY) -> argparse.ArgumentParser:
+    """The parser: every subcommand's full parser (``EVERY``, the default), or only
+    ``command``'s, the others as their help line (None: only help lines).
+
+    Args:
+        command: A name of ``COMMANDS``, ``EVERY``, or None.
+    """
     parser = OneLineParser(
         prog="hfbench",
         description="Benchmark of RL from expert feedback: discrete vs continuous, "
         "steering vs head direction, with Stable-Baselines3 SAC.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
-    for module_name in COMMANDS.values():
-        importlib.import_module(module_name).add_parser(sub)
+    for name, (module_name, help_line) in COMMANDS.items():
+        if command in (EVERY, name):
+            importlib.import_module(module_name).add_parser(sub)
+        else:
+            sub.add_parser(name, help=help_line)  # never parsed: its command is not run
     return parser
 
 
-def _parser_stopped_by_ctrl_c() -> argparse.ArgumentParser:
+def command_of(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` runs (its first word that names one), or None."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in COMMANDS else None
+    return None
+
+
+def _parser_stopped_by_ctrl_c(command: str | None) -> argparse.ArgumentParser:
     """``build_parser``, where a Ctrl-C during the imports stops the command even if an
     imported library swallows the ``KeyboardInterrupt`` (a bare ``except:`` around an
     optional import): the signal is noted, and raised again once the imports are done."""
@@ -63,7 +110,7 @@ def _parser_stopped_by_ctrl_c() -> argparse.ArgumentParser:
         threading.current_thread() is not threading.main_thread()
         or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
     ):
-        return build_parser()
+        return build_parser(command)
     seen: list[int] = []
 
     def note_and_raise(signum: int, frame: object) -> None:
@@ -72,7 +119,7 @@ def _parser_stopped_by_ctrl_c() -> argparse.ArgumentParser:
 
     signal.signal(signal.SIGINT, note_and_raise)
     try:
-        parser = build_parser()
+        parser = build_parser(command)
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     if seen:
@@ -101,8 +148,9 @@ def main(argv: list[str] | None = None) -> int:
 def _run(argv: list[str] | None) -> int:
     from hfbench.sweep.work_units import SweepInterrupted
 
-    parser = _parser_stopped_by_ctrl_c()  # imports every command (seconds)
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else argv
+    parser = _parser_stopped_by_ctrl_c(command_of(words))  # imports that command only
+    args = parser.parse_args(words)
     try:
         return args.handler(args)
     except UserError as error:

@@ -26,8 +26,6 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
-from filterpy.kalman import KalmanFilter
 
 from hfbench.scenarios.common.scalar import clamp
 
@@ -135,6 +133,10 @@ class HeadChannel:
         # Exact discretisation of dh/dt = (gaze - h) / τ for a gaze held over one step.
         self._decay = math.exp(-self.dt / self.config.time_constant)
         self._r = max(self.config.measurement_noise**2, _MIN_MEASUREMENT_VAR)
+        # filterpy imports SciPy: only where a head channel is built (not for a CLI's help).
+        from filterpy.common import Q_discrete_white_noise
+        from filterpy.kalman import KalmanFilter
+
         kf = KalmanFilter(dim_x=2, dim_z=1)
         kf.F = np.array([[1.0, self.dt], [0.0, 1.0]])
         kf.H = np.array([[1.0, 0.0]])
