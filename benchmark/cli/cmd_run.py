@@ -335,6 +335,14 @@ def _measure_memory(args: argparse.Namespace, configs: list[RunConfig]) -> int:
 def main(args: argparse.Namespace) -> int:
     """Run the sweep, then write and print the leaderboard."""
     configs = build_configs(args)
+    first = configs[0]
+    if first.episodes is None and first.steps <= first.feedback_steps and not args.quiet:
+        print(
+            f"hfbench: warning: the feedback window ({first.feedback_steps} steps) covers the "
+            f"whole run ({first.steps} steps): no step is the agent's alone "
+            "(--feedback-steps sets the window)",
+            file=sys.stderr,
+        )
     if args.measure_memory is not None:
         return _measure_memory(args, configs)
     out = args.out or DEFAULT_OUT_ROOT / configs[0].scenario.replace(":", "-")

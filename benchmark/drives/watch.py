@@ -128,8 +128,30 @@ def load_watched_run(path: Path) -> WatchedRun:
             f"{path}: the run has no saved policy (run with --no-save-policy, or before "
             "policies were saved)"
         )
-    model = load_policy(run_folder(path) / record.policy_file)
+    policy = run_folder(path) / record.policy_file
+    if not policy.is_file():
+        raise UserError(
+            f"policy file not found: {policy} (policies are git-ignored, not shipped: "
+            f"retrain the run into a new folder with `{regenerate_command(record)}` and "
+            "watch the run file it writes there)"
+        )
+    model = load_policy(policy)
     return WatchedRun(path=path, record=record, model=model)
+
+
+def regenerate_command(record: RunRecord) -> str:
+    """The ``hfbench run`` that trains a run again (with its seeds below it) and saves its
+    policy: the run's scenario, condition, budget and protocol flags, a new ``--out``."""
+    c = record.config
+    where = f"--net {c.net}" if c.net else f"--scenario {c.scenario}"
+    budget = f"--episodes {c.episodes}" if c.episodes is not None else f"--steps {c.steps}"
+    parts = [
+        f"hfbench run {where} --obs {c.obs} --conditions {c.condition} --seeds {c.seed + 1}",
+        f"{budget} --feedback-steps {c.feedback_steps} --period {c.period}",
+        f"--expert-acts {c.expert_acts} --bins {c.bins} --eval-episodes {c.eval_episodes}",
+        f"--trainer {c.trainer} --out retrained/{c.scenario.replace(':', '-')}",
+    ]
+    return " ".join(parts)
 
 
 def _end_reason(kind: str, terminated: bool, info: dict[str, Any], closed: bool) -> str:

@@ -344,3 +344,13 @@ def test_joystick_flag_needs_a_joystick_device(tmp_path, capsys):
     assert main([*argv, "--joystick", "no such wheel", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "joystick" in err
+
+
+def test_a_run_shorter_than_the_feedback_window_warns_in_one_line(tmp_path, capsys):
+    argv = ["run", *TINY, "--conditions", "steer-discrete", "--human", "simulated",
+            "--realtime-factor", "inf", "--eval-episodes", "0", "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "covers the whole run (10 steps)" in warnings[0]
+    assert main([*argv, "--feedback-steps", "4"]) == 0  # a window inside the run: no warning
+    assert "warning" not in capsys.readouterr().err

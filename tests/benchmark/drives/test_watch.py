@@ -136,8 +136,12 @@ def test_bad_inputs_are_one_line_and_exit_2(driving_sweep, tiny_sweep, tmp_path,
     record = json.loads(run.read_text())
     (copy / record["policy_file"]).write_bytes(b"PK\x03\x04 not really a zip")
     _one_line_exit_2(capsys, [str(run)], "not a loadable SAC policy")
-    (copy / record["policy_file"]).unlink()
+    (copy / record["policy_file"]).unlink()  # as on a checkout: policies are git-ignored
     _one_line_exit_2(capsys, [str(run)], "policy file not found")
+    assert main(["watch", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert "git-ignored" in err and "hfbench run --scenario curvy_loop" in err
+    assert "--conditions sac --seeds 1" in err and "--out retrained/curvy_loop" in err
     record["policy_file"] = None
     run.write_text(json.dumps(record))
     _one_line_exit_2(capsys, [str(run)], "no saved policy")
