@@ -125,6 +125,7 @@ def sb3_model(trainer: BatchTrainer, index: int) -> Any:
         state = trainer.agents.sb3_state(agent)
         log_ent_coef = float(trainer.agents.log_ent_coef[agent].detach())
     model.policy.load_state_dict(state)
+    model.num_timesteps = run.steps_done  # the zip's num_timesteps: the run's env steps
     assert model.log_ent_coef is not None  # the entropy coefficient is learnt ("auto")
     with torch.no_grad():
         model.log_ent_coef.fill_(log_ent_coef)

@@ -161,6 +161,7 @@ def test_saved_policy_loads_in_sb3_and_runs_an_episode(tmp_path):
     assert policy.name == path.name.removesuffix(".json") + ".zip"
 
     model = SAC.load(policy)
+    assert model.num_timesteps == 120  # the run's env steps, as an SB3-trained zip says
     env = make_pendulum_env()
     obs, _ = env.reset(seed=0)
     done, total = False, 0.0
