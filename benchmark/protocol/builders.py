@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 
@@ -108,7 +108,7 @@ def driving_config(config: RunConfig) -> DrivingConfig:
     """The driving env's config of a run: observation, encoder, vehicle and friction."""
     from hfbench.scenarios.envs.driving_env import DrivingConfig
 
-    encoder = {"encoder": config.encoder} if config.encoder else {}
+    encoder: dict[str, Any] = {"encoder": config.encoder} if config.encoder else {}
     return DrivingConfig(
         obs=config.obs, vehicle=config.vehicle, friction=config.friction, **encoder
     )

@@ -100,6 +100,7 @@ def env_spec_of(document: dict[str, Any]) -> EnvSpec | None:
     from hfbench.scenarios.envs.config_dict import to_dict
     from hfbench.scenarios.envs.pendulum import PENDULUM_ENV_ID, PENDULUM_MAX_STEPS
     from hfbench.scenarios.envs.registry import get_scenario
+    from hfbench.scenarios.envs.unwrapped import driving_env
 
     config = RunConfig.from_dict(document["config"])
     if config.net is not None:
@@ -108,7 +109,7 @@ def env_spec_of(document: dict[str, Any]) -> EnvSpec | None:
         return replace(gym.spec(PENDULUM_ENV_ID), max_episode_steps=PENDULUM_MAX_STEPS)
     env = make_env(config)
     try:
-        kwargs = {"spec": config.scenario, "config": to_dict(env.unwrapped.config)}
+        kwargs = {"spec": config.scenario, "config": to_dict(driving_env(env).config)}
     finally:
         env.close()
     return replace(gym.spec(get_scenario(config.scenario).env_id), kwargs=kwargs)

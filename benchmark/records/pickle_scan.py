@@ -82,18 +82,25 @@ def pickle_globals(data: bytes) -> set[tuple[str, str]]:
             memo[len(memo)] = _top(stack)
             continue
         elif name in ("PUT", "BINPUT", "LONG_BINPUT"):
-            memo[int(arg)] = _top(stack)
+            memo[_memo_key(arg)] = _top(stack)
             continue
         elif name in ("GET", "BINGET", "LONG_BINGET"):
-            if int(arg) not in memo:
+            if _memo_key(arg) not in memo:
                 raise ValueError(f"memo key {arg} read before it is written")
-            stack.append(memo[int(arg)])
+            stack.append(memo[_memo_key(arg)])
             continue
         elif name == "DUP":
             stack.append(_top(stack))
             continue
         _apply(stack, opcode, arg if name in _STRINGS else _OTHER)
     return found
+
+
+def _memo_key(arg: object) -> int:
+    """The memo index a PUT or GET opcode names (pickletools decodes it as an int)."""
+    if not isinstance(arg, int):
+        raise ValueError(f"a memo key that is not an integer: {arg!r}")
+    return arg
 
 
 def _top(stack: list[Any]) -> Any:
