@@ -39,12 +39,8 @@ def _p(value: float | None) -> str:
 
 
 def _pct(value: float | None, low: float | None = None, high: float | None = None) -> str:
-    if value is None:
-        return "—"
-    text = f"{value:+.1f} %"
-    if low is not None and high is not None:
-        text += f" [{low:+.1f}, {high:+.1f}]"
-    return text
+    """An improvement [%] with its sign and interval: ``+12.3 % [-4.0, +28.6]``; "—" without."""
+    return _signed(value, low, high, unit=" %")
 
 
 def _mean_std(summary: dict[str, Any]) -> str:
@@ -323,11 +319,14 @@ def _cell(value: float | None, low: float | None, high: float | None, digits: in
     return leaderboard.interval_cell(value, low, high, digits)
 
 
-def _signed(value: float | None, low: float | None = None, high: float | None = None) -> str:
-    """A difference with its sign and interval: ``+12.3 [-4.0, +28.6]``; "—" without it."""
+def _signed(
+    value: float | None, low: float | None = None, high: float | None = None, unit: str = ""
+) -> str:
+    """A difference with its sign, ``unit`` and interval: ``+12.3 [-4.0, +28.6]``; "—" without
+    it."""
     if value is None:
         return "—"
-    text = f"{value:+.1f}"
+    text = f"{value:+.1f}{unit}"
     if low is not None and high is not None:
         text += f" [{low:+.1f}, {high:+.1f}]"
     return text
