@@ -37,6 +37,7 @@ nav:
       - Trainers: trainers.md
       - A person in the loop: human-in-the-loop.md
       - Metrics and thresholds: metrics-and-thresholds.md
+      - The ecosystem's conventions: ecosystem.md
   - Inside:
       - Architecture: architecture.md
       - Guided tour: tour.md
