@@ -332,17 +332,20 @@ def _measure_memory(args: argparse.Namespace, configs: list[RunConfig]) -> int:
     return 0
 
 
-def main(args: argparse.Namespace) -> int:
-    """Run the sweep, then write and print the leaderboard."""
-    configs = build_configs(args)
-    first = configs[0]
-    if first.episodes is None and first.steps <= first.feedback_steps and not args.quiet:
+def _warn_if_the_window_covers_the_run(config: RunConfig) -> None:
+    """One line on stderr where a step budget leaves no step after the feedback window."""
+    if config.episodes is None and config.steps <= config.feedback_steps:
         print(
-            f"hfbench: warning: the feedback window ({first.feedback_steps} steps) covers the "
-            f"whole run ({first.steps} steps): no step is the agent's alone "
+            f"hfbench: warning: the feedback window ({config.feedback_steps} steps) covers the "
+            f"whole run ({config.steps} steps): no step is the agent's alone "
             "(--feedback-steps sets the window)",
             file=sys.stderr,
         )
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the sweep, then write and print the leaderboard."""
+    configs = build_configs(args)
     if args.measure_memory is not None:
         return _measure_memory(args, configs)
     out = args.out or DEFAULT_OUT_ROOT / configs[0].scenario.replace(":", "-")
@@ -363,6 +366,8 @@ def main(args: argparse.Namespace) -> int:
         from hfbench.sweep.batched_units import check_batchable
 
         check_batchable(configs)
+    if not args.quiet:  # once every check has passed: a refused command prints its error alone
+        _warn_if_the_window_covers_the_run(configs[0])
     # SweepInterrupted goes to the CLI: one line, exit 130/143/1.
     result = run_sweep(configs, out, sweep_options(args, configs[0].trainer), reporter)
     runs = load_records([out], skip_invalid=True, warn=sys.stderr)
