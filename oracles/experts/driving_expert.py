@@ -10,7 +10,8 @@
   its head expert looks at the centre-line point at pure pursuit's look-ahead distance
   (``PurePursuitConfig()``'s rule) — the same point: with the head channel only the gaze
   matters, and the two head experts drive alike. That keeps the head channel's gain,
-  tuned to that distance, right for both;
+  tuned to that distance, right for both. A head config's ``gaze_time`` moves that
+  point further ahead (a person's gaze towards the tangent point), where the gain is off;
 
 then the steering command is encoded (``encodings.encode``: continuous or 50 bins);
 ``CombinedDrivingExpert`` runs both channels at once and gives their binned mean. The
@@ -26,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 from hfbench.oracles.controllers.lateral_lqr import LateralLQR
-from hfbench.oracles.controllers.pure_pursuit import PurePursuit
+from hfbench.oracles.controllers.pure_pursuit import PurePursuit, PurePursuitConfig
 from hfbench.oracles.controllers.speed_keeper import SpeedKeeper
 from hfbench.oracles.experts.expert import ExpertCommand
 from hfbench.oracles.human_model.channels import (
@@ -39,8 +40,8 @@ from hfbench.oracles.human_model.encodings import CHANNELS, ENCODINGS, encode
 from hfbench.oracles.human_model.quantizer import DEFAULT_BINS, Quantizer
 from hfbench.scenarios.common.scalar import wrap_angle
 from hfbench.scenarios.envs.driving_env import DrivingState
-
 from hfbench.scenarios.envs.unwrapped import driving_env
+
 ORACLES = ("lqr", "pure_pursuit")
 
 
@@ -199,16 +200,26 @@ def make_steer_oracle(oracle: str) -> LateralLQR | PurePursuit:
     raise ValueError(f"unknown oracle {oracle!r} (choose from: {', '.join(ORACLES)})")
 
 
-def make_steer_and_gaze(oracle: str) -> tuple[LateralLQR | PurePursuit, PurePursuit]:
+def make_steer_and_gaze(
+    oracle: str, head_config: HeadChannelConfig | None = None
+) -> tuple[LateralLQR | PurePursuit, PurePursuit]:
     """The steering oracle named ``oracle`` and the pure pursuit whose look-ahead point the
-    head channel's driver looks at (the steering oracle itself when it is a pure pursuit).
+    head channel's driver looks at (the steering oracle itself when it is a pure pursuit
+    with the gaze's look-ahead time).
+
+    Args:
+        oracle: ``"lqr"`` or ``"pure_pursuit"``.
+        head_config: Its ``gaze_time`` [s] sets the gaze's look-ahead rule; None = the
+            default (pure pursuit's own).
 
     Raises:
         ValueError: Unknown name.
     """
     steer_oracle = make_steer_oracle(oracle)
-    gaze = steer_oracle if isinstance(steer_oracle, PurePursuit) else PurePursuit()
-    return steer_oracle, gaze
+    gaze_time = (head_config or HeadChannelConfig()).gaze_time
+    if isinstance(steer_oracle, PurePursuit) and steer_oracle.config.gain == gaze_time:
+        return steer_oracle, steer_oracle
+    return steer_oracle, PurePursuit(PurePursuitConfig(gain=gaze_time))
 
 
 def make_driving_expert(
@@ -233,7 +244,7 @@ def make_driving_expert(
     Raises:
         ValueError: Unknown channel, encoding or oracle, or bins < 1.
     """
-    steer_oracle, gaze = make_steer_and_gaze(oracle)
+    steer_oracle, gaze = make_steer_and_gaze(oracle, head_config)
     return DrivingExpert(
         channel,
         encoding,

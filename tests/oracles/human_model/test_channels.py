@@ -158,9 +158,9 @@ def test_conditions_map_to_channel_encoding_and_oracle() -> None:
 
 def lap_of_curvy_loop(expert: DrivingExpert, seed: int = 0) -> tuple[int, int, float]:
     """(laps, off-road events, mean |lateral| [m]) of one lap of curvy_loop."""
-    completed, off_road, collisions, _, lateral, _ = drive(load_spec("curvy_loop"), expert, 1, seed)
-    assert collisions == 0
-    return completed, off_road, float(np.mean(lateral))
+    log = drive(load_spec("curvy_loop"), expert, 1, seed)
+    assert log.collisions == 0
+    return log.laps_completed, log.off_road_events, float(np.mean(log.lateral))
 
 
 def test_expert_actions_are_float32_and_in_range() -> None:
@@ -226,3 +226,104 @@ def test_combined_expert_drives_a_lap_of_curvy_loop() -> None:
 
     expert = expert_for_condition(HEAD_STEER_DISCRETE.name, "lqr", "pure_pursuit", 50)
     assert lap_of_curvy_loop(expert)[:2] == (1, 0)
+
+
+# ---------------------------------------------------------------------- a person's imperfections
+
+
+def test_the_human_model_stages_are_off_by_default() -> None:
+    """Defaults reproduce the published wheel and head exactly (no extra draw, no change)."""
+    commands = np.sin(np.linspace(0.0, 8.0, 60))
+    for make, explicit in (
+        (SteerChannel, SteerChannelConfig(lag=0.0, hold=0.0, lead=0.0, noise_gain=0.0)),
+        (HeadChannel, HeadChannelConfig(delay=0.0, noise_gain=0.0, drift_std=0.0)),
+    ):
+        plain, off = make(), make(explicit)
+        plain.reset(np.random.default_rng(5))
+        off.reset(np.random.default_rng(5))
+        assert [plain(c) for c in commands] == [off(c) for c in commands]
+
+
+def test_neuromuscular_lag_is_a_first_order_step_response() -> None:
+    wheel = SteerChannel(SteerChannelConfig(delay=0.0, noise_std=0.0, lag=0.1), dt=0.01)
+    wheel.reset(np.random.default_rng(0))
+    wheel(0.0)
+    out = [wheel(0.5) for _ in range(10)]  # 0.1 s = one time constant
+    assert out[-1] == pytest.approx(0.5 * (1.0 - math.exp(-1.0)), rel=1e-9)
+
+
+def test_intermittent_corrections_hold_the_wheel_between_them() -> None:
+    wheel = SteerChannel(SteerChannelConfig(delay=0.0, noise_std=0.0, hold=0.3), dt=0.1)
+    assert wheel.hold_steps == 3
+    wheel.reset(np.random.default_rng(0))
+    out = [wheel(0.01 * k) for k in range(10)]
+    assert out == pytest.approx([0.0, 0.0, 0.0, 0.03, 0.03, 0.03, 0.06, 0.06, 0.06, 0.09])
+
+
+def test_lead_adds_the_commands_rate() -> None:
+    wheel = SteerChannel(SteerChannelConfig(delay=0.0, noise_std=0.0, lead=0.2), dt=0.1)
+    wheel.reset(np.random.default_rng(0))
+    out = [wheel(0.01 * k) for k in range(5)]
+    assert out[0] == 0.0
+    assert out[1:] == pytest.approx([0.01 * k + 0.2 * 0.01 / 0.1 for k in range(1, 5)])
+
+
+def test_motor_noise_grows_with_the_command() -> None:
+    config = SteerChannelConfig(delay=0.0, noise_std=0.01, noise_gain=0.2)
+    stds = []
+    for command in (0.0, 0.5):
+        wheel = SteerChannel(config)
+        wheel.reset(np.random.default_rng(1))
+        stds.append(np.std([wheel(command) for _ in range(4000)]))
+    assert stds[0] == pytest.approx(0.01, rel=0.1)
+    assert stds[1] == pytest.approx(math.hypot(0.01, 0.1), rel=0.1)
+
+
+@pytest.mark.parametrize("channel", ["steer", "head"])
+def test_drift_is_slow_with_its_stationary_std(channel: str) -> None:
+    """Across episodes the drift has its std; within one it barely moves in a step."""
+    if channel == "steer":
+        make = lambda: SteerChannel(  # noqa: E731
+            SteerChannelConfig(delay=0.0, noise_std=0.0, drift_std=0.05, drift_time=5.0)
+        )
+        scale = 1.0
+    else:
+        make = lambda: HeadChannel(  # noqa: E731
+            HeadChannelConfig(measurement_noise=0.0, drift_std=0.05, drift_time=5.0)
+        )
+        scale = HeadChannelConfig().gain
+    firsts, steps = [], []
+    for episode in range(400):
+        signal = make()
+        signal.reset(np.random.default_rng(episode))
+        out = np.array([signal(0.0) for _ in range(30)])
+        firsts.append(out[-1])
+        steps.append(np.abs(np.diff(out)).mean())
+    assert np.std(firsts) == pytest.approx(0.05 * scale, rel=0.15)
+    assert np.mean(steps) < 0.2 * 0.05 * scale
+
+
+def test_head_delay_shifts_its_response_by_whole_steps() -> None:
+    quiet = {"measurement_noise": 0.0}
+    late = HeadChannel(HeadChannelConfig(delay=0.3, **quiet), dt=0.1)
+    now = HeadChannel(HeadChannelConfig(**quiet), dt=0.1)
+    gaze = [0.0] * 3 + [0.2] * 20
+    for head in (late, now):
+        head.reset(np.random.default_rng(0))
+    a, b = [late(g) for g in gaze], [now(g) for g in gaze]
+    assert a[:6] == pytest.approx([0.0] * 6) and a[3:] != b[3:]
+    assert a[6:] == pytest.approx(b[3:-3])
+
+
+def test_gaze_time_moves_the_point_the_head_expert_looks_at() -> None:
+    from hfbench.oracles.controllers.pure_pursuit import DEFAULT_GAIN
+    from hfbench.oracles.human_model.channels import GAZE_TIME
+
+    assert GAZE_TIME == DEFAULT_GAIN  # the default gaze is pure pursuit's look-ahead
+    near = make_driving_expert("head", "continuous", "lqr")
+    far = make_driving_expert(
+        "head", "continuous", "lqr", head_config=HeadChannelConfig(gaze_time=0.6)
+    )
+    assert near.gaze.config.gain == DEFAULT_GAIN and far.gaze.config.gain == 0.6
+    same = make_driving_expert("head", "continuous", "pure_pursuit")
+    assert same.gaze is same.steer_oracle
