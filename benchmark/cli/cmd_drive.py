@@ -21,6 +21,7 @@ from hfbench.cli.arguments import add_road_arguments, non_negative_int, positive
 from hfbench.drives.expert_drive import FrameRecorder, drive_spec, run_drive
 from hfbench.oracles.experts.driving_expert import ORACLES
 from hfbench.oracles.human_model.encodings import CHANNELS, ENCODINGS
+from hfbench.oracles.human_model.levels import LEVELS
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.driving_env import DrivingConfig
 from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES
@@ -38,6 +39,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicle", choices=VEHICLES, default=VEHICLES[0], help="the ego car's model")
     p.add_argument(
         "--friction", type=float, default=1.0, help="road friction mu (dynamic car; 0.6 wet)"
+    )
+    p.add_argument(
+        "--channel-profile",
+        choices=LEVELS,
+        default=LEVELS[0],
+        help="the simulated human's quality level (hfbench list)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--video", type=Path, help="mp4 of the expert's drive: camera | reconstruction")
@@ -57,7 +64,15 @@ def main(args: argparse.Namespace) -> int:
         raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {args.friction}")
     config = DrivingConfig(vehicle=args.vehicle, friction=args.friction)
     result = run_drive(
-        spec, args.oracle, args.channel, args.encoding, args.laps, args.seed, recorder, config
+        spec,
+        args.oracle,
+        args.channel,
+        args.encoding,
+        args.laps,
+        args.seed,
+        recorder,
+        config,
+        args.channel_profile,
     )
     if recorder is not None:
         recorder.write(args.video)
@@ -67,7 +82,7 @@ def main(args: argparse.Namespace) -> int:
     car = f"{result.vehicle} car" + (f", friction {result.friction:g}" if result.grip_limit else "")
     print(
         f"{result.scenario}: {result.oracle} via {result.channel} ({result.encoding}), "
-        f"seed {result.seed}, {car}"
+        f"seed {result.seed}, {car}, {result.channel_profile} human"
     )
     print(f"laps completed        {result.laps_completed} of {result.laps_requested}")
     print(f"off-road events       {result.off_road_events}")

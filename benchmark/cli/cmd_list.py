@@ -1,4 +1,4 @@
-"""``hfbench list``: scenarios, conditions and presets."""
+"""``hfbench list``: scenarios, conditions, presets and simulated-human profiles."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import json
 from rich.console import Console
 from rich.table import Table
 
+from hfbench.oracles.human_model.levels import level_names, load_level
 from hfbench.protocol.conditions import CONDITIONS, conditions_of
 from hfbench.protocol.presets import describe, preset_names
 from hfbench.scenarios.envs.registry import list_scenarios
@@ -15,7 +16,7 @@ from hfbench.scenarios.envs.registry import list_scenarios
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``list``."""
-    p = sub.add_parser("list", help="list scenarios, conditions and presets")
+    p = sub.add_parser("list", help="list scenarios, conditions, presets and simulated humans")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=main)
 
@@ -36,6 +37,7 @@ def catalogue() -> dict:
         ],
         "conditions": {c.name: c.help for c in CONDITIONS},
         "presets": {name: describe(name) for name in preset_names()},
+        "human_profiles": {name: load_level(name).description for name in level_names()},
     }
 
 
@@ -69,4 +71,6 @@ def main(args: argparse.Namespace) -> int:
     console.print(conditions)
     for name, text in data["presets"].items():
         console.print(f"preset [bold]{name}[/bold]: {text}")
+    for name, text in data["human_profiles"].items():
+        console.print(f"simulated human [bold]{name}[/bold] (--channel-profile {name}): {text}")
     return 0

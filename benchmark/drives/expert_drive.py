@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hfbench.oracles.experts.driving_expert import DrivingExpert, make_driving_expert
+from hfbench.oracles.human_model.levels import LEVELS, load_level
 from hfbench.protocol.seeds import expert_rng
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
@@ -63,6 +64,7 @@ class DriveResult:
             (laps after the first of one episode: from the previous lap's end).
         peak_lateral_accel: Largest |lateral acceleration| over all steps [m/s²].
         grip_limit: μ g [m/s²] of the dynamic car; None for the kinematic car.
+        channel_profile: The simulated human's quality level (``--channel-profile``).
     """
 
     scenario: str
@@ -84,6 +86,7 @@ class DriveResult:
     lap_times: list[float]
     peak_lateral_accel: float
     grip_limit: float | None
+    channel_profile: str = LEVELS[0]
 
 
 @dataclass
@@ -223,6 +226,7 @@ def run_drive(
     seed: int = 0,
     on_step: StepHook | None = None,
     config: DrivingConfig | None = None,
+    channel_profile: str = LEVELS[0],
 ) -> DriveResult:
     """Build the expert, drive, and summarise.
 
@@ -235,14 +239,20 @@ def run_drive(
         seed: Seeds the spawns and the expert's noise.
         on_step: Optional hook called after the reset and every step.
         config: The env config (car, friction); defaults to ``DrivingConfig()``.
+        channel_profile: The simulated human's shipped quality level (``expert``,
+            ``typical``, ``novice``: ``hfbench.oracles.human_model.levels``).
 
     Raises:
         ScenarioNotFound: ``spec`` names no driving scenario of the catalogue.
+        ValueError: Unknown ``channel_profile``.
     """
     if isinstance(spec, str):
         spec = load_spec(spec)
     cfg = config if config is not None else DrivingConfig()
-    expert = make_driving_expert(channel, encoding, oracle)
+    level = load_level(channel_profile)
+    expert = make_driving_expert(
+        channel, encoding, oracle, steer_config=level.steer, head_config=level.head
+    )
     log = drive(spec, expert, laps, seed, on_step, cfg)
     dt = cfg.car.dt if cfg.vehicle == "kinematic" else cfg.single_track.dt
     return DriveResult(
@@ -265,6 +275,7 @@ def run_drive(
         lap_times=[round(n * dt, 3) for n in log.lap_steps],
         peak_lateral_accel=float(np.max(log.lateral_accel)) if log.lateral_accel else 0.0,
         grip_limit=cfg.friction * GRAVITY if cfg.vehicle == "dynamic" else None,
+        channel_profile=channel_profile,
     )
 
 
