@@ -11,7 +11,8 @@ from hfbench.cli.arguments import add_road_arguments, non_negative_int, positive
 from hfbench.oracles.experts.driving_expert import ORACLES
 from hfbench.protocol.builders import conditions_for, validate
 from hfbench.protocol.conditions import BASELINE
-from hfbench.protocol.config import TRAINERS, RunConfig, default_of
+from hfbench.protocol.config import TRAINERS, RunConfig, SACConfig, default_of
+from hfbench.protocol.hyperparams import load_hyperparams
 from hfbench.protocol.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.records.run_files import ensure_writable, write_json_atomic
 from hfbench.records.run_record import load_records
@@ -26,6 +27,11 @@ from hfbench.sweep.work_units import EXIT_FAILED, SweepOptions, os_error_reason
 
 DEFAULT_OUT_ROOT = Path("results/runs")
 PENDULUM_EPISODE_STEPS = 1000  # InvertedPendulum-v5's time limit [steps]
+# Bounds checked before anything is allocated: the batched trainer keeps every executed
+# action of a run (steps x action dim x 4 bytes), so 10^12 steps would ask for terabytes,
+# and 10^11 seeds would build configs without end.
+MAX_RUN_STEPS = 100_000_000  # [env steps] per run; the paper's runs take up to 2e6
+MAX_SWEEP_RUNS = 100_000  # runs (conditions x seeds) of one sweep
 LEADERBOARD_FILE = leaderboard.LEADERBOARD_FILE
 MEMORY_TRAIN_STEPS = 150  # --measure-memory trains this far: past the 100-step warm-up
 HUMAN_FLAGS = (
@@ -44,6 +50,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="train SAC with and without feedback, write the leaderboard")
     add_road_arguments(p, "scenario name (hfbench list)")
     p.add_argument("--conditions", help="comma-separated conditions (default: all that apply)")
+    p.add_argument(
+        "--hyperparams",
+        type=Path,
+        metavar="FILE",
+        help="SAC hyper-parameters (TOML or YAML of SACConfig fields, RL Zoo style), recorded "
+        "in every run's config",
+    )
     p.add_argument("--seeds", type=positive_int, help="seeds per condition (0..N-1)")
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--steps", type=positive_int, help="training budget per run [env steps]")
@@ -222,6 +235,12 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
     steps = args.steps or preset.steps
     if episodes is not None:
         steps = episodes * episode_step_limit(name, kind, args.net, _route(args), args.vclass)
+    if steps > MAX_RUN_STEPS:
+        raise UserError(
+            f"a run of {steps:,} steps is more than hfbench trains ({MAX_RUN_STEPS:,}; the "
+            "paper's runs take up to 2 million): lower --steps or --episodes"
+        )
+    seeds = args.seeds or preset.seeds
     trainer, precision = _trainer_and_precision(args)
     base = RunConfig(
         scenario=name,
@@ -249,6 +268,7 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         net_sha256=network_digest(args.net) if args.net is not None else None,
         trainer=trainer,
         precision=precision,
+        sac=load_hyperparams(args.hyperparams) if args.hyperparams else SACConfig(),
     )
     if args.conditions is not None:
         conditions = parse_conditions(args.conditions)
@@ -258,9 +278,14 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         raise UserError(
             f"observation {args.obs!r} not offered (choose from: {', '.join(observations)})"
         )
+    if seeds * len(conditions) > MAX_SWEEP_RUNS:
+        raise UserError(
+            f"{seeds:,} seeds x {len(conditions)} conditions is more runs than a sweep takes "
+            f"({MAX_SWEEP_RUNS:,}): lower --seeds"
+        )
     configs = []
     for condition in conditions:
-        for seed in range(args.seeds or preset.seeds):
+        for seed in range(seeds):
             config = RunConfig(**{**base.__dict__, "condition": condition, "seed": seed})
             validate(config)
             configs.append(config)
