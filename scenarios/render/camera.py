@@ -1,12 +1,19 @@
 """The ego car's front camera: a pybullet scene of the route, rendered off-screen.
 
-The scene is built once per road: the road surface as triangle-mesh ribbons (one body
-per ``CHUNK_LENGTH`` of road), lane markings as ribbons just above it (solid edges, a
+The scene is built once per road: the road surface as triangle-mesh ribbons (sampled per
+``CHUNK_LENGTH`` of road), lane markings as ribbons just above it (solid edges, a
 dashed centre line on one-lane roads or dashed lane dividers on wider ones), a ground
 box of a contrasting colour, and ``vehicles_max`` boxes for the background traffic,
 moved every frame with ``resetBasePositionAndOrientation`` (parked under the ground when
 unused). Markings are ``MARKING_WIDTH`` wide: docs/design-notes.md, "Environments and rendering" —
 markings narrower than a pixel vanish at 64 px.
+
+A frame draws only what the camera can see (docs/design-notes.md, "Rendering only what the
+camera sees"): the road's triangles are split, unchanged, into bodies of about
+``TILE_LENGTH`` whose bounding spheres are tested against the view frustum every frame,
+and the ground, which looks the same from every pose, is rendered once and laid under
+each frame where nothing nearer was drawn. ``RoadRenderer(..., full_scene=True)`` draws
+every body every frame: the reference the culled frames equal pixel for pixel.
 
 Each ``RoadRenderer`` holds its own pybullet DIRECT client. On a machine with an NVIDIA
 device and pybullet's ``eglRenderer`` plugin, frames come from the EGL (hardware
@@ -34,6 +41,7 @@ import logging
 import math
 import os
 import shutil
+from itertools import pairwise
 from typing import TYPE_CHECKING
 
 import gymnasium as gym
@@ -70,7 +78,9 @@ DASH_GAP = 3.0  # [m] gap between dashes
 SAMPLE_STEP_MIN = 0.5  # [m] ribbon vertex spacing in the tightest curves
 SAMPLE_STEP_MAX = 10.0  # [m] ribbon vertex spacing on straights
 CHORD_TOLERANCE = 0.02  # [m] largest gap between a ribbon edge and the true curve
-CHUNK_LENGTH = 40.0  # [m] road per mesh body: the unit of visibility culling
+CHUNK_LENGTH = 40.0  # [m] road sampled at once (its ends are ribbon vertices)
+TILE_LENGTH = 10.0  # [m] about this much road per culled body, split at ribbon vertices
+CULL_MARGIN = 0.5  # [m] added to a body's bounding radius in the frustum test
 LIGHT_DIRECTION = (0.0, 0.0, 1.0)  # light from straight above: flat road shows its albedo
 LIGHT_AMBIENT = 0.6  # TinyRenderer lighting: vertical box faces get 60 % of their albedo
 LIGHT_DIFFUSE = 0.4
@@ -163,11 +173,73 @@ def _ribbon(
     verts[0::2, :2] = pts + lat_hi * normal
     verts[1::2, :2] = pts + lat_lo * normal
     verts[:, 2] = z
+    return verts, _strip(len(s))
+
+
+def _strip(pairs: int) -> list[int]:
+    """Triangle indices of a quad strip of ``pairs`` vertex pairs (as ``_ribbon`` orders them)."""
     idx: list[int] = []
-    for k in range(len(s) - 1):
+    for k in range(pairs - 1):
         i = 2 * k
         idx += [i, i + 1, i + 2, i + 1, i + 3, i + 2]
-    return verts, idx
+    return idx
+
+
+def _slice(ribbon: tuple[np.ndarray, list[int]], i0: int, i1: int) -> tuple[np.ndarray, list[int]]:
+    """The part of a ribbon between its vertex pairs ``i0`` and ``i1``: the same vertices
+    and the same triangles, each with its vertices in the same order."""
+    verts, _ = ribbon
+    return verts[2 * i0 : 2 * i1 + 2], _strip(i1 - i0 + 1)
+
+
+def _merge(parts: list[tuple[np.ndarray, list[int]]]) -> tuple[np.ndarray, list[int]]:
+    """Meshes joined into one: vertices stacked, indices shifted."""
+    verts, idx, base = [], [], 0
+    for v, i in parts:
+        verts.append(v)
+        idx += [base + k for k in i]
+        base += len(v)
+    return np.concatenate(verts), idx
+
+
+def _chunk_ribbons(
+    road: Road, c: int
+) -> tuple[
+    np.ndarray,
+    tuple[np.ndarray, list[int]],
+    list[tuple[np.ndarray, list[int]]],
+    list[tuple[float, tuple[np.ndarray, list[int]]]],
+]:
+    """Chunk ``c`` of the road (``CHUNK_LENGTH`` from ``c * CHUNK_LENGTH``).
+
+    Returns:
+        Its arc lengths [m] (the ribbons' vertex pairs), the surface, the two edge lines
+        (sampled at the same arc lengths) and the dashes that begin in it (start [m], ribbon).
+    """
+    a, b = c * CHUNK_LENGTH, min((c + 1) * CHUNK_LENGTH, road.length)
+    left, right, w = road.left_width, road.right_width, MARKING_WIDTH
+    s = _samples(road, a, b)
+    surface = _ribbon(road, s, -right, left, 0.0)
+    edges = [
+        _ribbon(road, s, -right, -right + w, MARKING_LIFT),
+        _ribbon(road, s, left - w, left, MARKING_LIFT),
+    ]
+    period = DASH_LENGTH + DASH_GAP
+    dashes = []
+    for d0 in np.arange(math.ceil(a / period) * period, b, period):
+        ds = _samples(road, d0, min(d0 + DASH_LENGTH, road.length))
+        dashes += [
+            (float(d0), _ribbon(road, ds, lat - 0.5 * w, lat + 0.5 * w, MARKING_LIFT))
+            for lat in _dividers(road)
+        ]
+    return s, surface, edges, dashes
+
+
+def _tile_cuts(s: np.ndarray) -> list[int]:
+    """Indices into the arc lengths ``s`` that cut a chunk into tiles of about ``TILE_LENGTH``."""
+    n = max(1, round((s[-1] - s[0]) / TILE_LENGTH))
+    inner = np.searchsorted(s, s[0] + (s[-1] - s[0]) * np.arange(1, n) / n)
+    return sorted({0, len(s) - 1, *inner.tolist()})
 
 
 def _samples(road: Road, a: float, b: float) -> np.ndarray:
@@ -209,24 +281,40 @@ class RoadRenderer:
         config: The camera.
         vehicles_max: Boxes kept for background vehicles; more vehicles than this in a
             frame show the nearest ``vehicles_max``.
+        full_scene: Draw every body in every frame (the ground included): the reference
+            path, as slow as the scene is large. The default culls and lays the ground
+            under the frame; its frames are the same pixels.
     """
 
-    def __init__(self, road: Road, config: CameraConfig | None = None, vehicles_max: int = 0):
+    def __init__(
+        self,
+        road: Road,
+        config: CameraConfig | None = None,
+        vehicles_max: int = 0,
+        full_scene: bool = False,
+    ):
         self.config = config if config is not None else CameraConfig()
         self.road = road
+        self.full_scene = full_scene
         with native_output_silenced():  # connect and the EGL plugin print from C too
             self.client = p.connect(p.DIRECT)
             self._renderer, self.backend = renderer_backend(self.client, self.config.renderer)
-        self._build_scene(road)
-        self._vehicle_ids = [self._box(VEHICLE_SIZE, VEHICLE_RGBA) for _ in range(vehicles_max)]
-        self._parked = [False] * vehicles_max
-        self._park(0)
         cfg = self.config
         self._projection = p.computeProjectionMatrixFOV(
             cfg.fov, cfg.width / cfg.height, NEAR, cfg.far, physicsClientId=self.client
         )
         pitch = math.radians(cfg.pitch)
         self._cos_pitch, self._sin_pitch = math.cos(pitch), math.sin(pitch)
+        half_v = math.radians(0.5 * cfg.fov)
+        half_h = math.atan(math.tan(half_v) * cfg.width / cfg.height)
+        # (cos, sin) of the half angles of the frustum's side planes, and the longest ray
+        # [m] that ends within the far plane (depth ≤ far at the image's corner).
+        self._frustum = (math.cos(half_h), math.sin(half_h), math.cos(half_v), math.sin(half_v))
+        self._reach = cfg.far * math.sqrt(1.0 + math.tan(half_h) ** 2 + math.tan(half_v) ** 2)
+        self._build_scene(road)
+        self._vehicle_ids = [self._box(VEHICLE_SIZE, VEHICLE_RGBA) for _ in range(vehicles_max)]
+        self._parked = [False] * vehicles_max
+        self._park(0)
 
     # ------------------------------------------------------------------ scene
 
@@ -262,65 +350,83 @@ class RoadRenderer:
             physicsClientId=self.client,
         )
 
+    def _show(self, body: int, rgba: tuple, shown: bool) -> None:
+        """Draw a body or skip it: TinyRenderer skips a model whose colour has alpha 0."""
+        color = list(rgba) if shown else [*rgba[:3], 0.0]
+        p.changeVisualShape(body, -1, rgbaColor=color, physicsClientId=self.client)
+
     def _build_scene(self, road: Road) -> None:
         lo, hi = road.points.min(axis=0), road.points.max(axis=0)
         size = (*(hi - lo + 2 * GROUND_MARGIN), 1.0)
-        centre = (*(0.5 * (lo + hi)), -GROUND_DROP - 0.5)
-        self._box(size, GROUND_RGBA, centre)
+        middle = 0.5 * (lo + hi)
+        self._ground = self._box(size, GROUND_RGBA, (*middle, -GROUND_DROP - 0.5))
+        # The ground fills every ray that ends within the far plane while the lens stays
+        # this far inside its top face; there it looks the same from every pose.
+        half = 0.5 * np.asarray(size[:2]) - self._reach - CULL_MARGIN
+        self._ground_box = (middle - half, middle + half)
+        self._ground_layer: tuple[np.ndarray, np.ndarray] | None = None
+        self._ground_shown = True
+        if not self.full_scene and self._renderer == p.ER_TINY_RENDERER and (half > 0).all():
+            rgba, depth = self._shoot(float(middle[0]), float(middle[1]), 1.0, 0.0)
+            self._ground_layer = (rgba.reshape(-1, 4).view(np.uint32).ravel(), depth.ravel())
+            self._show(self._ground, GROUND_RGBA, False)
+            self._ground_shown = False
 
-        left, right, w = road.left_width, road.right_width, MARKING_WIDTH
-        period = DASH_LENGTH + DASH_GAP
-        dividers = _dividers(road)
-        self._chunks: list[tuple[int, tuple]] = []  # (body, rgba) of each culled body
+        self._bodies: list[tuple[int, tuple]] = []  # (body, rgba) of each road body
         centres, radii = [], []
-        n_chunks = max(1, math.ceil(road.length / CHUNK_LENGTH))
-        for c in range(n_chunks):
-            a, b = c * CHUNK_LENGTH, min((c + 1) * CHUNK_LENGTH, road.length)
-            s = _samples(road, a, b)
-            surface = _ribbon(road, s, -right, left, 0.0)
-            parts = [
-                _ribbon(road, s, -right, -right + w, MARKING_LIFT),
-                _ribbon(road, s, left - w, left, MARKING_LIFT),
-            ]
-            for d0 in np.arange(math.ceil(a / period) * period, b, period):
-                ds = _samples(road, d0, min(d0 + DASH_LENGTH, road.length))
-                parts += [
-                    _ribbon(road, ds, lat - 0.5 * w, lat + 0.5 * w, MARKING_LIFT)
-                    for lat in dividers
-                ]
-            verts, idx, base = [], [], 0
-            for v, i in parts:
-                verts.append(v)
-                idx += [base + k for k in i]
-                base += len(v)
-            pts = surface[0][:, :2]
-            centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-            centres.append(centre)
-            radii.append(float(np.max(np.hypot(*(pts - centre).T))))
-            for v, i, rgba in ((*surface, ROAD_RGBA), (np.concatenate(verts), idx, MARKING_RGBA)):
-                self._chunks.append((self._mesh(v, i, rgba), rgba))
-        # Each chunk has two bodies (surface, markings): repeat its bounds for both.
-        self._chunk_centre = np.repeat(np.asarray(centres), 2, axis=0)
-        self._chunk_radius = np.repeat(np.asarray(radii), 2)
-        self._shown = np.ones(len(self._chunks), dtype=bool)
+        for c in range(max(1, math.ceil(road.length / CHUNK_LENGTH))):
+            s, surface, edges, dashes = _chunk_ribbons(road, c)
+            if self.full_scene:  # one surface and one marking body per chunk, as built first
+                marks = _merge([*edges, *(m for _, m in dashes)])
+                pieces = [(surface, ROAD_RGBA), (marks, MARKING_RGBA)]
+            else:  # tiles of the same triangles, markings first (they hide the surface)
+                pieces = []
+                cuts = _tile_cuts(s)
+                for t, (i0, i1) in enumerate(pairwise(cuts)):
+                    last = t == len(cuts) - 2
+                    own = [m for d0, m in dashes if s[i0] <= d0 and (d0 < s[i1] or last)]
+                    marks = _merge([*(_slice(e, i0, i1) for e in edges), *own])
+                    pieces += [(marks, MARKING_RGBA), (_slice(surface, i0, i1), ROAD_RGBA)]
+            for (v, i), rgba in pieces:
+                self._bodies.append((self._mesh(v, i, rgba), rgba))
+                pts = v[:, :2]
+                centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+                centres.append(centre)
+                radii.append(float(np.max(np.hypot(*(pts - centre).T))))
+        self._centre = np.asarray(centres)
+        # Bounding spheres about the road plane: markings lie MARKING_LIFT above it.
+        self._radius = np.asarray(radii) + MARKING_LIFT + CULL_MARGIN
+        self._shown = np.ones(len(self._bodies), dtype=bool)
 
     def _cull(self, ex: float, ey: float, ch: float, sh: float) -> None:
-        """Show only the road chunks that can be in view (TinyRenderer skips alpha-0 bodies).
+        """Skip the road bodies whose bounding sphere lies outside the view frustum.
 
-        A chunk is kept when its bounding circle reaches within ``far`` of the lens and
-        in front of it; hidden triangles cost TinyRenderer nothing, transformed-but-clipped
-        ones about 0.17 µs each (measured), which is most of a frame on long roads.
+        Outside one of its planes (behind the lens, beyond the far plane, beside or
+        above or below the view) a body's triangles cover no pixel, so skipping them
+        changes nothing; in view, the triangles are the same ones, so the pixels are too.
         """
-        rel = self._chunk_centre - (ex, ey)
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        ahead = rel[:, 0] * ch + rel[:, 1] * sh
-        r = self._chunk_radius
-        show = (dist < self.config.far + r) & (ahead > -r - self.config.elevation)
+        rx, ry = self._centre[:, 0] - ex, self._centre[:, 1] - ey
+        ahead = rx * ch + ry * sh  # [m] horizontal, along the heading
+        right = rx * sh - ry * ch
+        cp, sp, dz = self._cos_pitch, self._sin_pitch, -self.config.elevation
+        depth = ahead * cp + dz * sp  # along the optical axis
+        up = dz * cp - ahead * sp  # along the image's up
+        cos_h, sin_h, cos_v, sin_v = self._frustum
+        r = self._radius
+        show = (
+            (depth > -r)
+            & (depth < self.config.far + r)
+            & (np.abs(right) * cos_h - depth * sin_h < r)
+            & (np.abs(up) * cos_v - depth * sin_v < r)
+        )
         for k in np.flatnonzero(show != self._shown).tolist():
-            body, rgba = self._chunks[k]
-            color = list(rgba) if show[k] else [*rgba[:3], 0.0]
-            p.changeVisualShape(body, -1, rgbaColor=color, physicsClientId=self.client)
+            self._show(*self._bodies[k], bool(show[k]))
         self._shown = show
+
+    @property
+    def drawn(self) -> tuple[int, int]:
+        """Road bodies the last frame drew, and all of them (the ground not counted)."""
+        return int(self._shown.sum()), len(self._bodies)
 
     def _park(self, first: int) -> None:
         """Move vehicle boxes ``first..`` under the ground (once, not every frame)."""
@@ -371,7 +477,34 @@ class RoadRenderer:
         cfg = self.config
         ch, sh = math.cos(heading), math.sin(heading)
         ex, ey = x + cfg.forward_offset * ch, y + cfg.forward_offset * sh
+        if self.full_scene:
+            rgba, _ = self._shoot(ex, ey, ch, sh)
+            return np.ascontiguousarray(rgba[:, :, :3])
         self._cull(ex, ey, ch, sh)
+        lo, hi = self._ground_box
+        layered = self._ground_layer is not None and lo[0] < ex < hi[0] and lo[1] < ey < hi[1]
+        if layered == self._ground_shown:  # off the layer's box the ground is drawn
+            self._show(self._ground, GROUND_RGBA, not layered)
+            self._ground_shown = not layered
+        rgba, depth = self._shoot(ex, ey, ch, sh)
+        if layered:
+            # Drawn first, the ground would hide what lies farther than it (the parked
+            # vehicle boxes) and be hidden by all else: the layer's pixel where it is nearer.
+            ground, ground_depth = self._ground_layer
+            pixels = np.where(
+                depth.ravel() > ground_depth, ground, rgba.reshape(-1, 4).view(np.uint32).ravel()
+            )
+            rgba = pixels.view(np.uint8).reshape(cfg.height, cfg.width, 4)
+        return np.ascontiguousarray(rgba[:, :, :3])
+
+    def _shoot(self, ex: float, ey: float, ch: float, sh: float) -> tuple[np.ndarray, np.ndarray]:
+        """pybullet's image from the lens at ``(ex, ey)`` looking along ``(ch, sh)``.
+
+        Returns:
+            RGBA (height, width, 4) uint8 and depth (height, width) float32 in [0, 1]
+            (1 where nothing was drawn; smaller is nearer).
+        """
+        cfg = self.config
         cp, sp = self._cos_pitch, self._sin_pitch
         view = p.computeViewMatrix(
             [ex, ey, cfg.elevation],
@@ -379,7 +512,7 @@ class RoadRenderer:
             [-sp * ch, -sp * sh, cp],
             physicsClientId=self.client,
         )
-        _, _, rgba, _, _ = p.getCameraImage(
+        _, _, rgba, depth, _ = p.getCameraImage(
             cfg.width,
             cfg.height,
             view,
@@ -393,8 +526,9 @@ class RoadRenderer:
             flags=p.ER_NO_SEGMENTATION_MASK,
             physicsClientId=self.client,
         )
-        img = np.asarray(rgba, dtype=np.uint8).reshape(cfg.height, cfg.width, 4)
-        return np.ascontiguousarray(img[:, :, :3])
+        rgba = np.ascontiguousarray(rgba, dtype=np.uint8).reshape(cfg.height, cfg.width, 4)
+        depth = np.asarray(depth, dtype=np.float32).reshape(cfg.height, cfg.width)
+        return rgba, depth
 
     def close(self) -> None:
         """Disconnect the pybullet client (idempotent)."""
