@@ -161,7 +161,7 @@ def drive(
                 on_step(env)
             before = log.laps_completed
             lap_start = 0
-            for step in range(1, cfg.max_steps + 2):
+            for step in range(1, env.max_steps + 2):
                 _, _, terminated, truncated, info = env.step(expert.act(env))
                 state = env.privileged_state()
                 log.lateral.append(abs(state.lateral))

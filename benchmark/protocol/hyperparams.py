@@ -39,7 +39,7 @@ def _read(path: Path) -> dict[str, Any]:
         raise UserError(f"{path}: {error.strerror or error}") from None
     if path.suffix.lower() in (".yml", ".yaml"):
         try:
-            import yaml
+            import yaml  # type: ignore[import-untyped]  # PyYAML ships no stubs
         except ModuleNotFoundError:
             raise UserError(
                 f"{path}: YAML needs PyYAML (pip install pyyaml), or use TOML"

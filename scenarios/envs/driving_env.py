@@ -201,6 +201,18 @@ class DrivingEnv(gym.Env):
 
     # One frame per step of dt = 0.1 s: videos play in real time.
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012
+    # Per-episode counters (``_clear_episode``).
+    _seg: int
+    _steer: float
+    _steps: int
+    _progress: float
+    _laps: int
+    _collision: bool
+    _wrong_way: bool
+    _stalled: bool
+    _best_progress: float
+    _best_step: int
+    _executed: tuple[float, float]
 
     def __init__(
         self,
@@ -297,11 +309,12 @@ class DrivingEnv(gym.Env):
         self._clear_episode()
         self._car.place(float(x), float(y), float(wrap_angle(h + dh)), speed)
         self._set_state(float(x), float(y), float(wrap_angle(h + dh)), speed)
-        if self.traffic_enabled:
+        routes = self.scenario.route_file()
+        if self.traffic_enabled and routes is not None:
             if self._sim is None:
                 self._sim = TrafficSim(
                     self.scenario.net_file(),
-                    self.scenario.route_file(),
+                    routes,
                     self.scenario.route,
                     self.car.dt,
                     self.car.length,
