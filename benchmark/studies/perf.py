@@ -8,6 +8,7 @@ taken in the same run compare. References: Stable-Baselines3's plain SAC on
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import time
 from collections.abc import Callable
@@ -78,24 +79,34 @@ def driving_env_rate(scenario: str, obs: str, seconds: float, vehicle: str = "dy
     return wall * (seconds / max(elapsed[0], 1e-9)) if elapsed[0] > 0 else wall
 
 
-def render_rate(seconds: float) -> float:
-    """Camera frames/s at the default resolution on ``curvy_loop``."""
+def render_rates(seconds: float) -> tuple[float, float]:
+    """Camera frames/s at the default resolution on ``curvy_loop``: the full scene (every body
+    and the ground drawn, ``RoadRenderer(full_scene=True)``) and the culled default.
+
+    Each is the best of three windows of ``seconds / 3``, the two taken in turn, so that
+    both see the same load and their ratio is fair.
+    """
     from hfbench.scenarios.envs.driving_spec import load_spec
     from hfbench.scenarios.render.camera import CameraConfig, RoadRenderer
 
     road = load_spec("curvy_loop").road()
-    renderer = RoadRenderer(road, CameraConfig())
+    config = CameraConfig()
+    renderers = [RoadRenderer(road, config, full_scene=True), RoadRenderer(road, config)]
     s = [0.0]
 
-    def one() -> int:
+    def one(renderer: RoadRenderer) -> int:
         s[0] = (s[0] + 1.0) % road.length
         x, y = road.point_at(s[0])
         renderer.render(float(x), float(y), float(road.heading_at(s[0])), np.zeros((0, 4)))
         return 1
 
-    value = rate(one, seconds)
-    renderer.close()
-    return value
+    best = [0.0, 0.0]
+    for _ in range(3):
+        for k, renderer in enumerate(renderers):
+            best[k] = max(best[k], rate(lambda r=renderer: one(r), seconds / 3))
+    for renderer in renderers:
+        renderer.close()
+    return best[0], best[1]
 
 
 def encoder_rate(batch: int, seconds: float) -> float:
@@ -179,6 +190,7 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
     torch.set_num_threads(1)
     t = config.seconds
     figures: dict[str, float | None] = {}
+    renders = functools.cache(lambda: render_rates(t))  # both measured side by side, once
     plan: list[tuple[str, Callable[[], float | None]]] = [
         ("env_truth_steps_per_s", lambda: driving_env_rate("curvy_loop", "truth", t)),
         (
@@ -196,7 +208,8 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
             "env_latent_traffic_steps_per_s",
             lambda: driving_env_rate("highway_traffic", "latent", t),
         ),
-        ("render_frames_per_s", lambda: render_rate(t)),
+        ("render_frames_per_s", lambda: renders()[0]),
+        ("render_culled_frames_per_s", lambda: renders()[1]),
         ("encoder_images_per_s_batch1", lambda: encoder_rate(1, t)),
         ("encoder_images_per_s_batch256", lambda: encoder_rate(256, t)),
         (
@@ -239,6 +252,9 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
     )
     if dynamic and kinematic:
         ratios["env_truth_dynamic_vs_kinematic"] = dynamic / kinematic
+    full, culled = figures["render_frames_per_s"], figures["render_culled_frames_per_s"]
+    if full and culled:
+        ratios["render_culled_vs_full_scene"] = culled / full
     if config.sweep_steps > 0:
         for scenario, obs in SWEEPS:
             stem = f"sweep_{scenario}_{obs}"

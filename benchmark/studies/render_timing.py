@@ -1,0 +1,149 @@
+"""Frames/s of the front camera, full scene against culled, side by side in one process.
+
+``python -m hfbench.studies.render_timing [FILE]`` writes the figures behind
+docs/design-notes.md, "Rendering only what the camera sees": 64 × 64 TinyRenderer frames of
+one lap of ``curvy_loop`` and of ``urban_grid`` (a frame per metre of centre line, the car
+on it and heading along it, as ``hfbench perf`` renders), drawn by the full scene
+(``RoadRenderer(full_scene=True)``: every body, the ground included), by the culled default,
+and by the renderer of ``BASELINE_COMMIT`` (the code before culling, read from git where
+this is a checkout). Each round renders the lap with every renderer in turn; a renderer's
+figure is its best of ``REPEATS`` rounds, so a load that comes and goes slows all of them
+alike. Every culled frame is also compared with the full scene's and the baseline's.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hfbench.records.provenance import git_commit, machine, package_versions
+
+SCENARIOS = ("curvy_loop", "urban_grid")
+REPEATS = 3  # best of: the machine is shared
+# The last commit whose camera drew the whole road (chunk culling by distance only) and
+# the ground in every frame.
+BASELINE_COMMIT = "bd41f950655c7bac0a4b6854e974c6bdb3e2a32e"
+
+
+def baseline_renderer() -> type | None:
+    """``RoadRenderer`` of ``BASELINE_COMMIT``'s camera module, or None where git or the
+    commit is missing (an installed copy, a shallow clone)."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(root), "show", f"{BASELINE_COMMIT}:scenarios/render/camera.py"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "camera_baseline.py"
+        path.write_text(out.stdout)
+        spec = importlib.util.spec_from_file_location("hfbench_camera_baseline", path)
+        if spec is None or spec.loader is None:
+            return None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    return module.RoadRenderer
+
+
+def _lap(road: Any) -> list[tuple[float, float, float]]:
+    """Poses a metre apart along the centre line: x [m], y [m], heading [rad]."""
+    s = np.arange(0.0, road.length, 1.0)
+    xy = np.asarray(road.point_at(s))
+    heading = np.asarray(road.heading_at(s))
+    return [(float(x), float(y), float(h)) for (x, y), h in zip(xy, heading, strict=True)]
+
+
+def _seconds(renderer: Any, poses: list[tuple[float, float, float]]) -> float:
+    """Wall time [s] of rendering every pose once."""
+    start = time.perf_counter()
+    for pose in poses:
+        renderer.render(*pose)
+    return time.perf_counter() - start
+
+
+def measure_scenario(scenario: str, baseline: type | None) -> dict[str, Any]:
+    """Frames/s of each renderer on one lap of ``scenario``, their ratios and the equality."""
+    from hfbench.scenarios.envs.driving_spec import load_spec
+    from hfbench.scenarios.render.camera import CameraConfig, RoadRenderer
+
+    road = load_spec(scenario).road()
+    config = CameraConfig(renderer="tiny")
+    renderers: dict[str, Any] = {
+        "full_scene": RoadRenderer(road, config, full_scene=True),
+        "culled": RoadRenderer(road, config),
+    }
+    if baseline is not None:
+        renderers["baseline"] = baseline(road, config)
+    poses = _lap(road)
+    unequal = {name: 0 for name in renderers if name != "culled"}
+    drawn = []
+    for pose in poses:
+        frame = renderers["culled"].render(*pose)
+        drawn.append(renderers["culled"].drawn[0])
+        for name in unequal:
+            unequal[name] += int(not np.array_equal(frame, renderers[name].render(*pose)))
+    best = dict.fromkeys(renderers, float("inf"))
+    for _ in range(REPEATS):
+        for name, renderer in renderers.items():
+            best[name] = min(best[name], _seconds(renderer, poses))
+    figures = {f"{name}_frames_per_s": len(poses) / best[name] for name in renderers}
+    ratios = {"culled_vs_full_scene": best["full_scene"] / best["culled"]}
+    if "baseline" in best:
+        ratios["culled_vs_baseline"] = best["baseline"] / best["culled"]
+        ratios["full_scene_vs_baseline"] = best["baseline"] / best["full_scene"]
+    bodies = renderers["culled"].drawn[1]
+    for renderer in renderers.values():
+        renderer.close()
+    return {
+        "frames": len(poses),
+        "figures": figures,
+        "ratios": ratios,
+        "culled_frames_unequal": unequal,
+        "road_bodies": bodies,
+        "road_bodies_drawn_mean": float(np.mean(drawn)),
+    }
+
+
+def measure() -> dict[str, Any]:
+    """Every scenario's figures, with the machine they were measured on."""
+    baseline = baseline_renderer()
+    return {
+        "what": "Front camera frames/s, 64 x 64 TinyRenderer, one lap a frame per metre of "
+        f"centre line; best of {REPEATS} rounds, the renderers interleaved in each round, one "
+        "process; full_scene draws every body and the ground, culled is the default, baseline "
+        f"is the camera of commit {BASELINE_COMMIT[:12]} (before culling)",
+        "baseline_commit": BASELINE_COMMIT if baseline is not None else None,
+        "scenarios": {name: measure_scenario(name, baseline) for name in SCENARIOS},
+        "machine": machine(),
+        "versions": package_versions(),
+        "git_commit": git_commit(),
+    }
+
+
+def main(argv: list[str]) -> int:
+    """Measure and write FILE (default: print)."""
+    text = json.dumps(measure(), indent=1)
+    if argv:
+        Path(argv[0]).write_text(text + "\n")
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
