@@ -6,9 +6,10 @@ one lap of ``curvy_loop`` and of ``urban_grid`` (a frame per metre of centre lin
 on it and heading along it, as ``hfbench perf`` renders), drawn by the full scene
 (``RoadRenderer(full_scene=True)``: every body, the ground included), by the culled default,
 and by the renderer of ``BASELINE_COMMIT`` (the code before culling, read from git where
-this is a checkout). Each round renders the lap with every renderer in turn; a renderer's
-figure is its best of ``REPEATS`` rounds, so a load that comes and goes slows all of them
-alike. Every culled frame is also compared with the full scene's and the baseline's.
+this is a checkout), beside pybullet's frame of an empty scene (the floor). Each round
+renders the lap with every renderer in turn; a renderer's figure is its best of ``REPEATS``
+rounds, so a load that comes and goes slows all of them alike. Every culled frame is also
+compared with the full scene's and the baseline's.
 """
 
 from __future__ import annotations
@@ -60,6 +61,44 @@ def baseline_renderer() -> type | None:
     return module.RoadRenderer
 
 
+class _EmptyScene:
+    """pybullet's cost of a frame with nothing to draw (clearing, flipping and copying the
+    image): the floor under any scene's frame at this camera."""
+
+    def __init__(self, config: Any) -> None:
+        import pybullet as p
+
+        from hfbench.scenarios.render.camera import NEAR
+
+        self._p, self.config = p, config
+        self.client = p.connect(p.DIRECT)
+        self._projection = p.computeProjectionMatrixFOV(
+            config.fov, config.width / config.height, NEAR, config.far, physicsClientId=self.client
+        )
+
+    def render(self, x: float, y: float, heading: float) -> None:
+        p, cfg = self._p, self.config
+        view = p.computeViewMatrix(
+            [x, y, cfg.elevation],
+            [x + np.cos(heading), y + np.sin(heading), cfg.elevation - 0.3],
+            [0.0, 0.0, 1.0],
+            physicsClientId=self.client,
+        )
+        p.getCameraImage(
+            cfg.width,
+            cfg.height,
+            view,
+            self._projection,
+            shadow=0,
+            renderer=p.ER_TINY_RENDERER,
+            flags=p.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self.client,
+        )
+
+    def close(self) -> None:
+        self._p.disconnect(physicsClientId=self.client)
+
+
 def _lap(road: Any) -> list[tuple[float, float, float]]:
     """Poses a metre apart along the centre line: x [m], y [m], heading [rad]."""
     s = np.arange(0.0, road.length, 1.0)
@@ -91,6 +130,7 @@ def measure_scenario(scenario: str, baseline: type | None) -> dict[str, Any]:
         renderers["baseline"] = baseline(road, config)
     poses = _lap(road)
     unequal = {name: 0 for name in renderers if name != "culled"}
+    renderers["empty_scene"] = _EmptyScene(config)
     drawn = []
     for pose in poses:
         frame = renderers["culled"].render(*pose)
@@ -126,7 +166,8 @@ def measure() -> dict[str, Any]:
         "what": "Front camera frames/s, 64 x 64 TinyRenderer, one lap a frame per metre of "
         f"centre line; best of {REPEATS} rounds, the renderers interleaved in each round, one "
         "process; full_scene draws every body and the ground, culled is the default, baseline "
-        f"is the camera of commit {BASELINE_COMMIT[:12]} (before culling)",
+        f"is the camera of commit {BASELINE_COMMIT[:12]} (before culling), empty_scene is a "
+        "pybullet frame of nothing at the same camera (clear, flip and copy: the floor)",
         "baseline_commit": BASELINE_COMMIT if baseline is not None else None,
         "scenarios": {name: measure_scenario(name, baseline) for name in SCENARIOS},
         "machine": machine(),

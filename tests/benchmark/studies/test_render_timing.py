@@ -43,6 +43,7 @@ def test_a_short_measurement_records_rates_ratios_and_equality(
         "full_scene_frames_per_s",
         "culled_frames_per_s",
         "baseline_frames_per_s",
+        "empty_scene_frames_per_s",
     }
     assert all(v > 0 for v in result["figures"].values())
     assert set(result["ratios"]) == {
