@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 
@@ -26,6 +27,25 @@ def non_negative_int(text: str) -> int:
     return _integer_at_least(text, 0, "must be >= 0")
 
 
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0 (a duration, say)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def edge_list(text: str) -> str:
+    """argparse type of ``--route``: comma-separated edge ids, at least one (an empty
+    ``--route ''`` would otherwise drive the default route without a word)."""
+    if not any(e.strip() for e in text.split(",")):
+        raise argparse.ArgumentTypeError("give at least one edge id (comma-separated)")
+    return text
+
+
 def add_skip_invalid(parser: argparse.ArgumentParser) -> None:
     """``--skip-invalid`` of the commands that read sweep folders."""
     parser.add_argument(
@@ -43,5 +63,7 @@ def add_road_arguments(parser: argparse.ArgumentParser, scenario_help: str) -> N
     where = parser.add_mutually_exclusive_group(required=True)
     where.add_argument("--scenario", help=scenario_help)
     where.add_argument("--net", type=Path, help="any SUMO .net.xml to drive on")
-    parser.add_argument("--route", help="comma-separated edge ids of the route on --net")
+    parser.add_argument(
+        "--route", type=edge_list, help="comma-separated edge ids of the route on --net"
+    )
     parser.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")

@@ -69,7 +69,9 @@ def _print_metrics(metrics: dict[str, float]) -> None:
 
 def main_train(args: argparse.Namespace) -> int:
     """Train and save; prints the metrics (or the whole metadata with ``--json``)."""
+    from hfbench.encoders.autoencoder import weights_path
     from hfbench.encoders.train import TrainConfig, train
+    from hfbench.records.run_files import ensure_writable
 
     given = {
         key: getattr(args, key)
@@ -77,6 +79,8 @@ def main_train(args: argparse.Namespace) -> int:
         if getattr(args, key) is not None
     }
     config = TrainConfig(scenarios=args.scenarios, **given)
+    # Where the weights go must be writable before minutes of collection and training.
+    ensure_writable(weights_path(config.name).parent)
     log = None if args.json else (lambda msg: print(msg, file=sys.stderr))
     meta = train(config, log=log)
     if args.json:

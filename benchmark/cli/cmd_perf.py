@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hfbench.cli.arguments import non_negative_int
+from hfbench.cli.arguments import non_negative_int, positive_float, positive_int
 from hfbench.records.run_files import write_json_atomic
 from hfbench.studies.perf import PerfConfig, measure_all
 
@@ -24,13 +24,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--seconds",
-        type=float,
+        type=positive_float,
         default=PerfConfig.seconds,
         help="measurement window per figure [s]",
     )
     p.add_argument(
         "--train-steps",
-        type=int,
+        type=positive_int,
         default=PerfConfig.train_steps,
         help="env steps per training measurement",
     )

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
+import os
 import signal
 import sys
 import threading
+from pathlib import Path
 from typing import NoReturn
 
 from hfbench.scenarios.common.errors import UserError
@@ -138,11 +141,38 @@ def main(argv: list[str] | None = None) -> int:
     Exit codes: 0 success, 2 bad input (one line on stderr), 130 Ctrl-C, 143 SIGTERM of a
     sweep, 1 a sweep whose runs failed or whose worker died.
     """
+    _bundled_glfw()
     try:
         return _run(argv)
     except KeyboardInterrupt:  # also while the commands are still being imported
         print("hfbench: interrupted", file=sys.stderr, flush=True)
         return EXIT_INTERRUPTED
+
+
+def _remove_created_folders() -> None:
+    """A refused command leaves no empty output folder behind (``ensure_writable``)."""
+    from hfbench.records.run_files import remove_created_folders
+
+    remove_created_folders()
+
+
+def _bundled_glfw() -> None:
+    """Point pyGLFW (which ``import mujoco`` imports) at the library its wheel bundles.
+
+    Without ``PYGLFW_LIBRARY`` its import starts a Python subprocess to probe library
+    versions, in this process and in every worker; a ``kill -9`` of a sweep during that
+    probe leaves it printing a ``BrokenPipeError`` traceback. Workers inherit the setting.
+    """
+    if os.environ.get("PYGLFW_LIBRARY") or not sys.platform.startswith("linux"):
+        return
+    if os.environ.get("XDG_SESSION_TYPE") == "wayland":
+        return  # pyGLFW's own choice of its Wayland build
+    spec = importlib.util.find_spec("glfw")  # finds the package without importing it
+    if spec is None or not spec.submodule_search_locations:
+        return
+    library = Path(next(iter(spec.submodule_search_locations))) / "x11" / "libglfw.so"
+    if library.is_file():
+        os.environ["PYGLFW_LIBRARY"] = str(library)
 
 
 def _run(argv: list[str] | None) -> int:
@@ -155,6 +185,7 @@ def _run(argv: list[str] | None) -> int:
         return args.handler(args)
     except UserError as error:
         _error(error)
+        _remove_created_folders()
         return EXIT_USAGE
     except SweepInterrupted as error:
         print(f"hfbench: {error}", file=sys.stderr, flush=True)
@@ -162,6 +193,7 @@ def _run(argv: list[str] | None) -> int:
     except OSError as error:  # a file the user named cannot be written or read
         where = f"{error.filename}: " if error.filename else ""
         _error(f"{where}{error.strerror or error}")
+        _remove_created_folders()
         return EXIT_USAGE
 
 

@@ -316,6 +316,8 @@ def watch(
     if len(scenarios) > 1:
         names = ", ".join(sorted({r.config.scenario for r in runs}))
         raise UserError(f"--compare needs runs of one scenario, got: {names}")
+    if video is not None and video.is_dir():  # os.replace onto it would fail at the end
+        raise UserError(f"--video {video} is a folder: give a file, e.g. {video / 'watch.mp4'}")
     seed = eval_seed(runs[0].config.seed)
     writer = VideoWriter(video, VIDEO_FPS) if video is not None else None
     replays: list[_Replay] = []
@@ -347,7 +349,11 @@ def watch(
         for replay in replays:
             replay.close()
     if writer is not None:
-        writer.finish()
+        try:
+            writer.finish()
+        except OSError as error:  # the target cannot take the video: no .partial is left
+            writer.abort()
+            raise UserError(f"cannot write video {video}: {error.strerror or error}") from None
     return summaries
 
 

@@ -29,6 +29,7 @@ meaning of an end that is not the task's); the transitions file keeps it with ne
 from __future__ import annotations
 
 import os
+import shutil
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -167,8 +168,11 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
         )
     try:
         parse_dataset_id(dataset_id)
-    except ValueError as error:
-        raise UserError(f"invalid Minari dataset id {dataset_id!r}: {error}") from None
+    except (ValueError, TypeError):  # TypeError: an id without -vN (Minari 0.5)
+        raise UserError(
+            f"invalid Minari dataset id {dataset_id!r}: give (namespace/)name-vN, "
+            "e.g. hfbench/curvy-loop-v0"
+        ) from None
     if os.path.exists(get_dataset_path(dataset_id)):
         raise UserError(f"a Minari dataset {dataset_id!r} exists already: choose another name")
 
@@ -188,7 +192,10 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
                 f"{spaces[2]['scenario']} / {spaces[2]['config']['obs']}: export one scenario "
                 "and observation mode per dataset"
             )
-        pieces = [p for p in episodes(data) if p["rewards"].size > 0]  # not the last reset
+        try:
+            pieces = [p for p in episodes(data) if p["rewards"].size > 0]  # not the last reset
+        except (IndexError, ValueError, TypeError) as error:  # lengths that do not add up
+            raise UserError(f"{npz}: its arrays do not fit each other ({error})") from None
         if pieces and not (pieces[-1]["terminations"][-1] or pieces[-1]["truncations"][-1]):
             # The budget cut the last episode: a truncation, as Gymnasium's TimeLimit says.
             pieces[-1]["truncations"] = pieces[-1]["truncations"].copy()
@@ -218,6 +225,33 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
         f"{i}: {d['scenario']} {d['condition']} seed {d['seed']} (run {d['run_id']})"
         for i, (_, d, _) in enumerate(recorded)
     )
+    target = Path(get_dataset_path(dataset_id))
+    try:
+        _create(minari, dataset_id, buffers, env_spec, spaces, len(recorded), folder, run_list)
+    except BaseException:  # a full disk, Ctrl-C: no half-written dataset blocks the retry
+        shutil.rmtree(target, ignore_errors=True)
+        raise
+    return ExportResult(
+        dataset_id=dataset_id,
+        path=target,
+        runs=len(recorded),
+        episodes=len(buffers),
+        steps=n_steps,
+        left_out=[p.name for p, _, _ in left_out],
+    )
+
+
+def _create(
+    minari: Any,
+    dataset_id: str,
+    buffers: list[Any],
+    env_spec: EnvSpec | None,
+    spaces: tuple[gym.spaces.Box, gym.spaces.Box, dict[str, Any]],
+    runs: int,
+    folder: Path,
+    run_list: str,
+) -> None:
+    """``minari.create_dataset_from_buffers`` with the suite's metadata."""
     with warnings.catch_warnings():
         # Minari warns that no eval env, e-mail or code link is given: none applies here. Its
         # warning about a missing env spec (a --net run) is left to be seen.
@@ -232,17 +266,9 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
             algorithm_name="SAC with expert feedback (hfbench)",
             author="hfbench",
             description=(
-                f"Training transitions of {len(recorded)} hfbench runs from {folder.name}, "
+                f"Training transitions of {runs} hfbench runs from {folder.name}, "
                 "with who acted per step in infos (expert_acted, expert_raw, expert_encoded, "
                 f"run_index, condition). Runs: {run_list}. hfbench {package_versions()['hfbench']}."
             ),
             data_format=MINARI_DATA_FORMAT,
         )
-    return ExportResult(
-        dataset_id=dataset_id,
-        path=Path(get_dataset_path(dataset_id)),
-        runs=len(recorded),
-        episodes=len(buffers),
-        steps=n_steps,
-        left_out=[p.name for p, _, _ in left_out],
-    )

@@ -9,6 +9,7 @@ names conditions of the condition table.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import tempfile
@@ -231,18 +232,33 @@ def load_runs(
     return runs
 
 
+_CREATED: list[Path] = []  # folders ensure_writable made in this process, deepest last
+
+
 def ensure_writable(folder: Path) -> None:
-    """Create ``folder`` if needed and check a file can be written there.
+    """Create ``folder`` if needed and check a file can be written there. The folders it
+    creates are noted, so that a command refused afterwards leaves none of them behind
+    (``remove_created_folders``).
 
     Raises:
         UserError: It cannot be created or written (a file in the way, read-only, full).
     """
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
+    _CREATED.extend(reversed(missing))
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
             pass
     except OSError as error:
         raise UserError(f"cannot write to output folder {folder}: {error.strerror}") from None
+
+
+def remove_created_folders() -> None:
+    """Remove the folders ``ensure_writable`` created that are still empty, deepest first:
+    a refused command (exit 2) writes nothing, not even an empty ``--out`` folder."""
+    while _CREATED:
+        with contextlib.suppress(OSError):  # not empty (something was written), or gone
+            _CREATED.pop().rmdir()
 
 
 PARTIAL_FOLDERS = (

@@ -13,6 +13,8 @@ The last episode of a run is usually cut by the step budget: it then ends with n
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +23,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from hfbench.scenarios.common.atomic_file import atomic_open
+from hfbench.scenarios.common.errors import UserError
 
 TRANSITIONS_FOLDER = "transitions"
 TRANSITIONS_SUFFIX = ".npz"
@@ -136,10 +139,35 @@ def write_transitions(path: Path, log: TransitionLog) -> None:
         np.savez_compressed(f, allow_pickle=False, **log.arrays())  # numbers only
 
 
+# The arrays of ``TransitionLog.arrays``: what a transitions file must hold.
+REQUIRED_ARRAYS = frozenset(
+    {
+        *("observations", "actions", "rewards", "terminations", "truncations"),
+        *("expert_acted", "expert_raw", "expert_encoded", "episode_lengths"),
+        *("observation_low", "observation_high", "action_low", "action_high"),
+    }
+)
+
+
 def read_transitions(path: Path) -> dict[str, np.ndarray]:
-    """The arrays of a transitions file (see :meth:`TransitionLog.arrays`)."""
-    with np.load(path) as data:
-        return {key: data[key] for key in data.files}
+    """The arrays of a transitions file (see :meth:`TransitionLog.arrays`).
+
+    The file comes from a results folder: object arrays (pickles) are refused.
+
+    Raises:
+        UserError: It is truncated, not an ``.npz``, holds object arrays or lacks an array
+            of ``TransitionLog.arrays``.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as error:
+        reason = " ".join(str(error).split())[:120] or type(error).__name__
+        raise UserError(f"{path}: not a readable transitions file ({reason})") from None
+    missing = sorted(REQUIRED_ARRAYS - set(arrays))
+    if missing:
+        raise UserError(f"{path}: not a transitions file (no {', '.join(missing)})")
+    return arrays
 
 
 def episodes(data: dict[str, np.ndarray]) -> list[dict[str, np.ndarray]]:

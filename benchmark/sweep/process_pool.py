@@ -10,8 +10,10 @@ finished run files are kept. Both trainers use this module.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import queue
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -37,16 +39,55 @@ POLL_SECONDS = 0.5
 KILL_SECONDS = 10.0  # [s] at most spent killing workers after Ctrl-C or SIGTERM
 
 
-def child_signals() -> None:
+PARENT_POLL_SECONDS = 0.5  # [s] how often a child checks that the sweep's process lives
+EXIT_ORPHANED = 1  # a child's exit status once its parent has gone
+
+
+def child_signals(parent: int | None = None) -> None:
     """A worker's signal set-up (its initializer): Ctrl-C goes to the whole process group,
     and the parent alone decides what stops.
 
     A child starts with SIGINT and SIGTERM blocked (inherited from the thread that spawned
     it, see ``signals_blocked``); it keeps ignoring SIGINT and takes SIGTERM again, so that
-    the parent can stop it.
+    the parent can stop it. With ``parent`` it also watches that process
+    (``watch_parent``): after a ``kill -9`` of the sweep nothing else would stop it.
+
+    Args:
+        parent: Process id of the sweep, or None for no watch.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    if parent is not None:
+        watch_parent(parent)
+
+
+def watch_parent(parent: int) -> threading.Thread:
+    """Exit this process (status ``EXIT_ORPHANED``, at once) within ``PARENT_POLL_SECONDS``
+    of its parent's end, from a daemon thread polling ``os.getppid()``: an orphan is
+    re-parented, so its parent id changes. The resource tracker then sees its last client
+    go and ends as well. Also silences the ``BrokenPipeError``/``EOFError`` tracebacks
+    that multiprocessing's start-up would print when the parent is killed meanwhile.
+
+    Args:
+        parent: The process id the parent had (``os.getpid()`` there).
+    """
+
+    def exit_when_orphaned() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(EXIT_ORPHANED)
+
+    previous = sys.excepthook
+
+    def quiet_when_orphaned(kind: type[BaseException], error: BaseException, tb: Any) -> None:
+        if os.getppid() != parent and issubclass(kind, EOFError | OSError):
+            os._exit(EXIT_ORPHANED)  # the parent was killed while this child talked to it
+        previous(kind, error, tb)
+
+    sys.excepthook = quiet_when_orphaned
+    thread = threading.Thread(target=exit_when_orphaned, name="hfbench-parent-watch", daemon=True)
+    thread.start()
+    return thread
 
 
 @contextmanager
@@ -212,12 +253,13 @@ def run_in_pool(
     try:
         with signals_blocked():
             manager = SyncManager(ctx=context)
-            manager.start(child_signals)
+            manager.start(child_signals, (os.getpid(),))
             progress_queue = manager.Queue()
             executor = ProcessPoolExecutor(
                 max(1, min(workers, len(units))),
                 mp_context=context,
                 initializer=child_signals,
+                initargs=(os.getpid(),),
                 max_tasks_per_child=1,
             )
             pending = {

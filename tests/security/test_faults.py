@@ -8,10 +8,12 @@ import contextlib
 import io
 from pathlib import Path
 
+import numpy as np
+import pytest
 import torch
 
 from hfbench.cli.entry import main
-from tests.security.test_pickle_payloads import batch_checkpoint
+from tests.security.test_pickle_payloads import Payload, batch_checkpoint
 
 ONE_RUN = [
     "run",
@@ -98,3 +100,109 @@ def test_a_full_disk_during_a_checkpoint_write_is_one_line_per_run_exit_1(
     assert all(".pt: No space left on device" in line for line in runs)
     assert len(err) == 3 and "2 of 2 runs failed" in err[-1], err
     assert not list((tmp_path / "out").rglob("*.json"))
+
+
+def _one_line(capfd, argv: list[str], needle: str, code: int = 2) -> list[str]:
+    capfd.readouterr()
+    try:
+        status = main(argv)
+    except SystemExit as stop:  # argparse's own refusal
+        status = stop.code
+    assert status == code
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hfbench: error:") and needle in err[0], err
+    return err
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--steps", str(10**12)], "more than hfbench trains"),
+        (["--episodes", str(10**11)], "more than hfbench trains"),
+        (["--seeds", str(10**11)], "more runs than a sweep takes"),
+        (["--record-transitions", "--trainer", "batched"], "--record-transitions needs"),
+    ],
+)
+def test_impossible_sizes_are_refused_before_anything_is_written(tmp_path, capfd, extra, needle):
+    out = tmp_path / "new" / "out"
+    _one_line(capfd, ["run", "--scenario", "pendulum", *extra, "--out", str(out)], needle)
+    assert not (tmp_path / "new").exists()  # no empty --out folder either
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["perf", "--seconds", "-1"],
+        ["perf", "--seconds", "nan"],
+        ["perf", "--train-steps", "0"],
+        ["run", "--net", "x.net.xml", "--route", ""],
+        ["run", "--net", "x.net.xml", "--route", ",,"],
+    ],
+    ids=" ".join,
+)
+def test_nonsense_arguments_are_one_line(tmp_path, capfd, argv):
+    _one_line(capfd, [*argv, *(["--out", str(tmp_path / "o")] if argv[0] == "run" else [])], "")
+    assert not (tmp_path / "o").exists()
+
+
+def test_encoder_train_to_an_unwritable_place_is_refused_before_training(tmp_path, capfd):
+    (tmp_path / "a-file").write_text("in the way")
+    name = str(tmp_path / "a-file" / "weights.pt")
+    _one_line(capfd, ["encoder", "train", "--frames", "8", "--epochs", "1", "--name", name], "")
+
+
+@pytest.fixture
+def recorded(tiny_sweep: Path, tmp_path: Path, monkeypatch) -> Path:
+    """The tiny sweep with a transitions file beside its first run, Minari's root in tmp."""
+    import shutil
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    folder = tmp_path / "results"
+    shutil.copytree(tiny_sweep / "runs", folder / "runs")
+    (folder / "transitions").mkdir()
+    return folder
+
+
+def _transitions(folder: Path) -> Path:
+    run = sorted((folder / "runs").glob("*.json"))[0]
+    return folder / "transitions" / (run.stem + ".npz")
+
+
+def test_export_refuses_an_id_without_version(recorded, capfd):
+    np.savez(_transitions(recorded), rewards=np.zeros(3))
+    _one_line(capfd, ["export", str(recorded), "--minari", "hfbench/curvy"], "name-vN")
+
+
+@pytest.mark.parametrize("kind", ["object array", "truncated", "missing arrays"])
+def test_export_refuses_a_bad_transitions_file(recorded, tmp_path, capfd, kind):
+    npz = _transitions(recorded)
+    marker = tmp_path / "pwned-npz"
+    if kind == "object array":
+        np.savez(npz, observations=np.array([Payload(marker)], dtype=object))
+    elif kind == "truncated":
+        np.savez(npz, rewards=np.zeros(1000))
+        npz.write_bytes(npz.read_bytes()[:300])
+    else:
+        np.savez(npz, rewards=np.zeros(3))
+    _one_line(capfd, ["export", str(recorded), "--minari", "hfbench/x-v0"], npz.name)
+    assert not marker.exists() and not (tmp_path / "minari" / "hfbench").exists()
+
+
+@pytest.mark.parametrize("content", [b"", b"PK\x05\x06" + bytes(18)], ids=["0 bytes", "empty zip"])
+def test_watch_on_an_empty_policy_zip_is_one_line(tiny_sweep, tmp_path, capfd, content):
+    import json
+    import shutil
+
+    folder = tmp_path / "results"
+    shutil.copytree(tiny_sweep, folder)
+    run = sorted((folder / "runs").glob("*.json"))[0]
+    (folder / json.loads(run.read_text())["policy_file"]).write_bytes(content)
+    _one_line(capfd, ["watch", str(run)], "not a loadable SAC policy")
+
+
+def test_watch_video_into_a_folder_leaves_no_partial_file(tiny_sweep, tmp_path, capfd):
+    run = sorted((tiny_sweep / "runs").glob("*.json"))[0]
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    _one_line(capfd, ["watch", str(run), "--video", str(videos)], "is a folder")
+    assert list(tmp_path.rglob("*partial*")) == []
