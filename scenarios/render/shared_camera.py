@@ -3,9 +3,10 @@
 A ``RoadRenderer`` holds its own pybullet client with the road's meshes (tens of MiB:
 docs/design-notes.md, "Memory of a large batch"), so a batch of 50 latent runs would
 build 50 identical scenes. Without background traffic a frame depends only on
-the pose it is rendered from: the renderer's one other state, which road chunks are shown,
-is recomputed from the pose on every frame. So envs of the same road and camera can render
-from one scene and get the same pixels as from scenes of their own. With traffic each env
+the pose it is rendered from: the renderer's one other state, which road tiles are shown,
+is recomputed from the pose on every frame (its ground layer is the same from every pose).
+So envs of the same road and camera can render from one scene and get the same pixels as
+from scenes of their own. With traffic each env
 places its own vehicle boxes in its scene, so ``camera_for`` gives it a renderer of its own.
 
 ``camera_for`` hands out ``SharedCamera`` leases on a process-wide pool. The scene is
