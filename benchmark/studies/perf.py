@@ -103,7 +103,7 @@ def render_rates(seconds: float) -> tuple[float, float]:
     best = [0.0, 0.0]
     for _ in range(3):
         for k, renderer in enumerate(renderers):
-            best[k] = max(best[k], rate(lambda r=renderer: one(r), seconds / 3))
+            best[k] = max(best[k], rate(functools.partial(one, renderer), seconds / 3))
     for renderer in renderers:
         renderer.close()
     return best[0], best[1]

@@ -368,8 +368,8 @@ class RoadRenderer:
         self._ground_layer: tuple[np.ndarray, np.ndarray] | None = None
         self._ground_shown = True
         if not self.full_scene and self._renderer == p.ER_TINY_RENDERER and (half > 0).all():
-            rgba, depth = self._shoot(float(middle[0]), float(middle[1]), 1.0, 0.0)
-            self._ground_layer = (rgba.reshape(-1, 4).view(np.uint32).ravel(), depth.ravel())
+            image, depth = self._shoot(float(middle[0]), float(middle[1]), 1.0, 0.0)
+            self._ground_layer = (image.reshape(-1, 4).view(np.uint32).ravel(), depth.ravel())
             self._show(self._ground, GROUND_RGBA, False)
             self._ground_shown = False
 
@@ -483,15 +483,16 @@ class RoadRenderer:
             return cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB)  # drops alpha: 1 µs, numpy 24 µs
         self._cull(ex, ey, ch, sh)
         lo, hi = self._ground_box
-        layered = self._ground_layer is not None and lo[0] < ex < hi[0] and lo[1] < ey < hi[1]
-        if layered == self._ground_shown:  # off the layer's box the ground is drawn
-            self._show(self._ground, GROUND_RGBA, not layered)
-            self._ground_shown = not layered
+        inside = lo[0] < ex < hi[0] and lo[1] < ey < hi[1]
+        layer = self._ground_layer if inside else None
+        if (layer is None) != self._ground_shown:  # off the layer's box the ground is drawn
+            self._show(self._ground, GROUND_RGBA, layer is None)
+            self._ground_shown = layer is None
         rgba, depth = self._shoot(ex, ey, ch, sh)
-        if layered:
+        if layer is not None:
             # Drawn first, the ground would hide what lies farther than it (the parked
             # vehicle boxes) and be hidden by all else: the layer's pixel where it is nearer.
-            ground, ground_depth = self._ground_layer
+            ground, ground_depth = layer
             pixels = np.where(
                 depth.ravel() > ground_depth, ground, rgba.reshape(-1, 4).view(np.uint32).ravel()
             )
