@@ -59,6 +59,22 @@ def command_of(signal: float, channel: str, head_gain: float) -> float:
     return min(max(float(value), -1.0), 1.0)
 
 
+def earlier_packets(summary: Any) -> dict[str, int]:
+    """The packet counts of an interrupted recording's summary, flat: ``packets`` and each
+    kind of ``bad_packet_kinds`` (``size``, ``non_finite``); a count that is not a
+    non-negative integer is left out (the recording is a file of the results folder)."""
+    if not isinstance(summary, dict):
+        return {}
+    kinds = summary.get("bad_packet_kinds")
+    pairs = [("packets", summary.get("packets"))]
+    pairs += list(kinds.items()) if isinstance(kinds, dict) else []
+    return {
+        str(key): value
+        for key, value in pairs
+        if isinstance(value, int) and not isinstance(value, bool) and value >= 0
+    }
+
+
 class HumanExpert:
     """The trainer's expert (``hfbench.oracles.experts.expert.Expert``) backed by a session."""
 
@@ -164,6 +180,7 @@ class HumanSession:
         self.pending: dict[str, Any] = {}
         """The row of the step begun and not yet ended."""
         self.paused_seconds = 0.0
+        self._earlier_packets: dict[str, int] = {}  # a resumed recording's packet counts
         self._rng = np.random.default_rng([seed, 14])
         self._display: SessionDisplay | None = None
         self._begun = False
@@ -243,6 +260,7 @@ class HumanSession:
         self.paused_seconds = float((meta.get("summary") or {}).get("paused_s", 0.0))
         self._wall_offset = float(self.rows[-1]["wall_time"]) if self.rows else 0.0
         self.meta["resumed_at_steps"] = [*meta.get("resumed_at_steps", []), steps]
+        self._earlier_packets = earlier_packets(meta.get("summary"))
 
     # ------------------------------------------------------------------ events and time
 
@@ -392,7 +410,9 @@ class HumanSession:
         drawing: ``frame``); ``margin_*`` is one minus its share of the step period (1:
         idle, below 0: slower than real time), at the median and the 95th percentile step.
         Timing counts the paced steps only (the window's, ``paced_steps``): the rest run
-        at full speed.
+        at full speed. A network device (opentrack) adds ``packets`` (datagrams used),
+        ``bad_packets`` (datagrams dropped) and ``bad_packet_kinds`` (dropped, by why:
+        ``size``, ``non_finite``), over the whole session, resumptions included.
         """
         paced = [r for r in self.rows[1:] if self.paced(r["step"])]  # the window's steps
         compute = np.array([r["compute"] + r["frame"] for r in paced], dtype=np.float64)
@@ -418,7 +438,12 @@ class HumanSession:
                 out["margin_p95"] = 1.0 - p95 / period
         packets = getattr(self.source, "packets", None)
         if packets is not None:
-            out["packets"] = packets
+            out["packets"] = self._earlier_packets.get("packets", 0) + packets
+        bad = getattr(self.source, "bad_packet_kinds", None)
+        if bad is not None:  # a network device: what it dropped, and why
+            kinds = {kind: self._earlier_packets.get(kind, 0) + n for kind, n in bad.items()}
+            out["bad_packets"] = sum(kinds.values())
+            out["bad_packet_kinds"] = kinds
         return out
 
     def write(self, path: Path) -> None:

@@ -344,9 +344,13 @@ class OpenTrackSource:
         """The bound port."""
         self._pose = (math.nan,) * 6
         self.packets = 0
-        """Datagrams of the right size received so far."""
+        """Datagrams received and used so far (six finite doubles)."""
         self.bad_packets = 0
-        """Datagrams of another size, ignored."""
+        """Datagrams received and dropped so far (the sum of ``bad_packet_kinds``)."""
+        self.bad_packet_kinds: dict[str, int] = {"size": 0, "non_finite": 0}
+        """Dropped datagrams by why: ``size`` (not the 48 bytes of six doubles: short, long,
+        empty; every 48-byte datagram decodes as six doubles, so this is also the count of
+        undecodable ones) and ``non_finite`` (a NaN or infinite value)."""
 
     def handle(self, event: Any) -> str | None:
         return None
@@ -357,15 +361,19 @@ class OpenTrackSource:
                 data = self._socket.recv(1024)
             except (BlockingIOError, InterruptedError):
                 return
-            if len(data) != OPENTRACK_PACKET.size:
-                self.bad_packets += 1
+            if len(data) != OPENTRACK_PACKET.size:  # recv truncates a longer one to 1024
+                self._drop("size")
                 continue
             pose = OPENTRACK_PACKET.unpack(data)
             if all(math.isfinite(v) for v in pose):
                 self._pose = pose
                 self.packets += 1
             else:
-                self.bad_packets += 1
+                self._drop("non_finite")
+
+    def _drop(self, kind: str) -> None:
+        self.bad_packets += 1
+        self.bad_packet_kinds[kind] += 1
 
     def read(self, state: DrivingState) -> Reading:
         self._drain()
