@@ -26,7 +26,7 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT
 # Subcommand name → (module that implements it, its line in ``hfbench --help``; the module's
 # ``add_parser`` gives the same line: tests/benchmark/cli/test_fast_start.py checks it).
 COMMANDS = {
-    "list": ("hfbench.cli.cmd_list", "list scenarios, conditions and presets"),
+    "list": ("hfbench.cli.cmd_list", "list scenarios, conditions, presets and simulated humans"),
     "run": (
         "hfbench.cli.cmd_run",
         "train SAC with and without feedback, write the leaderboard",
@@ -86,7 +86,7 @@ def build_parser(command: str | None = EVERY) -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="hfbench",
         description="Benchmark of RL from expert feedback: discrete vs continuous, "
-        "steering vs head direction, with Stable-Baselines3 SAC.",
+        "steering vs head direction; SAC (the suite's batched SAC, or SB3's) trains.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for name, (module_name, help_line) in COMMANDS.items():

@@ -778,7 +778,7 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "",
         "Each of our improvements against the paper's for the same kind of feedback, and each",
         "channel's discrete condition against its continuous one (the paper has discrete above",
-        'continuous on every channel). README, "Published results", discusses the',
+        'continuous on every channel). results/README.md, "Published results", discusses the',
         "differences and what was measured about them.",
         "",
         against_the_paper(document),
