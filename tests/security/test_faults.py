@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 from pathlib import Path
 
 import numpy as np
@@ -206,3 +207,68 @@ def test_watch_video_into_a_folder_leaves_no_partial_file(tiny_sweep, tmp_path, 
     videos.mkdir()
     _one_line(capfd, ["watch", str(run), "--video", str(videos)], "is a folder")
     assert list(tmp_path.rglob("*partial*")) == []
+
+
+def _real_transitions(folder: Path, episodes: int = 3, steps: int = 4) -> None:
+    """Transitions of the first run's env, stepped for real: ``episodes`` short episodes."""
+    import json
+
+    from hfbench.protocol.builders import make_env
+    from hfbench.protocol.config import RunConfig
+    from hfbench.records.transitions import StepRecord, TransitionLog, write_transitions
+
+    npz = _transitions(folder)
+    config = RunConfig.from_dict(
+        json.loads((folder / "runs" / (npz.stem + ".json")).read_text())["config"]
+    )
+    env = make_env(config)
+    try:
+        log = TransitionLog(env.observation_space, env.action_space)
+        for episode in range(episodes):
+            observation, _ = env.reset(seed=episode)
+            log.start_episode(observation)
+            for step in range(steps):
+                action = env.action_space.sample()
+                observation, reward, terminated, truncated, _ = env.step(action)
+                truncated = truncated or step == steps - 1
+                log.add(
+                    StepRecord(action, float(reward), observation, terminated, truncated, False)
+                )
+                if terminated or truncated:
+                    break
+    finally:
+        env.close()
+    write_transitions(npz, log)
+
+
+def test_export_on_a_full_disk_leaves_no_dataset_and_the_retry_succeeds(
+    recorded, tmp_path, capfd, monkeypatch
+):
+    import errno
+
+    import minari
+    import pyarrow.dataset
+
+    _real_transitions(recorded)
+    dataset = tmp_path / "minari" / "hfbench" / "full-v0"
+    write = pyarrow.dataset.write_dataset  # what Minari's arrow storage writes each episode with
+    seen: list[Path] = []
+
+    def disk_full_after_one_episode(data, base_dir, *args, **kwargs):
+        if seen:  # the first episode is on disk: the disk fills up during the second
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(base_dir))
+        write(data, base_dir, *args, **kwargs)
+        seen.extend(p for p in dataset.rglob("*") if p.is_file())
+
+    monkeypatch.setattr(pyarrow.dataset, "write_dataset", disk_full_after_one_episode)
+    argv = ["export", str(recorded), "--minari", "hfbench/full-v0"]
+    (line,) = _one_line(capfd, argv, "No space left on device")
+    assert str(dataset / "data") in line
+    assert any(p.suffix == ".json" for p in seen) and any(p.parent.name == "data" for p in seen)
+    assert not dataset.exists()  # the half-written dataset is gone
+
+    monkeypatch.setattr(pyarrow.dataset, "write_dataset", write)
+    capfd.readouterr()
+    assert main(argv) == 0
+    assert "exists already" not in capfd.readouterr().err
+    assert minari.load_dataset("hfbench/full-v0").total_episodes == 3
