@@ -1,7 +1,7 @@
 """Frozen config dataclasses from plain dicts, the way highway-env and RL Zoo's
 ``--env-kwargs`` pass an env's configuration (and the way ``EnvSpec.to_json`` keeps it).
 
-``gymnasium.make("hfbench/CurvyLoop-v1", config={"obs": "truth", "car": {"wheelbase":
+``gymnasium.make("hfbench/CurvyLoop-v2", config={"obs": "truth", "car": {"wheelbase":
 2.6}})``: every key must be a field of the dataclass (an unknown key is a ``ValueError``
 that names it), a nested dict becomes the field's own dataclass, a list a tuple.
 """

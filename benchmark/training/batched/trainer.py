@@ -375,6 +375,7 @@ class BatchTrainer:
                     )
                 executed = action
             else:
+                assert proposed is not None  # proposed above unless replaying
                 action = proposed[i]
                 if not np.isfinite(action).all():
                     run.error = f"the policy's action is not finite at step {step}"

@@ -53,7 +53,7 @@ def test_make_with_a_plain_dict_config_and_its_json_round_trip(env_id: str) -> N
 
 def test_dict_keys_go_over_the_ids_defaults_nested_and_lists_too() -> None:
     env = gym.make(
-        "hfbench/SBends-v1",
+        "hfbench/SBends-v2",
         config={"throttle_offset": 0.0, "preview_distances": [10.0], "car": {"wheelbase": 2.6}},
     )
     try:
@@ -69,7 +69,7 @@ def test_unknown_config_keys_are_named() -> None:
     with pytest.raises(ValueError, match=r"'obss'.*known: .*obs"):
         DrivingEnv("curvy_loop", {"obss": "truth"})
     with pytest.raises(ValueError, match=r"config\.car.*'wheel_base'"):
-        gym.make("hfbench/CurvyLoop-v1", config={"obs": "truth", "car": {"wheel_base": 2.0}})
+        gym.make("hfbench/CurvyLoop-v2", config={"obs": "truth", "car": {"wheel_base": 2.0}})
 
 
 @pytest.mark.parametrize("name", sorted(DRIVING_ENV_IDS))
@@ -85,7 +85,7 @@ def test_spec_max_episode_steps_is_the_scenarios_step_limit(name: str) -> None:
 
 def test_the_env_and_the_time_limit_truncate_on_the_same_step() -> None:
     still = {"obs": "truth", "max_steps": 25, "spawn_speed": 0.0, "throttle_offset": 0.0}
-    env = gym.make("hfbench/CurvyLoop-v1", config=still, max_episode_steps=25)
+    env = gym.make("hfbench/CurvyLoop-v2", config=still, max_episode_steps=25)
     try:  # standing still: no lap, no crash, and a stall takes longer than 25 steps
         ends = [(terminated, truncated) for *_, terminated, truncated in _steps(env, 25, 0.0)]
         assert ends[-1] == (False, True) and not any(t for _, t in ends[:-1])
