@@ -10,11 +10,17 @@ Progress comes back through a Ray queue (``ray.util.queue.Queue``) as ``(unit ke
 as the local pool's manager queue does. TensorBoard logs are written by the worker to the
 folder named on the machine it runs on: on a local Ray that is this machine; on a cluster,
 give a folder every node shares.
+A local Ray (no ``--address``) is started with a reaper (``ray_reaper``): after a ``kill -9``
+of the driver none of its processes stays (Ray's agents alone would linger about a minute).
+``--address auto`` joins a Ray that ``ray start`` started on this machine.
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,6 +28,7 @@ from typing import Any
 from hfbench.scenarios.common.errors import UserError
 from hfbench.sweep.process_pool import POLL_SECONDS, ProgressTally
 from hfbench.sweep.progress import Reporter
+from hfbench.sweep.ray_reaper import start_reaper
 from hfbench.sweep.work_units import Outcome, SweepResult, WorkUnit, finish_unit, interrupted
 
 
@@ -30,6 +37,23 @@ def _remote(
 ) -> list[Outcome]:
     """The task: one unit's outcomes (a failed run comes back as its ``RunFailed``)."""
     return function(*args, progress_queue)
+
+
+def _reaped_local_ray(address: str | None, initialized: bool) -> dict[str, Any]:
+    """``ray.init``'s arguments for a local Ray that leaves no process after the driver.
+
+    A local Ray (no ``address``, no ``RAY_ADDRESS``, none started yet in this process) gets
+    a temp root of its own, and ``ray_reaper`` kills whatever still writes into it once this
+    process has ended (``kill -9`` included). Elsewhere (a cluster, not Linux) it is {}.
+    """
+    if address is not None or os.environ.get("RAY_ADDRESS") or initialized:
+        return {}
+    if not sys.platform.startswith("linux"):
+        return {}
+    base = os.environ.get("RAY_TMPDIR") or "/tmp"  # short: Ray's socket paths live in it
+    root = Path(tempfile.mkdtemp(prefix="hfbench-ray-", dir=base))
+    start_reaper(root)
+    return {"_temp_dir": str(root)}
 
 
 def run_on_ray(
@@ -44,7 +68,7 @@ def run_on_ray(
     Args:
         units: The sweep's units still to do.
         out: Sweep folder.
-        address: Ray cluster address, or None to start (or join) a local Ray.
+        address: Ray cluster address, or None to start a local Ray of this sweep's own.
         reporter: Progress display.
         result: Where written and failed runs are recorded.
 
@@ -63,6 +87,7 @@ def run_on_ray(
             ignore_reinit_error=True,
             log_to_driver=False,
             logging_level=logging.ERROR,  # its INFO lines are not the sweep's output
+            **_reaped_local_ray(address, ray.is_initialized()),
         )
     except (ConnectionError, RuntimeError, ValueError) as error:
         raise UserError(f"cannot reach the Ray cluster at {address}: {error}") from None
