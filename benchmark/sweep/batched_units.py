@@ -5,7 +5,8 @@ Runs that share scenario and protocol (everything but condition and seed) form a
 in this process when there is one, or on Ray). A batch checkpoints to
 ``DIR/checkpoints/<batch id>.pt``; rerunning the same command resumes it there. Finished runs
 give the same run files as the sb3 trainer (``run.build_record``) plus their policy in SB3's
-format (``DIR/policies/<run file stem>.zip``).
+format (``DIR/policies/<run file stem>.zip``); a batch's runs are evaluated together
+(``hfbench.training.batched.evaluation``), each with the episodes its own evaluation gives.
 """
 
 from __future__ import annotations
@@ -118,18 +119,23 @@ def sb3_model(trainer: BatchTrainer, index: int) -> Any:
         device="cpu",
         verbose=0,
     )
-    if run.final is not None:  # stopped by its episode budget: the weights of that moment
-        state, log_ent_coef = run.final
-    else:
-        agent = trainer.agent_of(index)
-        state = trainer.agents.sb3_state(agent)
-        log_ent_coef = float(trainer.agents.log_ent_coef[agent].detach())
+    state, log_ent_coef = policy_state(trainer, index)
     model.policy.load_state_dict(state)
     model.num_timesteps = run.steps_done  # the zip's num_timesteps: the run's env steps
     assert model.log_ent_coef is not None  # the entropy coefficient is learnt ("auto")
     with torch.no_grad():
         model.log_ent_coef.fill_(log_ent_coef)
     return model
+
+
+def policy_state(trainer: BatchTrainer, index: int) -> tuple[dict[str, Any], float]:
+    """Run ``index``'s trained policy as an SB3 ``SACPolicy.state_dict()`` and its log
+    entropy coefficient: those of the step its episode budget ran out, else the agent's now."""
+    run = trainer.runs[index]
+    if run.final is not None:  # stopped by its episode budget: the weights of that moment
+        return run.final
+    agent = trainer.agent_of(index)
+    return trainer.agents.sb3_state(agent), float(trainer.agents.log_ent_coef[agent].detach())
 
 
 def build_record(run: RunState, evaluation: Evaluation, policy_file: str | None) -> RunRecord:
@@ -176,7 +182,7 @@ def train_batch(
         Per run, in order: its ``RunOutput``, or a ``RunFailed`` where it stopped early.
     """
     from hfbench.records.policies import policy_bytes, policy_file
-    from hfbench.training.evaluation import evaluate
+    from hfbench.training.batched.evaluation import evaluate_batch
 
     git_commit()  # the commit this batch trains with, before it trains
     run_configs = [RunConfig.from_dict(c) for c in configs]
@@ -205,17 +211,22 @@ def train_batch(
         except OSError as error:  # its checkpoint could not be written: the disk is full, say
             reason = os_error_reason(error)
             return [RunFailed(c.file_name().removesuffix(".json"), reason) for c in run_configs]
+        trained = [i for i, run in enumerate(trainer.runs) if run.error is None]
+        policies = {i: policy_bytes(sb3_model(trainer, i)) for i in trained if save_policies}
+        states = [policy_state(trainer, i)[0] for i in trained]
+        for i in trained:  # libsumo holds one simulation per process: training envs go first
+            trainer.runs[i].env.close()
+        evaluations = dict(
+            zip(trained, evaluate_batch([run_configs[i] for i in trained], states), strict=True)
+        )
         for i, run in enumerate(trainer.runs):
             name = run.config.file_name()
             if run.error is not None:
                 outcomes.append(RunFailed(name.removesuffix(".json"), run.error))
                 continue
-            model = sb3_model(trainer, i)
-            evaluation = evaluate(model, run.config)
-            policy = policy_bytes(model) if save_policies else None
             policy_name = policy_file(run.config) if save_policies else None
-            document = build_record(run, evaluation, policy_name).to_dict()
-            outcomes.append(RunOutput(name, document, policy))
+            document = build_record(run, evaluations[i], policy_name).to_dict()
+            outcomes.append(RunOutput(name, document, policies.get(i)))
     finally:
         trainer.close()
     return outcomes

@@ -117,6 +117,29 @@ def test_pendulum_replay_matches_its_evaluation(tiny_sweep, capsys):
         assert episode["laps"] is None and episode["mean_abs_lateral"] is None
 
 
+def test_runs_evaluated_together_in_one_batch_each_replay_their_own(tmp_path, capsys):
+    # Three runs in one batch (--workers 1): their evaluation episodes were stepped together,
+    # one actor forward for all; each run's replay alone gives its own evaluation.
+    out = tmp_path / "one-batch"
+    argv = [*TINY_DRIVING[:5], "--conditions", "sac", "--seeds", "3", "--steps", "150"]
+    argv += ["--eval-episodes", "2", "--workers", "1", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    runs = sorted((out / "runs").glob("*.json"))
+    assert len(runs) == 3
+    returns = set()
+    for run in runs:
+        record = json.loads(run.read_text())
+        assert record["config"]["trainer"] == "batched"
+        episodes = _watch_json(capsys, str(run), "--episodes", "2")
+        # Monitor rounds an evaluation return to 6 decimals; the replay sums unrounded.
+        assert [e["episode_return"] for e in episodes] == pytest.approx(
+            record["eval_returns"], abs=1e-6
+        )
+        assert [e["length"] for e in episodes] == record["eval_lengths"]
+        returns.add(tuple(record["eval_returns"]))
+    assert len(returns) == 3  # three policies, three evaluations
+
+
 def _one_line_exit_2(capsys, argv: list[str], needle: str) -> None:
     capsys.readouterr()
     assert main(["watch", *argv]) == 2
