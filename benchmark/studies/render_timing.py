@@ -15,7 +15,6 @@ compared with the full scene's and the baseline's.
 from __future__ import annotations
 
 import importlib.util
-import json
 import subprocess
 import sys
 import tempfile
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from hfbench.records.provenance import git_commit, machine, package_versions
+from hfbench.studies.study_output import write_result
 
 SCENARIOS = ("curvy_loop", "urban_grid")
 REPEATS = 3  # best of: the machine is shared
@@ -178,12 +178,7 @@ def measure() -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Measure and write FILE (default: print)."""
-    text = json.dumps(measure(), indent=1)
-    if argv:
-        Path(argv[0]).write_text(text + "\n")
-    else:
-        print(text)
-    return 0
+    return write_result(measure(), argv)
 
 
 if __name__ == "__main__":

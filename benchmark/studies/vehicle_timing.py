@@ -8,16 +8,15 @@ bicycle per control step, and the truth-mode env step on both cars.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hfbench.records.provenance import git_commit, machine, package_versions
+from hfbench.studies.study_output import write_result
 
 REPEATS = 3  # best of: the machine is shared
 
@@ -95,13 +94,7 @@ def measure(n: int = 2000) -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Measure and write FILE (default: print)."""
-    result = measure()
-    text = json.dumps(result, indent=1)
-    if argv:
-        Path(argv[0]).write_text(text + "\n")
-    else:
-        print(text)
-    return 0
+    return write_result(measure(), argv)
 
 
 if __name__ == "__main__":
