@@ -14,15 +14,14 @@ before the clock starts.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 from hfbench.protocol.conditions import ORACLE_DISCRETE, SAC, STEER_DISCRETE
 from hfbench.protocol.config import RunConfig
 from hfbench.records.provenance import git_commit, machine, package_versions
+from hfbench.studies.study_output import write_result
 from hfbench.sweep.batched_units import policy_state, sb3_model
 from hfbench.training.batched.evaluation import evaluate_batch
 from hfbench.training.batched.trainer import BatchTrainer
@@ -116,12 +115,7 @@ def measure() -> dict[str, Any]:
 
 def main(argv: list[str]) -> int:
     """Measure and write FILE (default: print)."""
-    text = json.dumps(measure(), indent=1)
-    if argv:
-        Path(argv[0]).write_text(text + "\n")
-    else:
-        print(text)
-    return 0
+    return write_result(measure(), argv)
 
 
 if __name__ == "__main__":
