@@ -7,6 +7,7 @@ import platform
 import subprocess
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 TRACKED_PACKAGES = (
     "hfbench",
@@ -73,3 +74,9 @@ def machine() -> dict[str, str | int]:
         "python": platform.python_version(),
         "platform": platform.platform(),
     }
+
+
+def provenance() -> dict[str, Any]:
+    """Where a measurement came from, as a result file records it: ``machine``,
+    ``versions`` and ``git_commit``."""
+    return {"machine": machine(), "versions": package_versions(), "git_commit": git_commit()}

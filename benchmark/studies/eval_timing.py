@@ -20,7 +20,7 @@ from typing import Any
 
 from hfbench.protocol.conditions import ORACLE_DISCRETE, SAC, STEER_DISCRETE
 from hfbench.protocol.config import RunConfig
-from hfbench.records.provenance import git_commit, machine, package_versions
+from hfbench.records.provenance import provenance
 from hfbench.studies.study_output import write_result
 from hfbench.sweep.batched_units import policy_state, sb3_model
 from hfbench.training.batched.evaluation import evaluate_batch
@@ -107,9 +107,7 @@ def measure() -> dict[str, Any]:
         "(returns, lengths, lap completions, lateral offsets) in every round",
         "cases": cases,
         "torch_threads": THREADS,
-        "machine": machine(),
-        "versions": package_versions(),
-        "git_commit": git_commit(),
+        **provenance(),
     }
 
 

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from hfbench.records.provenance import git_commit, machine, package_versions
+from hfbench.records.provenance import provenance
 from hfbench.studies.study_output import write_result
 
 SCENARIOS = ("curvy_loop", "urban_grid")
@@ -170,9 +170,7 @@ def measure() -> dict[str, Any]:
         "pybullet frame of nothing at the same camera (clear, flip and copy: the floor)",
         "baseline_commit": BASELINE_COMMIT if baseline is not None else None,
         "scenarios": {name: measure_scenario(name, baseline) for name in SCENARIOS},
-        "machine": machine(),
-        "versions": package_versions(),
-        "git_commit": git_commit(),
+        **provenance(),
     }
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from hfbench.records.provenance import git_commit, machine, package_versions
+from hfbench.records.provenance import provenance
 from hfbench.studies.study_output import write_result
 
 REPEATS = 3  # best of: the machine is shared
@@ -86,9 +86,7 @@ def measure(n: int = 2000) -> dict[str, Any]:
         f"{REPEATS} repeats of {n} calls, one process, measured side by side",
         "single_track_substeps": params.substeps,
         "figures": figures,
-        "machine": machine(),
-        "versions": package_versions(),
-        "git_commit": git_commit(),
+        **provenance(),
     }
 
 
