@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from dataclasses import asdict
 from pathlib import Path
 
@@ -24,7 +23,7 @@ from hfbench.oracles.human_model.encodings import CHANNELS, ENCODINGS
 from hfbench.oracles.human_model.levels import LEVELS
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.driving_env import DrivingConfig
-from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES
+from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES, is_valid_friction
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -60,7 +59,7 @@ def main(args: argparse.Namespace) -> int:
         from hfbench.records.run_files import ensure_writable
 
         ensure_writable(args.video.parent if str(args.video.parent) else Path("."))
-    if not (math.isfinite(args.friction) and 0.0 < args.friction <= MAX_FRICTION):
+    if not is_valid_friction(args.friction):
         raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {args.friction}")
     config = DrivingConfig(vehicle=args.vehicle, friction=args.friction)
     result = run_drive(

@@ -8,7 +8,6 @@ names the expert's kind; ``EXPERT_BUILDERS`` maps each kind to the function that
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,7 +32,7 @@ from hfbench.scenarios.envs.registry import get_scenario
 from hfbench.scenarios.envs.unwrapped import box_action_space
 from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.sumo.network import network_digest
-from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES
+from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES, is_valid_friction
 
 if TYPE_CHECKING:
     from hfbench.scenarios.envs.driving_env import DrivingConfig
@@ -81,7 +80,7 @@ def validate(config: RunConfig) -> None:
         raise UserError("--feedback-steps must be >= 0")
     if config.vehicle not in VEHICLES:
         raise UserError(f"--vehicle must be one of {', '.join(VEHICLES)}, got {config.vehicle!r}")
-    if not (math.isfinite(config.friction) and 0.0 < config.friction <= MAX_FRICTION):
+    if not is_valid_friction(config.friction):
         raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {config.friction}")
 
 

@@ -21,8 +21,7 @@ from dataclasses import dataclass
 
 from hfbench.scenarios.common.scalar import clamp
 from hfbench.scenarios.envs.driving_env import DrivingState
-
-GRAVITY = 9.81  # [m/s²]
+from hfbench.scenarios.vehicle.single_track import GRAVITY
 
 
 @dataclass(frozen=True)

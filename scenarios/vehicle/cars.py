@@ -125,6 +125,11 @@ class DynamicCar:
         self.steer, self.lateral_accel, self.sideslip = s.steer, s.lateral_accel, s.sideslip
 
 
+def is_valid_friction(friction: float) -> bool:
+    """Whether ``friction`` is a road friction μ the dynamic car accepts, in (0, 1.5]."""
+    return math.isfinite(friction) and 0.0 < friction <= MAX_FRICTION
+
+
 def make_car(
     vehicle: str, kinematic: BicycleParams, dynamic: SingleTrackParams, friction: float
 ) -> KinematicCar | DynamicCar:
@@ -139,7 +144,7 @@ def make_car(
     Raises:
         ValueError: Unknown ``vehicle`` or ``friction`` out of range.
     """
-    if not (math.isfinite(friction) and 0.0 < friction <= MAX_FRICTION):
+    if not is_valid_friction(friction):
         raise ValueError(f"friction must lie in (0, {MAX_FRICTION}], got {friction}")
     if vehicle == "kinematic":
         return KinematicCar(kinematic)
