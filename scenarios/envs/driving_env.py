@@ -6,7 +6,8 @@ acceleration"; here it is added to *every* executed action, the expert's too, an
 reported in ``info`` and ``DrivingState`` so an expert can compensate), the car moves
 (``DrivingConfig.vehicle``: the friction-limited single track by default, or the kinematic
 bicycle), the road projects its pose, libsumo moves the background traffic
-(traffic scenarios only), and the reward is the speed along the road,
+(traffic scenarios only; a second traffic env of a process runs its SUMO world in a process
+of its own, ``hfbench.scenarios.sumo.traffic_process``), and the reward is the speed along the road,
 ``speed · cos(course error) / (max_accel - min_accel)`` (paper, eq. 11, which pays the
 speed itself; the course error is the heading error plus the car's sideslip, which the
 kinematic model reports as 0: the two agree while the car follows the road, ≈ 1.1 per
@@ -41,6 +42,7 @@ from hfbench.scenarios.envs.observations import OBSERVATION_TYPES, observation_f
 from hfbench.scenarios.render.camera_config import CameraConfig
 from hfbench.scenarios.road.centre_line import Road
 from hfbench.scenarios.sumo.traffic import TrafficSim, collides
+from hfbench.scenarios.sumo.traffic_process import TrafficProcess, open_traffic
 from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES, make_car
 from hfbench.scenarios.vehicle.kinematic_bicycle import BicycleParams
 from hfbench.scenarios.vehicle.single_track import SingleTrackParams
@@ -244,7 +246,7 @@ class DrivingEnv(gym.Env):
         self.cruise_speed = self.scenario.cruise_speed
         traffic = self.scenario.traffic if self.config.traffic is None else self.config.traffic
         self.traffic_enabled = bool(traffic and self.scenario.route_file() is not None)
-        self._sim: TrafficSim | None = None
+        self._sim: TrafficSim | TrafficProcess | None = None
         self._reward_scale = 1.0 / self.car.accel_range
         # The dynamic car's throttle reaches below the offset, so that a driver can slow
         # down for a curve: executed throttle 0 commands a stop (``min_throttle``).
@@ -311,8 +313,8 @@ class DrivingEnv(gym.Env):
         self._set_state(float(x), float(y), float(wrap_angle(h + dh)), speed)
         routes = self.scenario.route_file()
         if self.traffic_enabled and routes is not None:
-            if self._sim is None:
-                self._sim = TrafficSim(
+            if self._sim is None:  # libsumo's one simulation per process: the rest in theirs
+                self._sim = open_traffic(
                     self.scenario.net_file(),
                     routes,
                     self.scenario.route,
@@ -488,8 +490,9 @@ class DrivingEnv(gym.Env):
         )
 
     @property
-    def traffic(self) -> TrafficSim | None:
-        """The SUMO coupling, ``None`` without traffic (or before the first reset)."""
+    def traffic(self) -> TrafficSim | TrafficProcess | None:
+        """The SUMO coupling, ``None`` without traffic (or before the first reset): in this
+        process, or in one of its own where another env of this process holds libsumo."""
         return self._sim
 
 

@@ -6,8 +6,9 @@ nearest lane, the fast one; keepRoute 1 or 3 get slow on long routes: docs/desig
 "SUMO"), so the background vehicles see it and follow it; then SUMO advances one step.
 
 **libsumo holds one simulation per process.** Only one ``TrafficSim`` may be open at
-a time; opening a second raises ``TrafficSimBusy``. Run several traffic environments in
-separate processes (e.g. ``gymnasium.vector.AsyncVectorEnv``), or close the first.
+a time; opening a second raises ``TrafficSimBusy``. A driving env opens its world with
+``traffic_process.open_traffic``, which runs every further one in a process of its own
+(``TrafficProcess``), so several traffic envs work in one process.
 
 Positions: SUMO reports a vehicle's *front bumper*; this module converts to the
 *centre* of the car (the bicycle model's reference) both ways. Angles: SUMO uses
@@ -71,8 +72,8 @@ class TrafficSim:
         if _ACTIVE is not None:
             raise TrafficSimBusy(
                 "libsumo holds one simulation per process and another traffic env is open "
-                "in this one: close it first, or run each traffic env in its own process "
-                "(gymnasium.vector.AsyncVectorEnv; hfbench run does so)"
+                "in this one: close it first, or open it with traffic_process.open_traffic, "
+                "which runs it in a process of its own"
             )
         _ACTIVE = self
         self.net_file = Path(net_file)

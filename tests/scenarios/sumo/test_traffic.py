@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
-from hfbench.scenarios.sumo.traffic import TrafficSimBusy, collides
+from hfbench.scenarios.sumo.traffic import TrafficSim, TrafficSimBusy, collides
 
 
 def keep_lane(obs: np.ndarray, env: DrivingEnv, throttle: float = 0.0) -> np.ndarray:
@@ -43,14 +43,15 @@ def test_background_moves_and_ego_is_placed_in_sumo(env: DrivingEnv) -> None:
     assert libsumo.vehicle.getSpeed("ego") == pytest.approx(float(obs[2]), abs=0.2)
 
 
-def test_second_traffic_env_in_one_process_fails(env: DrivingEnv) -> None:
+def test_a_second_traffic_sim_in_one_process_fails(env: DrivingEnv) -> None:
+    """libsumo's rule; a second env gets a world of its own process (test_traffic_process)."""
     env.reset(seed=0)
-    other = DrivingEnv("highway_traffic")
+    spec = env.scenario
+    args = (spec.net_file(), spec.route_file(), spec.route, env.car.dt)
     with pytest.raises(TrafficSimBusy, match="one simulation per process"):
-        other.reset(seed=0)
+        TrafficSim(*args)
     env.close()
-    other.reset(seed=0)  # free again once the first is closed
-    other.close()
+    TrafficSim(*args).close()  # free again once the first is closed
 
 
 def test_traffic_is_reproducible(env: DrivingEnv) -> None:
