@@ -46,6 +46,25 @@ def _touch_budget(trainer: Any) -> int:
     return sum(b.numel() * b.element_size() for b in buffers) + trainer.executed.nbytes
 
 
+def _refuse_traffic(configs: list[RunConfig]) -> None:
+    """Refuse a traffic batch: all but one of its SUMO worlds live in processes of their own
+    (``hfbench.scenarios.sumo.traffic_process``), which this process's peak does not see.
+
+    Raises:
+        UserError: A run's scenario has background traffic.
+    """
+    from hfbench.scenarios.common.errors import UserError
+    from hfbench.scenarios.envs.driving_spec import catalogue_names, load_spec
+
+    catalogue = set(catalogue_names())
+    for c in configs:
+        if c.net is None and c.scenario in catalogue and load_spec(c.scenario).traffic:
+            raise UserError(
+                "--measure-memory reads one process's peak, and a traffic batch runs its SUMO "
+                "worlds in processes of their own: measure a scenario without traffic"
+            )
+
+
 def measure(configs: list[RunConfig], train_steps: int, log: Any = print) -> dict[str, Any]:
     """Build the sweep's runs as one batch and measure its peak memory.
 
@@ -63,6 +82,7 @@ def measure(configs: list[RunConfig], train_steps: int, log: Any = print) -> dic
     from hfbench.training.batched.trainer import BatchTrainer
 
     check_batchable(configs)
+    _refuse_traffic(configs)
     phases: dict[str, float] = {}
 
     def phase(name: str) -> None:

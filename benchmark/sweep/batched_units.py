@@ -41,10 +41,6 @@ from hfbench.training.evaluation import Evaluation
 
 CHECKPOINTS_FOLDER = "checkpoints"
 UNUSABLE_SUFFIX = ".unusable"  # a checkpoint that did not load, renamed aside
-TRAFFIC_UNSUPPORTED = (
-    "--trainer batched does not run traffic scenarios yet (libsumo holds one simulation per "
-    "process); use --trainer sb3"
-)
 
 
 def split_batches(configs: list[RunConfig], workers: int) -> list[list[RunConfig]]:
@@ -77,16 +73,14 @@ def check_batchable(configs: list[RunConfig]) -> None:
     """Refuse what the batched trainer cannot train.
 
     Raises:
-        UserError: A traffic scenario (one libsumo simulation per process) or camera
-            observations (the batched networks are MLPs).
+        UserError: Camera observations (the batched networks are MLPs).
+
+    Traffic scenarios train here: each run's SUMO world beyond the first runs in a process
+    of its own (``hfbench.scenarios.sumo.traffic_process``).
     """
     from hfbench.scenarios.common.errors import UserError
-    from hfbench.scenarios.envs.driving_spec import catalogue_names, load_spec
 
-    catalogue = set(catalogue_names())
     for c in configs:
-        if c.net is None and c.scenario in catalogue and load_spec(c.scenario).traffic:
-            raise UserError(TRAFFIC_UNSUPPORTED)
         if c.obs == "camera":
             raise UserError(
                 "--trainer batched trains MLP policies: use --obs truth or latent, or "

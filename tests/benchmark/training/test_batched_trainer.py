@@ -15,7 +15,6 @@ import pytest
 import torch
 from stable_baselines3 import SAC
 
-from hfbench.cli.entry import main
 from hfbench.oracles.controllers.pendulum_lqr import PendulumLQR
 from hfbench.oracles.human_model.quantizer import Quantizer
 from hfbench.protocol.config import RunConfig, SACConfig
@@ -180,13 +179,6 @@ def test_saved_policy_loads_in_sb3_and_runs_an_episode(tmp_path):
         obs, reward, terminated, truncated, _ = eval_env.step(action)
         total, done = total + reward, terminated or truncated
     assert total == pytest.approx(record["eval_returns"][0])
-
-
-def test_traffic_scenarios_are_refused_in_one_line(tmp_path, capsys):
-    argv = ["run", "--scenario", "highway_traffic", "--obs", "truth", "--steps", "10"]
-    assert main([*argv, "--trainer", "batched", "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "traffic" in err[0]
 
 
 def episode_runs() -> list[RunConfig]:
