@@ -186,11 +186,13 @@ def _safe(measure: Callable[[], float | None]) -> float | None:
 def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Every figure of the harness; ratios against the references at the end."""
     from hfbench.records.provenance import machine, package_versions
+    from hfbench.studies.traffic_step_timing import step_rates as traffic_step_rates
 
     torch.set_num_threads(1)
     t = config.seconds
     figures: dict[str, float | None] = {}
     renders = functools.cache(lambda: render_rates(t))  # both measured side by side, once
+    traffic = functools.cache(lambda: traffic_step_rates(t))  # SUMO here, then in a child
     plan: list[tuple[str, Callable[[], float | None]]] = [
         ("env_truth_steps_per_s", lambda: driving_env_rate("curvy_loop", "truth", t)),
         (
@@ -198,6 +200,8 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
             lambda: driving_env_rate("curvy_loop", "truth", t, vehicle="kinematic"),
         ),
         ("env_truth_traffic_steps_per_s", lambda: driving_env_rate("highway_traffic", "truth", t)),
+        ("env_truth_traffic_in_process_steps_per_s", lambda: traffic()[0]),
+        ("env_truth_traffic_worker_steps_per_s", lambda: traffic()[1]),
         ("env_camera_steps_per_s", lambda: driving_env_rate("curvy_loop", "camera", t)),
         (
             "env_camera_traffic_steps_per_s",
@@ -252,6 +256,12 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
     )
     if dynamic and kinematic:
         ratios["env_truth_dynamic_vs_kinematic"] = dynamic / kinematic
+    here, child = (
+        figures["env_truth_traffic_in_process_steps_per_s"],
+        figures["env_truth_traffic_worker_steps_per_s"],
+    )
+    if here and child:
+        ratios["env_truth_traffic_worker_vs_in_process"] = child / here
     full, culled = figures["render_frames_per_s"], figures["render_culled_frames_per_s"]
     if full and culled:
         ratios["render_culled_vs_full_scene"] = culled / full
