@@ -49,6 +49,7 @@ SUBLAYERS = {
         ("road",),
         ("render",),
         ("envs",),
+        ("highway",),
     ],
     "hfbench.oracles": [("controllers", "human_model"), ("experts",)],
 }

@@ -18,7 +18,7 @@ CLASHES = (
     {"opencv-python", "opencv-python-headless", "opencv-contrib-python"},
     {"pygame", "pygame-ce"},
 )
-# highway-env (the perf extra) up to 1.11 depends on pygame, from 1.12 on pygame-ce.
+# highway-env (the third track) up to 1.11 depends on pygame, from 1.12 on pygame-ce.
 HIGHWAY_ENV_ON_PYGAME = ("1.10.1", "1.11")
 
 
@@ -51,8 +51,12 @@ def test_no_two_distributions_of_one_import_package_in_the_dependencies() -> Non
             assert len(names & clash) <= 1, f"[{extra or 'base'}] installs {names & clash}"
 
 
-def test_the_perf_extra_takes_a_highway_env_on_pygame_ce() -> None:
-    (highway,) = [Requirement(r) for r in _project()["optional-dependencies"]["perf"]]
+def test_the_dependencies_take_a_highway_env_on_pygame_ce() -> None:
+    (highway,) = [
+        Requirement(r)
+        for r in _project()["dependencies"]
+        if canonicalize_name(Requirement(r).name) == "highway-env"
+    ]
     assert not any(highway.specifier.contains(Version(v)) for v in HIGHWAY_ENV_ON_PYGAME)
     assert "pygame-ce" in _expanded(_project()["dependencies"])
 

@@ -17,6 +17,7 @@ from hfbench.protocol.presets import DEFAULT_PRESET, load_preset, preset_names
 from hfbench.records.run_files import ensure_writable, write_json_atomic
 from hfbench.records.run_record import load_records
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.highway_tracks import highway_track, is_highway
 from hfbench.scenarios.envs.registry import get_scenario
 from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.sumo.network import network_digest
@@ -188,6 +189,8 @@ def episode_step_limit(
     """The episode step limit of a scenario [steps] (the cap of an episode budget)."""
     if kind == "pendulum":
         return PENDULUM_EPISODE_STEPS
+    if is_highway(name):
+        return highway_track(name).max_steps
     from hfbench.scenarios.envs.driving_spec import load_spec, spec_from_net
 
     spec = load_spec(name) if net is None else spec_from_net(net, list(route) or None, vclass)

@@ -29,6 +29,7 @@ from hfbench.protocol.seeds import expert_rng
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
 from hfbench.scenarios.envs.driving_spec import DrivingSpec, load_spec, spec_from_net
+from hfbench.scenarios.envs.highway_tracks import highway_track, is_highway
 from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.vehicle.single_track import GRAVITY
 
@@ -137,14 +138,14 @@ def drive(
         The counts and per-step records of the drive.
     """
     base = config if config is not None else DrivingConfig()
-    probe = DrivingEnv(spec, base)
+    probe = driving_env_of(spec, base)
     closed = probe.road.closed
     probe.close()
     per_episode = laps if closed else 1
     cfg = replace(
         base, laps=per_episode, max_steps=(base.max_steps or spec.max_steps) * per_episode
     )
-    env = DrivingEnv(spec, cfg)
+    env = driving_env_of(spec, cfg)
     rng = expert_rng(seed)  # the trainer's expert generator
     log = DriveLog()
     episode_seed: int | None = seed
@@ -190,6 +191,16 @@ def drive(
     return log
 
 
+def driving_env_of(spec: DrivingSpec, config: DrivingConfig) -> DrivingEnv:
+    """The driving env of ``spec``: a SUMO road's ``DrivingEnv``, or a highway-env
+    scenario's adapter (``hfbench.scenarios.highway.adapter``)."""
+    if is_highway(spec.name):
+        from hfbench.scenarios.highway.adapter import HighwayDrivingEnv
+
+        return HighwayDrivingEnv(spec.name, config)
+    return DrivingEnv(spec, config)
+
+
 def drive_spec(
     scenario: str | None = None,
     net: Path | None = None,
@@ -211,7 +222,7 @@ def drive_spec(
     if scenario is not None and net is None:
         if route or vclass != DEFAULT_VCLASS:
             raise UserError("--route and --vclass apply to --net only")
-        return load_spec(scenario)
+        return highway_track(scenario).spec() if is_highway(scenario) else load_spec(scenario)
     if net is not None and scenario is None:
         return spec_from_net(net, list(route) or None, vclass)
     raise UserError("give exactly one of a catalogue scenario and a network file")
@@ -247,8 +258,10 @@ def run_drive(
         ValueError: Unknown ``channel_profile``.
     """
     if isinstance(spec, str):
-        spec = load_spec(spec)
+        spec = drive_spec(spec)
     cfg = config if config is not None else DrivingConfig()
+    if is_highway(spec.name):  # highway-env's own car (``hfbench.scenarios.highway``)
+        cfg = replace(cfg, vehicle="kinematic", friction=1.0)
     level = load_level(channel_profile)
     expert = make_driving_expert(
         channel, encoding, oracle, steer_config=level.steer, head_config=level.head

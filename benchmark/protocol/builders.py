@@ -27,6 +27,7 @@ from hfbench.protocol.conditions import (
 )
 from hfbench.protocol.config import RunConfig
 from hfbench.scenarios.common.errors import InvalidNetwork, UserError
+from hfbench.scenarios.envs.highway_tracks import is_highway
 from hfbench.scenarios.envs.pendulum import make_pendulum_env
 from hfbench.scenarios.envs.registry import get_scenario
 from hfbench.scenarios.envs.unwrapped import box_action_space
@@ -98,6 +99,10 @@ def make_env(config: RunConfig, render_mode: str | None = None) -> gym.Env:
     """The training env of a run (a new one per call); ``render_mode`` as Gymnasium's."""
     if track_of(config) == "pendulum":
         return make_pendulum_env(render_mode=render_mode)
+    if is_highway(config.scenario):
+        from hfbench.scenarios.highway.adapter import HighwayDrivingEnv
+
+        return HighwayDrivingEnv(config.scenario, driving_config(config), render_mode)
     from hfbench.scenarios.envs.driving_env import DrivingEnv
 
     return DrivingEnv(spec=spec_for(config), config=driving_config(config), render_mode=render_mode)

@@ -8,6 +8,8 @@ from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from enum import Enum
 from typing import Any
 
+from hfbench.scenarios.envs.highway_tracks import HIGHWAY_TRACKS
+
 CONFIG_VERSION = 1
 PENDULUM_SCENARIO = "pendulum"  # the registry's name of the MuJoCo track
 # The trainers, the default first: the suite's batched SAC, or one SB3 SAC per run.
@@ -29,6 +31,7 @@ LATER_FIELDS: dict[str, Any] = {
     "precision": "fp32",
     "vehicle": "kinematic",
     "friction": 1.0,
+    "highway_env": "",
 }
 
 
@@ -108,6 +111,9 @@ class RunConfig:
             (the kinematic bicycle of the first published results; no grip limit).
         friction: Road friction coefficient μ [-] of the dynamic car, in (0, 1.5]
             (1.0 dry asphalt, about 0.6 wet); the kinematic car ignores it.
+        highway_env: On a highway-env scenario (``"highway:..."``), its highway-env
+            release, env id, config and observation arguments in one line
+            (``HighwayTrack.describe``), set here; ``""`` elsewhere.
     """
 
     scenario: str
@@ -136,6 +142,7 @@ class RunConfig:
     precision: str = "fp32"
     vehicle: str = "dynamic"
     friction: float = 1.0
+    highway_env: str = ""
 
     def __post_init__(self) -> None:
         if self.scenario == PENDULUM_SCENARIO:
@@ -143,6 +150,11 @@ class RunConfig:
             # so their run ids stay as they were.
             object.__setattr__(self, "vehicle", LATER_FIELDS["vehicle"])
             object.__setattr__(self, "friction", LATER_FIELDS["friction"])
+        elif self.scenario in HIGHWAY_TRACKS:
+            # highway-env's own car (no grip limit) and config, whatever --vehicle says.
+            object.__setattr__(self, "vehicle", "kinematic")
+            object.__setattr__(self, "friction", LATER_FIELDS["friction"])
+            object.__setattr__(self, "highway_env", HIGHWAY_TRACKS[self.scenario].describe())
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (tuples become lists); the fields of ``LATER_FIELDS`` only when

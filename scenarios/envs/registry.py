@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from hfbench.scenarios.common.errors import ScenarioNotFound
+from hfbench.scenarios.envs.highway_tracks import HIGHWAY_TRACKS
 from hfbench.scenarios.envs.pendulum import PENDULUM_ENV_ID
 
 ScenarioKind = Literal["pendulum", "driving"]
@@ -17,7 +18,8 @@ class Scenario:
 
     Attributes:
         name: CLI name and JSON key, e.g. ``"curvy_loop"``.
-        kind: The track: ``"pendulum"`` (MuJoCo) or ``"driving"`` (SUMO road network); the
+        kind: The track: ``"pendulum"`` (MuJoCo) or ``"driving"`` (a SUMO road network, or
+            highway-env's roads: ``highway_tracks``); the
             conditions that apply are the track's (``hfbench.protocol.conditions.conditions_of``).
         env_id: Gymnasium id, e.g. ``"hfbench/CurvyLoop-v2"``.
         description: One line for ``hfbench list``.
@@ -63,9 +65,23 @@ def _driving_scenarios() -> list[Scenario]:
     return scenarios
 
 
+def _highway_scenarios() -> list[Scenario]:
+    """highway-env's scenarios (``highway_tracks``): the driving track on its roads."""
+    return [
+        Scenario(
+            name=track.name,
+            kind="driving",
+            env_id=track.env_id,
+            description=track.description,
+            observations=track.observations,
+        )
+        for track in HIGHWAY_TRACKS.values()
+    ]
+
+
 def list_scenarios() -> list[Scenario]:
-    """All scenarios, driving ones first in catalogue order, then the pendulum."""
-    return [*_driving_scenarios(), PENDULUM]
+    """All scenarios: the SUMO driving ones in catalogue order, highway-env's, the pendulum."""
+    return [*_driving_scenarios(), *_highway_scenarios(), PENDULUM]
 
 
 def get_scenario(name: str) -> Scenario:
