@@ -3,7 +3,10 @@
 The car is driven by pure pursuit at the cruise speed from a seeded spawn. Each frame is
 written as ``DIR/frame_0000.png`` (64 × 64 by default, exactly what the policy sees);
 ``--video`` writes an mp4 (OpenCV, ``mp4v``) of each frame beside the encoder's
-reconstruction, upscaled ``--scale`` times with nearest-neighbour pixels.
+reconstruction, upscaled ``--scale`` times with nearest-neighbour pixels. A highway-env
+scenario (``highway:racetrack``) writes highway-env's own top-down view instead, drawn
+offscreen (also under ``SDL_VIDEODRIVER=dummy``), and its video shows the frames alone: no
+autoencoder of its frames ships.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from hfbench.cli.arguments import non_negative_int, positive_int
-from hfbench.drives.frames import drive_frames, write_video
+from hfbench.drives.frames import drive_frames, write_frames_video, write_video
 from hfbench.records.run_files import ensure_writable
 from hfbench.scenarios.common.errors import UserError
 
@@ -34,9 +37,11 @@ def main(args: argparse.Namespace) -> int:
     """Render, write PNGs and the video."""
     import cv2
 
-    from hfbench.scenarios.envs.driving_spec import load_spec
+    from hfbench.drives.expert_drive import drive_spec
+    from hfbench.scenarios.envs.highway_tracks import is_highway
 
-    load_spec(args.scenario)  # ScenarioNotFound before any work
+    drive_spec(args.scenario)  # ScenarioNotFound before any work
+    highway = is_highway(args.scenario)  # highway-env's own view; no encoder of its frames
     if args.out is None and args.video is None:
         raise UserError("nothing to write: give --out DIR and/or --video FILE")
     if args.out is not None:  # before any rendering: a file in the way, a read-only folder
@@ -44,7 +49,7 @@ def main(args: argparse.Namespace) -> int:
     if args.video is not None:
         ensure_writable(args.video.parent)
     encoder = None
-    if args.video is not None:  # check the weights before rendering
+    if args.video is not None and not highway:  # check the weights before rendering
         from hfbench.encoders.autoencoder import load_encoder, read_metadata
 
         meta = read_metadata(args.encoder)
@@ -57,6 +62,9 @@ def main(args: argparse.Namespace) -> int:
             if not cv2.imwrite(str(args.out / f"frame_{k:04d}.png"), frame[:, :, ::-1]):
                 raise UserError(f"cannot write PNG frames to {args.out}")
         print(f"wrote {len(frames)} frames to {args.out}/")
+    if highway and args.video is not None:
+        write_frames_video(args.video, frames)
+        print(f"wrote {args.video} ({len(frames)} frames of highway-env's view)")
     if encoder is not None:
         if encoder.image_size != frames.shape[1:3]:
             raise UserError(
