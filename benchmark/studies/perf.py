@@ -3,7 +3,8 @@
 A benchmark, not a test: it asserts nothing about time. Each figure is a rate measured over
 a fixed wall-clock window after a warm-up, in one process with one torch thread, so figures
 taken in the same run compare. References: Stable-Baselines3's plain SAC on
-``InvertedPendulum-v5`` and highway-env's ``lane-keeping-v0`` (optional extra ``perf``).
+``InvertedPendulum-v5`` and highway-env's ``lane-keeping-v0`` and ``racetrack-v1`` at their
+own defaults, beside the suite's adapter of the two (``hfbench.scenarios.highway``).
 """
 
 from __future__ import annotations
@@ -51,12 +52,14 @@ def rate(step: Callable[[], int], seconds: float) -> float:
 
 
 def driving_env_rate(scenario: str, obs: str, seconds: float, vehicle: str = "dynamic") -> float:
-    """Env steps/s of a driving scenario under its LQR steering expert (resets included),
-    on the car ``vehicle`` (``DrivingConfig.vehicle``)."""
+    """Env steps/s of a driving scenario (SUMO's or highway-env's) under its LQR steering
+    expert (resets included), on the car ``vehicle`` (``DrivingConfig.vehicle``; highway-env
+    drives its own)."""
+    from hfbench.drives.expert_drive import drive_spec, driving_env_of
     from hfbench.oracles.experts.driving_expert import make_driving_expert
-    from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
+    from hfbench.scenarios.envs.driving_env import DrivingConfig
 
-    env = DrivingEnv(spec=scenario, config=DrivingConfig(obs=obs, vehicle=vehicle))
+    env = driving_env_of(drive_spec(scenario), DrivingConfig(obs=obs, vehicle=vehicle))
     expert = make_driving_expert("steer", "continuous", "lqr")
     rng = np.random.default_rng(0)
     env.reset(seed=0)
@@ -153,14 +156,15 @@ def sb3_reference_rate(steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def highway_env_rate(seconds: float) -> float | None:
-    """Env steps/s of highway-env's ``lane-keeping-v0`` with random actions, or None if absent."""
+def highway_env_rate(seconds: float, env_id: str = "lane-keeping-v0") -> float | None:
+    """Env steps/s of a highway-env env at its own defaults with random actions
+    (``lane-keeping-v0``, ``racetrack-v1``), or None if highway-env is absent."""
     if importlib.util.find_spec("highway_env") is None:
         return None
     import gymnasium as gym
     import highway_env  # noqa: F401  (registers the ids)
 
-    env = gym.make("lane-keeping-v0")
+    env = gym.make(env_id)
     env.reset(seed=0)
     env.action_space.seed(0)
 
@@ -212,6 +216,14 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
             "env_latent_traffic_steps_per_s",
             lambda: driving_env_rate("highway_traffic", "latent", t),
         ),
+        (
+            "env_highway_racetrack_kinematics_steps_per_s",
+            lambda: driving_env_rate("highway:racetrack", "kinematics", t),
+        ),
+        (
+            "env_highway_lane_keeping_kinematics_steps_per_s",
+            lambda: driving_env_rate("highway:lane-keeping", "kinematics", t),
+        ),
         ("render_frames_per_s", lambda: renders()[0]),
         ("render_culled_frames_per_s", lambda: renders()[1]),
         ("encoder_images_per_s_batch1", lambda: encoder_rate(1, t)),
@@ -230,6 +242,10 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         ),
         ("reference_sb3_sac_pendulum_steps_per_s", lambda: sb3_reference_rate(config.train_steps)),
         ("reference_highway_env_lane_keeping_steps_per_s", lambda: highway_env_rate(t)),
+        (
+            "reference_highway_env_racetrack_steps_per_s",
+            lambda: highway_env_rate(t, "racetrack-v1"),
+        ),
     ]
     for name, measure in plan:
         figures[name] = _safe(measure)
@@ -256,6 +272,12 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
     )
     if dynamic and kinematic:
         ratios["env_truth_dynamic_vs_kinematic"] = dynamic / kinematic
+    adapter, default = (
+        figures["env_highway_racetrack_kinematics_steps_per_s"],
+        figures["reference_highway_env_racetrack_steps_per_s"],
+    )
+    if adapter and default:
+        ratios["env_highway_racetrack_vs_racetrack_v1_defaults"] = adapter / default
     here, child = (
         figures["env_truth_traffic_in_process_steps_per_s"],
         figures["env_truth_traffic_worker_steps_per_s"],
