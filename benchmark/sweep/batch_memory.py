@@ -41,7 +41,7 @@ def _touch_budget(trainer: Any) -> int:
     buffers = trainer.agents.replay_buffer.tensors()
     with torch.no_grad():
         for buffer in buffers:
-            buffer.add_(0.0)
+            buffer.add_(0)  # an int: camera frames are uint8
     trainer.executed += 0.0
     return sum(b.numel() * b.element_size() for b in buffers) + trainer.executed.nbytes
 

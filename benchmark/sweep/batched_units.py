@@ -69,23 +69,59 @@ def split_batches(configs: list[RunConfig], workers: int) -> list[list[RunConfig
     return batches
 
 
+def camera_replay_bytes(configs: list[RunConfig]) -> int:
+    """Bytes the replay buffers of a batch's ``camera`` runs take at their capacity [B]:
+    per run ``replay_bytes`` of the default camera's uint8 frames (obs and next obs) at
+    ``replay_capacity`` (at most ``CAMERA_BUFFER_CAP``, about 1.2 GB); 0 without camera."""
+    import gymnasium as gym
+    import numpy as np
+
+    from hfbench.scenarios.render.camera import CameraConfig, replay_bytes
+    from hfbench.training.sb3_run import replay_capacity
+
+    camera = CameraConfig()
+    frames = gym.spaces.Box(0, 255, (camera.height, camera.width, 3), dtype=np.uint8)
+    actions = gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+    return sum(
+        replay_bytes(frames, actions, replay_capacity(c)) for c in configs if c.obs == "camera"
+    )
+
+
+def available_bytes() -> int | None:
+    """``MemAvailable`` of ``/proc/meminfo`` [B], or None where it cannot be read."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
 def check_batchable(configs: list[RunConfig]) -> None:
     """Refuse what the batched trainer cannot train.
 
-    Raises:
-        UserError: Camera observations (the batched networks are MLPs).
+    Traffic scenarios train here (each run's SUMO world beyond the first in a process of its
+    own, ``hfbench.scenarios.sumo.traffic_process``), and so do ``camera`` runs, through
+    SB3's NatureCNN (``hfbench.training.batched.image_features``), their frames uint8 in
+    the replay buffers: at most ``CAMERA_BUFFER_CAP`` transitions, about 1.2 GB, per run.
 
-    Traffic scenarios train here: each run's SUMO world beyond the first runs in a process
-    of its own (``hfbench.scenarios.sumo.traffic_process``).
+    Raises:
+        UserError: The batch's camera replay buffers would not fit in the memory this
+            machine has available now.
     """
     from hfbench.scenarios.common.errors import UserError
 
-    for c in configs:
-        if c.obs == "camera":
-            raise UserError(
-                "--trainer batched trains MLP policies: use --obs truth or latent, or "
-                "--trainer sb3 for camera"
-            )
+    needed = camera_replay_bytes(configs)
+    available = available_bytes()
+    if needed and available is not None and needed > available:
+        runs = sum(c.obs == "camera" for c in configs)
+        raise UserError(
+            f"{runs} camera runs' replay buffers need {needed / 2**30:.1f} GiB and "
+            f"{available / 2**30:.1f} GiB are available: train fewer runs at once or fewer "
+            "--steps"
+        )
 
 
 def sb3_model(trainer: BatchTrainer, index: int) -> Any:
@@ -100,7 +136,7 @@ def sb3_model(trainer: BatchTrainer, index: int) -> Any:
     run = trainer.runs[index]
     sac = trainer.sac
     model = SAC(
-        "MlpPolicy",
+        "CnnPolicy" if run.config.obs == "camera" else "MlpPolicy",
         run.env,
         learning_rate=sac.learning_rate,
         buffer_size=1,  # the policy file needs no replay buffer
@@ -177,6 +213,7 @@ def train_batch(
     """
     from hfbench.records.policies import policy_bytes, policy_file
     from hfbench.training.batched.evaluation import evaluate_batch
+    from hfbench.training.evaluation import evaluate
 
     git_commit()  # the commit this batch trains with, before it trains
     run_configs = [RunConfig.from_dict(c) for c in configs]
@@ -206,13 +243,19 @@ def train_batch(
             reason = os_error_reason(error)
             return [RunFailed(c.file_name().removesuffix(".json"), reason) for c in run_configs]
         trained = [i for i, run in enumerate(trainer.runs) if run.error is None]
-        policies = {i: policy_bytes(sb3_model(trainer, i)) for i in trained if save_policies}
-        states = [policy_state(trainer, i)[0] for i in trained]
-        for i in trained:  # libsumo holds one simulation per process: training envs go first
-            trainer.runs[i].env.close()
-        evaluations = dict(
-            zip(trained, evaluate_batch([run_configs[i] for i in trained], states), strict=True)
-        )
+        # Camera policies evaluate run by run in SB3's CnnPolicy (SB3's own evaluate_policy):
+        # the stacked evaluation's actors are MLPs.
+        camera = run_configs[0].obs == "camera"
+        models = {i: sb3_model(trainer, i) for i in trained if save_policies or camera}
+        policies = {i: policy_bytes(models[i]) for i in trained if save_policies}
+        if camera:
+            evaluations = {i: evaluate(models[i], run_configs[i]) for i in trained}
+        else:
+            states = [policy_state(trainer, i)[0] for i in trained]
+            for i in trained:  # their SUMO worlds and scenes go before the evaluation's
+                trainer.runs[i].env.close()
+            configs_trained = [run_configs[i] for i in trained]
+            evaluations = dict(zip(trained, evaluate_batch(configs_trained, states), strict=True))
         for i, run in enumerate(trainer.runs):
             name = run.config.file_name()
             if run.error is not None:

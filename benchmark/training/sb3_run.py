@@ -28,6 +28,17 @@ if TYPE_CHECKING:
     from hfbench.human.session import HumanSession
 
 
+def replay_capacity(config: RunConfig) -> int:
+    """A run's replay capacity [transitions], for both trainers: ``sac.buffer_size`` up to
+    its budget, and for ``camera`` at most ``CAMERA_BUFFER_CAP`` (about 1.2 GB of frames)."""
+    capacity = min(config.sac.buffer_size, config.steps)
+    if config.obs == "camera":
+        from hfbench.scenarios.render.camera import CAMERA_BUFFER_CAP
+
+        capacity = min(capacity, CAMERA_BUFFER_CAP)
+    return capacity
+
+
 def train(
     config: RunConfig,
     progress: Callable[[int], None] | None = None,
@@ -68,11 +79,7 @@ def train(
     if human is not None:
         env, expert = human.attach(env, schedule.expert_acts)
     sac = config.sac
-    buffer_size = min(sac.buffer_size, config.steps)
-    if config.obs == "camera":
-        from hfbench.scenarios.render.camera import CAMERA_BUFFER_CAP
-
-        buffer_size = min(buffer_size, CAMERA_BUFFER_CAP)
+    buffer_size = replay_capacity(config)
     model = FeedbackSAC(
         "CnnPolicy" if config.obs == "camera" else "MlpPolicy",
         env,

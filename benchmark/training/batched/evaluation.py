@@ -192,8 +192,8 @@ def evaluate_batch(
 ) -> list[Evaluation]:
     """``config.eval_episodes`` deterministic episodes of every run, stepped together.
 
-    The training envs must be closed first where the env needs it (libsumo holds one
-    simulation per process; the batched trainer runs no traffic scenario).
+    The batched trainer closes the training envs first (their SUMO worlds and camera
+    scenes); traffic envs beyond a process's first run their worlds in processes of their own.
 
     Args:
         configs: The runs (any ``eval_episodes`` >= 0 each).

@@ -23,9 +23,9 @@ class Batch(NamedTuple):
     """One minibatch for every agent (SB3's ``ReplayBufferSamples``, stacked).
 
     Attributes:
-        observations: (N, B, obs_dim) float32.
+        observations: (N, B, obs_dim) float32 (uint8 for camera pixels).
         actions: (N, B, act_dim) float32, scaled to [-1, 1].
-        next_observations: (N, B, obs_dim) float32.
+        next_observations: (N, B, obs_dim), as ``observations``.
         dones: (N, B, 1) float32: 1 where the episode terminated (not truncated).
         rewards: (N, B, 1) float32.
     """
@@ -46,18 +46,26 @@ class BatchedReplayBuffer:
         obs_dim: Observation length.
         act_dim: Action length.
         device: Where the tensors live.
+        obs_dtype: How observations are stored: float32, or uint8 for camera pixels (a
+            quarter of the memory; SB3 keeps the observation space's dtype too).
     """
 
     def __init__(
-        self, n_agents: int, capacity: int, obs_dim: int, act_dim: int, device: torch.device
+        self,
+        n_agents: int,
+        capacity: int,
+        obs_dim: int,
+        act_dim: int,
+        device: torch.device,
+        obs_dtype: torch.dtype = torch.float32,
     ) -> None:
         self.capacity = capacity
         self.device = device
         shape = (n_agents, capacity)
         # Uninitialised: ``sample`` reads only written slots, and a large empty tensor takes
         # memory page by page as transitions arrive (zeros would fill all of it at once).
-        self.observations = torch.empty((*shape, obs_dim), device=device)
-        self.next_observations = torch.empty((*shape, obs_dim), device=device)
+        self.observations = torch.empty((*shape, obs_dim), dtype=obs_dtype, device=device)
+        self.next_observations = torch.empty((*shape, obs_dim), dtype=obs_dtype, device=device)
         self.actions = torch.empty((*shape, act_dim), device=device)
         self.rewards = torch.empty((*shape, 1), device=device)
         self.dones = torch.empty((*shape, 1), device=device)
@@ -86,9 +94,11 @@ class BatchedReplayBuffer:
             terminated: (N,) bool.
         """
         p, dev, rows = self.pos, self.device, self.rows
-        f32 = torch.float32
-        self.observations[rows, p] = torch.as_tensor(obs, dtype=f32, device=dev)
-        self.next_observations[rows, p] = torch.as_tensor(next_obs, dtype=f32, device=dev)
+        f32, stored = torch.float32, self.observations.dtype
+        self.observations[rows, p] = torch.as_tensor(obs, dtype=f32, device=dev).to(stored)
+        self.next_observations[rows, p] = torch.as_tensor(next_obs, dtype=f32, device=dev).to(
+            stored
+        )
         self.actions[rows, p] = torch.as_tensor(scaled_actions, dtype=f32, device=dev)
         self.rewards[rows, p, 0] = torch.as_tensor(rewards, dtype=f32, device=dev)
         self.dones[rows, p, 0] = torch.as_tensor(terminated, dtype=f32, device=dev)
@@ -133,5 +143,6 @@ class BatchedReplayBuffer:
         the tensors themselves, moved to the device, not copies, so a resumed batch holds
         them once."""
         for name, tensor in zip(FIELDS, saved, strict=True):
-            setattr(self, name, tensor.to(device=self.device, dtype=torch.float32))
+            dtype = getattr(self, name).dtype  # float32, or uint8 pixels
+            setattr(self, name, tensor.to(device=self.device, dtype=dtype))
         self.pos, self.full = pos, full

@@ -14,6 +14,7 @@ What follows SB3 (``stable_baselines3/sac/sac.py::SAC.train``, ``sac/policies.py
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -23,6 +24,7 @@ import torch
 from torch import Tensor
 
 from hfbench.protocol.config import SACConfig
+from hfbench.training.batched.image_features import FEATURES, StackedNatureCNN
 from hfbench.training.batched.replay_buffer import Batch, BatchedReplayBuffer
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # sac/policies.py: the actor's log-std clamp
@@ -116,15 +118,19 @@ def _step(
 def _cut_optimizer(
     optimizer: torch.optim.Optimizer,
     params: list[Tensor],
-    rows: Tensor,
+    rows: Tensor | list[Tensor],
     lr: float,
     fused: bool = False,
 ) -> torch.optim.Adam:
     """A new Adam over ``params`` with ``optimizer``'s state cut to ``rows`` of each tensor
-    (its moments; the step count is shared)."""
+    (its moments; the step count is shared); ``rows`` may differ per tensor (a list)."""
+    per_param = rows if isinstance(rows, list) else [rows] * len(params)
     saved = optimizer.state_dict()  # its entries are the optimiser's own: build new ones
     saved["state"] = {
-        index: {name: value[rows] if value.dim() > 0 else value for name, value in entry.items()}
+        index: {
+            name: value[per_param[index]] if value.dim() > 0 else value
+            for name, value in entry.items()
+        }
         for index, entry in saved["state"].items()
     }
     cut = torch.optim.Adam(params, lr=lr, fused=fused)
@@ -159,11 +165,15 @@ class AgentSpaces:
         obs_dim: Length of the flat observation.
         action_low: (act_dim,) lower action bounds, env units.
         action_high: (act_dim,) upper action bounds, env units.
+        image_shape: ``(height, width, channels)`` of an image observation (``camera``:
+            uint8 pixels, seen through SB3's ``NatureCNN``, ``image_features.py``), or None
+            for a vector one (seen by the MLPs directly).
     """
 
     obs_dim: int
     action_low: np.ndarray
     action_high: np.ndarray
+    image_shape: tuple[int, int, int] | None = None
 
     @property
     def act_dim(self) -> int:
@@ -208,16 +218,31 @@ class BatchedSAC:
         init_generators = [torch.Generator().manual_seed(int(s)) for s in seeds]
         obs_dim, act_dim = spaces.obs_dim, spaces.act_dim
         hidden = list(sac.net_arch)
+        image = spaces.image_shape
+        # Images: each of actor, critic and target critic sees them through its own
+        # NatureCNN (SB3's CnnPolicy for SAC), whose features the MLPs then take.
+        self.actor_cnn: StackedNatureCNN | None = None
+        self.critic_cnn: StackedNatureCNN | None = None
+        self.target_cnn: StackedNatureCNN | None = None
+        features = obs_dim
+        if image is not None:
+            self.actor_cnn = StackedNatureCNN(init_generators, image, dev)
+            features = FEATURES
         # Actor: latent_pi (obs -> hidden...) then one head holding mu and log_std side by side.
-        actor_sizes = [obs_dim, *hidden]
+        actor_sizes = [features, *hidden]
         self.actor_w, self.actor_b = self._stack_layers(init_generators, actor_sizes, 1)
         heads = [self._head(g, hidden[-1], act_dim) for g in init_generators]
         self.actor_w.append(torch.stack([h[0] for h in heads]).to(dev).requires_grad_())
         self.actor_b.append(torch.stack([h[1] for h in heads]).to(dev).requires_grad_())
-        critic_sizes = [obs_dim + act_dim, *hidden, 1]
+        if image is not None:
+            self.critic_cnn = StackedNatureCNN(init_generators, image, dev)
+        critic_sizes = [features + act_dim, *hidden, 1]
         self.critic_w, self.critic_b = self._stack_layers(init_generators, critic_sizes, 2)
         self.target_w = [w.detach().clone() for w in self.critic_w]
         self.target_b = [b.detach().clone() for b in self.critic_b]
+        if self.critic_cnn is not None:
+            self.target_cnn = copy.copy(self.critic_cnn)
+            self.target_cnn.set_params([t.detach().clone() for t in self.critic_cnn.params()])
         self.log_ent_coef = torch.full(
             (self.n, 1), math.log(ENT_COEF_INIT), device=dev
         ).requires_grad_()
@@ -226,7 +251,11 @@ class BatchedSAC:
         self.actor_optimizer = torch.optim.Adam(self.actor_params(), lr=lr, fused=True)
         self.critic_optimizer = torch.optim.Adam(self.critic_params(), lr=lr, fused=True)
         self.ent_coef_optimizer = torch.optim.Adam([self.log_ent_coef], lr=lr)
-        self.replay_buffer = BatchedReplayBuffer(self.n, buffer_size, obs_dim, act_dim, dev)
+        # Pixels stay uint8 in the buffers, as SB3's ReplayBuffer keeps the space's dtype.
+        obs_dtype = torch.float32 if image is None else torch.uint8
+        self.replay_buffer = BatchedReplayBuffer(
+            self.n, buffer_size, obs_dim, act_dim, dev, obs_dtype=obs_dtype
+        )
         self.low = torch.as_tensor(spaces.action_low, dtype=torch.float32, device=dev)
         self.high = torch.as_tensor(spaces.action_high, dtype=torch.float32, device=dev)
         self.updates = 0
@@ -257,12 +286,20 @@ class BatchedSAC:
         return torch.cat([mu_w, ls_w], dim=1), torch.cat([mu_b, ls_b], dim=1)
 
     def actor_params(self) -> list[Tensor]:
-        """The actor's stacked weights and biases."""
-        return [*self.actor_w, *self.actor_b]
+        """The actor's stacked weights and biases (its CNN's last, with images)."""
+        cnn = [] if self.actor_cnn is None else self.actor_cnn.params()
+        return [*self.actor_w, *self.actor_b, *cnn]
 
     def critic_params(self) -> list[Tensor]:
-        """Both critics' stacked weights and biases (agent i's critics at 2i and 2i+1)."""
-        return [*self.critic_w, *self.critic_b]
+        """Both critics' stacked weights and biases (agent i's critics at 2i and 2i+1), then
+        with images their shared CNN's (agent i's at i)."""
+        cnn = [] if self.critic_cnn is None else self.critic_cnn.params()
+        return [*self.critic_w, *self.critic_b, *cnn]
+
+    def target_params(self) -> list[Tensor]:
+        """The target critics' tensors, in ``critic_params``'s order."""
+        cnn = [] if self.target_cnn is None else self.target_cnn.params()
+        return [*self.target_w, *self.target_b, *cnn]
 
     def _autocast(self) -> Any:
         return torch.autocast(
@@ -281,7 +318,8 @@ class BatchedSAC:
             Two (N, B, act_dim) float32 tensors.
         """
         with self._autocast():
-            out = mlp(obs, self.actor_w, self.actor_b)
+            x = obs if self.actor_cnn is None else self.actor_cnn(obs)
+            out = mlp(x, self.actor_w, self.actor_b)
         out = out.float()
         act_dim = self.spaces.act_dim
         mean, log_std = out[..., :act_dim], out[..., act_dim:]
@@ -309,7 +347,12 @@ class BatchedSAC:
         return actions, log_prob.unsqueeze(-1)
 
     def q_values(
-        self, weights: list[Tensor], biases: list[Tensor], obs: Tensor, actions: Tensor
+        self,
+        weights: list[Tensor],
+        biases: list[Tensor],
+        obs: Tensor,
+        actions: Tensor,
+        cnn: StackedNatureCNN | None = None,
     ) -> Tensor:
         """Both critics' Q-values.
 
@@ -318,10 +361,15 @@ class BatchedSAC:
             biases: Matching biases (2N, 1, out).
             obs: (N, B, obs_dim).
             actions: (N, B, act_dim), scaled.
+            cnn: With images, the critic's or target critic's CNN (one per agent, shared
+                by its two critics).
 
         Returns:
             (N, 2, B) float32.
         """
+        if cnn is not None:
+            with self._autocast():
+                obs = cnn(obs).to(actions.dtype)
         x = torch.cat([obs, actions], dim=-1)
         x = x.repeat_interleave(2, dim=0)  # (2N, B, in): agent i feeds critics 2i and 2i+1
         with self._autocast():
@@ -408,14 +456,18 @@ class BatchedSAC:
                     batch.next_observations, noise_next
                 )
                 next_q = self.q_values(
-                    self.target_w, self.target_b, batch.next_observations, next_actions
+                    self.target_w,
+                    self.target_b,
+                    batch.next_observations,
+                    next_actions,
+                    self.target_cnn,
                 )
                 next_q = next_q.min(dim=1).values.unsqueeze(-1)  # (N, B, 1)
                 next_q = next_q - ent_coef.unsqueeze(1) * next_log_prob
                 target_q = batch.rewards + (1 - batch.dones) * sac.gamma * next_q
 
             current_q = self.q_values(
-                self.critic_w, self.critic_b, batch.observations, batch.actions
+                self.critic_w, self.critic_b, batch.observations, batch.actions, self.critic_cnn
             )
             # 0.5 * sum over both critics of F.mse_loss, per agent.
             critic_loss = 0.5 * ((current_q - target_q.transpose(1, 2)) ** 2).mean(dim=2).sum(1)
@@ -424,7 +476,9 @@ class BatchedSAC:
         _step(self.critic_optimizer, critic_params, grads)
 
         with self._autocast():
-            q_pi = self.q_values(self.critic_w, self.critic_b, batch.observations, actions_pi)
+            q_pi = self.q_values(
+                self.critic_w, self.critic_b, batch.observations, actions_pi, self.critic_cnn
+            )
             min_q_pi = q_pi.min(dim=1).values.unsqueeze(-1)  # (N, B, 1)
             actor_loss = (ent_coef.unsqueeze(1) * log_prob - min_q_pi).mean(dim=(1, 2))
             actor_params = self.actor_params()
@@ -433,7 +487,7 @@ class BatchedSAC:
         _step(self.actor_optimizer, actor_params, grads)
 
         with torch.no_grad():  # common/utils.py::polyak_update, every step
-            targets = [*self.target_w, *self.target_b]
+            targets = self.target_params()
             torch._foreach_mul_(targets, 1 - sac.tau)
             torch._foreach_add_(targets, [p.detach() for p in critic_params], alpha=sac.tau)
         self.updates += 1
@@ -464,19 +518,32 @@ class BatchedSAC:
         lr = self.sac.learning_rate
         actor_layers, critic_layers = len(self.actor_w), len(self.critic_w)
 
-        def cut(params: list[Tensor], rows: Tensor) -> list[Tensor]:
-            return [t.detach()[rows].requires_grad_() for t in params]
+        def cut(params: list[Tensor], rows: list[Tensor]) -> list[Tensor]:
+            return [t.detach()[r].requires_grad_() for t, r in zip(params, rows, strict=True)]
 
-        actor, critic = cut(self.actor_params(), keep), cut(self.critic_params(), pairs)
-        (ent,) = cut([self.log_ent_coef], keep)
+        # The critics' MLPs hold two rows per agent, their shared CNN (images) one.
+        critic_rows = [pairs] * (2 * critic_layers)
+        critic_rows += [keep] * (len(self.critic_params()) - len(critic_rows))
+        actor = cut(self.actor_params(), [keep] * len(self.actor_params()))
+        critic = cut(self.critic_params(), critic_rows)
+        (ent,) = cut([self.log_ent_coef], [keep])
         self.actor_optimizer = _cut_optimizer(self.actor_optimizer, actor, keep, lr, fused=True)
-        self.critic_optimizer = _cut_optimizer(self.critic_optimizer, critic, pairs, lr, fused=True)
+        self.critic_optimizer = _cut_optimizer(
+            self.critic_optimizer, critic, critic_rows, lr, fused=True
+        )
         self.ent_coef_optimizer = _cut_optimizer(self.ent_coef_optimizer, [ent], keep, lr)
-        self.actor_w, self.actor_b = actor[:actor_layers], actor[actor_layers:]
-        self.critic_w, self.critic_b = critic[:critic_layers], critic[critic_layers:]
+        targets = [t[r] for t, r in zip(self.target_params(), critic_rows, strict=True)]
+        self.actor_w, self.actor_b = actor[:actor_layers], actor[actor_layers : 2 * actor_layers]
+        self.critic_w = critic[:critic_layers]
+        self.critic_b = critic[critic_layers : 2 * critic_layers]
+        self.target_w = targets[:critic_layers]
+        self.target_b = targets[critic_layers : 2 * critic_layers]
+        if self.actor_cnn is not None:
+            self.actor_cnn.set_params(actor[2 * actor_layers :])
+        if self.critic_cnn is not None and self.target_cnn is not None:
+            self.critic_cnn.set_params(critic[2 * critic_layers :])
+            self.target_cnn.set_params(targets[2 * critic_layers :])
         self.log_ent_coef = ent
-        self.target_w = [t[pairs] for t in self.target_w]
-        self.target_b = [t[pairs] for t in self.target_b]
         self.generators = [self.generators[k] for k in agents]
         self.replay_buffer.retain(keep)
         self.n = len(agents)
@@ -534,8 +601,7 @@ class BatchedSAC:
         return [
             *self.actor_params(),
             *self.critic_params(),
-            *self.target_w,
-            *self.target_b,
+            *self.target_params(),
             self.log_ent_coef,
             *self.replay_buffer.tensors(),  # last: ``load_state_dict`` takes them over
         ]
@@ -545,7 +611,8 @@ class BatchedSAC:
     def sb3_state(self, agent: int) -> dict[str, Tensor]:
         """Agent ``agent``'s networks as the ``state_dict`` of SB3's default ``SACPolicy``
         (MlpPolicy: ``actor.latent_pi``, ``actor.mu``, ``actor.log_std``,
-        ``critic.qf0/qf1``, ``critic_target.qf0/qf1``)."""
+        ``critic.qf0/qf1``, ``critic_target.qf0/qf1``; with images ``CnnPolicy``'s, which
+        adds each one's ``features_extractor``)."""
         act_dim = self.spaces.act_dim
         out: dict[str, Tensor] = {}
 
@@ -571,7 +638,14 @@ class BatchedSAC:
                 g = 2 * agent + q
                 for k in range(hidden + 1):
                     put(f"{name}.qf{q}.{2 * k}", ws[k][g], bs[k][g])
+        for name, cnn in self._cnns():
+            out.update(cnn.sb3_state(agent, f"{name}.features_extractor"))
         return out
+
+    def _cnns(self) -> list[tuple[str, StackedNatureCNN]]:
+        """With images, each network's CNN under the name of SB3's ``CnnPolicy``."""
+        named = (("actor", self.actor_cnn), ("critic", self.critic_cnn))
+        return [(n, c) for n, c in (*named, ("critic_target", self.target_cnn)) if c is not None]
 
     def load_sb3_state(self, agent: int, state: dict[str, Tensor], log_ent_coef: float) -> None:
         """Set agent ``agent``'s networks from an SB3 ``SACPolicy.state_dict()`` (inverse of
@@ -599,4 +673,6 @@ class BatchedSAC:
                         w, b = get(f"{name}.qf{q}.{2 * k}")
                         ws[k][2 * agent + q].copy_(w)
                         bs[k][2 * agent + q].copy_(b)
+            for name, cnn in self._cnns():
+                cnn.load_sb3_state(agent, state, f"{name}.features_extractor")
             self.log_ent_coef[agent, 0] = log_ent_coef

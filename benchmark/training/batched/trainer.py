@@ -43,6 +43,7 @@ from hfbench.records.run_record import EpisodeLog
 from hfbench.scenarios.common.atomic_file import atomic_open
 from hfbench.training.batched.sac import AgentSpaces, BatchedSAC
 from hfbench.training.feedback_sac import TRAJECTORY_STRIDE
+from hfbench.training.sb3_run import replay_capacity
 
 CHECKPOINT_VERSION = 2
 # Without --checkpoint-every a batch checkpoints after this much training time [s]: a step
@@ -285,14 +286,16 @@ class BatchTrainer:
                 run.obs = code
         env = self.runs[0].env
         space = env.action_space
+        observations = env.observation_space
+        image = observations.shape if observations.dtype == np.uint8 else None  # camera
         spaces = AgentSpaces(
-            int(np.prod(env.observation_space.shape)), space.low.copy(), space.high.copy()
+            int(np.prod(observations.shape)), space.low.copy(), space.high.copy(), image
         )
         self.agents = BatchedSAC(
             spaces,
             [c.seed for c in configs],
             self.sac,
-            buffer_size=min(self.sac.buffer_size, self.steps),
+            buffer_size=replay_capacity(first),
             device=device,
             precision=precision,
         )
