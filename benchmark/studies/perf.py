@@ -255,6 +255,9 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         from hfbench.studies.trainer_perf import SWEEPS, trainer_figures
 
         figures.update(trainer_figures(config.sweep_steps, config.seconds, log))
+        from hfbench.studies.load_timing import load_figures
+
+        figures.update(load_figures(config.seconds, log))
     ratios = {}
     sb3 = figures["reference_sb3_sac_pendulum_steps_per_s"]
     highway = figures["reference_highway_env_lane_keeping_steps_per_s"]
@@ -299,6 +302,11 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
             per_core = figures.get(f"{stem}_batched_per_core_steps_per_s")
             if per_core and reference:
                 ratios[f"{stem}_batched_per_core_vs_sb3"] = per_core / reference
+    if config.sweep_steps > 0:
+        from hfbench.studies.load_timing import IDEAL_LOAD_RATIO
+
+        # Two cores shared fairly by three runnable threads: the bound beside each load ratio.
+        ratios["load_ratio_ideal"] = IDEAL_LOAD_RATIO
     for name, value in ratios.items():
         log(f"{name:64s} {value:.2f}x")
     return {
