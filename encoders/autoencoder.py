@@ -13,7 +13,9 @@ A weights file ``<name>.pt`` holds ``{"state_dict", "metadata"}``; its sidecar
 ``<name>.json`` repeats the metadata (input size, latent size, training-data hash, hfbench
 version, camera, metrics) so it can be read without torch. ``load_encoder`` checks the
 metadata against what the env is configured for and raises a ``UserError`` with one
-line on any mismatch.
+line on any mismatch. Weights trained on highway-env's top-down view (``"highway"``)
+record that view's settings under ``"view"`` and no camera; ``check_frames`` keeps them
+to highway-env's scenarios, and the camera's weights to the SUMO roads.
 """
 
 from __future__ import annotations
@@ -32,12 +34,14 @@ import torch
 from torch import nn
 
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.envs.highway_tracks import HIGHWAY_ENCODER, is_highway
 from hfbench.scenarios.render.camera import CameraConfig
 
 logger = logging.getLogger("hfbench")
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 DEFAULT_WEIGHTS = "plain"  # reconstruction only, as the paper's autoencoder
+HIGHWAY_WEIGHTS = HIGHWAY_ENCODER  # highway-env's view of both of its tracks, reconstruction only
 CHANNELS = (16, 32, 64, 64)  # conv channels of the encoder, mirrored by the decoder
 FORMAT_VERSION = 1  # bump when the file layout or the architecture changes
 
@@ -158,12 +162,19 @@ def weights_path(name: str) -> Path:
     return WEIGHTS_DIR / f"{name}.pt"
 
 
+def default_weights(scenario: str) -> str:
+    """The weights of the ``latent`` mode on ``scenario`` when none are named: ``"highway"``
+    on highway-env's scenarios (trained on its view), ``"plain"`` on the SUMO roads."""
+    return HIGHWAY_WEIGHTS if is_highway(scenario) else DEFAULT_WEIGHTS
+
+
 def save_weights(
     model: ConvAutoencoder,
     path: Path,
     data_hash: str,
     camera: CameraConfig,
     extra: dict[str, Any] | None = None,
+    view: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write ``path`` (.pt) and its ``.json`` sidecar; returns the metadata.
 
@@ -171,9 +182,12 @@ def save_weights(
         model: Trained network.
         path: Target ``.pt`` file (folders are created); written atomically.
         data_hash: SHA-256 (hex) of the training frames and labels.
-        camera: The camera the frames came from.
+        camera: The camera the frames came from (recorded unless ``view`` is given).
         extra: More metadata (scenarios, frames, epochs, metrics...).
+        view: highway-env's view's settings, for frames of highway-env's view
+            (``hfbench.scenarios.highway.top_down_view``); recorded instead of the camera.
     """
+    frames_from = {"camera": asdict(camera)} if view is None else {"view": view}
     meta: dict[str, Any] = {
         "format": FORMAT_VERSION,
         "input_size": [model.height, model.width, 3],
@@ -182,7 +196,7 @@ def save_weights(
         "data_sha256": data_hash,
         "hfbench_version": hfbench_version(),
         "torch_version": str(torch.__version__),
-        "camera": asdict(camera),
+        **frames_from,
         **(extra or {}),
     }
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -199,8 +213,9 @@ def save_weights(
 
 # Keys every weights' metadata must hold (what load_encoder reads).
 REQUIRED_METADATA = ("format", "input_size", "latent_size")
-# And what ``hfbench encoder eval`` reads too: the camera and scenarios it was trained on.
-EVAL_METADATA = ("camera", "scenarios")
+# And what ``hfbench encoder eval`` reads too: the scenarios it was trained on (and the
+# camera, or highway-env's view, ``check_frames``).
+EVAL_METADATA = ("scenarios",)
 
 
 def encoder_identity(name: str) -> tuple[str, str]:
@@ -277,6 +292,33 @@ def check_metadata(
         raise EncoderWeightsError(
             f"encoder weights {name!r} have latent size {meta.get('latent_size')} but "
             f"DrivingConfig.latent_size is {latent_size}; retrain or set it to match"
+        )
+
+
+def check_frames(meta: dict[str, Any], name: str, view: dict[str, Any] | None) -> None:
+    """Raise ``EncoderWeightsError`` unless the weights were trained on the env's kind of frame.
+
+    Args:
+        meta: Weights metadata.
+        name: Weights name, for the message.
+        view: highway-env's view's settings where the env's frames are that view (a
+            highway-env scenario), ``None`` where they are the SUMO camera's. Other view
+            settings than the training view's only log a warning (as a camera's do).
+    """
+    trained = meta.get("view")
+    if view is None and trained is not None:
+        raise EncoderWeightsError(
+            f"encoder weights {name!r} were trained on highway-env's view, not on the SUMO "
+            f"camera's frames: use --encoder {DEFAULT_WEIGHTS} (or another camera's weights)"
+        )
+    if view is not None and trained is None:
+        raise EncoderWeightsError(
+            f"encoder weights {name!r} were trained on the SUMO camera's frames, not on "
+            f"highway-env's view: use --encoder {HIGHWAY_WEIGHTS}"
+        )
+    if view is not None and trained != view:
+        logger.warning(
+            "encoder %r was trained on highway-env's view %s, now %s", name, trained, view
         )
 
 

@@ -12,6 +12,11 @@ drives ``PurePursuit`` (throttle from ``SpeedKeeper``) with three perturbations:
 
 Each frame comes with the privileged lateral offset and heading error, for the linear
 probe of ``hfbench.encoders.evaluate``.
+
+The frames are what the ``latent`` mode encodes (``hfbench.encoders.latent.frame_source``):
+the front camera's on the SUMO roads; on highway-env's scenarios (``"highway:..."``)
+highway-env's own top-down view, each episode spawned at a random point of the route
+(highway-env's reset puts the car on its first straight) among highway-env's traffic.
 """
 
 from __future__ import annotations
@@ -25,12 +30,19 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hfbench.encoders.latent import frame_source
 from hfbench.oracles.controllers.pure_pursuit import PurePursuit
 from hfbench.oracles.controllers.speed_keeper import SpeedKeeper
 from hfbench.scenarios.common.scalar import clamp
-from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv, DrivingState
+from hfbench.scenarios.envs.driving_env import (
+    OPEN_SPAWN_RESERVE,
+    DrivingConfig,
+    DrivingEnv,
+    DrivingState,
+)
 from hfbench.scenarios.envs.driving_spec import load_spec
-from hfbench.scenarios.render.camera import CameraConfig, RoadRenderer
+from hfbench.scenarios.envs.highway_tracks import is_highway
+from hfbench.scenarios.render.camera import CameraConfig
 
 
 @dataclass(frozen=True)
@@ -130,7 +142,7 @@ def collect_scenario(
     """Drive one scenario with perturbed pure pursuit and record ``frames`` frames.
 
     Args:
-        name: Catalogue scenario.
+        name: Catalogue scenario, or a highway-env one (``"highway:racetrack"``).
         frames: Frames to record.
         rng: Source of all randomness (spawns, SUMO seeds, perturbations).
         camera: The camera; defaults to ``CameraConfig()``.
@@ -138,11 +150,8 @@ def collect_scenario(
     """
     cfg = config if config is not None else CollectConfig()
     camera = camera if camera is not None else CameraConfig()
-    env_cfg = DrivingConfig(
-        spawn_lateral=cfg.spawn_lateral, spawn_heading=cfg.spawn_heading, camera=camera
-    )
-    env = DrivingEnv(load_spec(name), env_cfg)
-    renderer = RoadRenderer(env.road, camera, vehicles_max=env.scenario.vehicles)
+    env = _driving_env(name, cfg, camera)
+    source = frame_source(env)
     steer_oracle, speed_oracle = PurePursuit(), SpeedKeeper()
     road = env.road
     lo = -road.right_width + cfg.offset_margin
@@ -153,7 +162,8 @@ def collect_scenario(
     n = 0
     try:
         while n < frames:
-            env.reset(seed=int(rng.integers(2**31 - 1)))
+            seed = int(rng.integers(2**31 - 1))
+            env.reset(seed=seed, options=_spawn_along_the_route(env, rng))
             amp = rng.uniform(0.0, cfg.weave_amplitude)
             omega = 2.0 * math.pi / rng.uniform(*cfg.weave_period)
             phase = rng.uniform(0.0, 2.0 * math.pi)
@@ -178,7 +188,7 @@ def collect_scenario(
                 _, _, terminated, truncated, _ = env.step(action)
                 if t % cfg.every == 0:
                     st = env.privileged_state()
-                    out[n] = renderer.render(st.x, st.y, st.heading, st.vehicles)
+                    out[n] = source.frame(env)
                     labels[n] = (st.lateral, st.heading_error, st.speed)
                     n += 1
                     if n >= frames:
@@ -186,7 +196,7 @@ def collect_scenario(
                 if terminated or truncated:
                     break
     finally:
-        renderer.close()
+        source.close()
         env.close()
     return FrameSet(
         out,
@@ -196,6 +206,28 @@ def collect_scenario(
         np.zeros(frames, dtype=np.int64),
         (name,),
     )
+
+
+def _driving_env(name: str, config: CollectConfig, camera: CameraConfig) -> DrivingEnv:
+    """The env the frames of ``name`` are collected on (spawn offsets of ``config``)."""
+    env_cfg = DrivingConfig(
+        spawn_lateral=config.spawn_lateral, spawn_heading=config.spawn_heading, camera=camera
+    )
+    if is_highway(name):
+        from hfbench.scenarios.highway.adapter import HighwayDrivingEnv
+
+        return HighwayDrivingEnv(name, dataclasses.replace(env_cfg, obs="kinematics"))
+    return DrivingEnv(load_spec(name), env_cfg)
+
+
+def _spawn_along_the_route(env: DrivingEnv, rng: np.random.Generator) -> dict[str, float] | None:
+    """highway-env's scenarios: a random arc length [m] to spawn at, so that the frames
+    cover the whole route; ``None`` on the SUMO roads, whose reset spawns anywhere."""
+    if not is_highway(env.scenario.name):
+        return None
+    road = env.road
+    end = road.length if road.closed else max(road.length - OPEN_SPAWN_RESERVE, 0.0)
+    return {"s": float(rng.uniform(0.0, end))}
 
 
 def collect(
@@ -208,7 +240,7 @@ def collect(
     """Frames of several scenarios, ``frames_per_scenario`` each, concatenated in order.
 
     Args:
-        names: Catalogue scenarios.
+        names: Catalogue scenarios, or highway-env ones (not both kinds: their frames differ).
         frames_per_scenario: Frames per scenario.
         seed: Seeds one ``np.random.Generator`` per scenario (scenario order does not
             change a scenario's frames).

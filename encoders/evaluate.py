@@ -124,7 +124,8 @@ def evaluate_encoder(
 ) -> dict[str, float]:
     """Evaluate on fresh frames of the encoder's training scenarios and its held-out one.
 
-    The scenarios, held-out scenario and camera come from the weights' metadata.
+    The scenarios, held-out scenario and camera come from the weights' metadata (weights
+    of highway-env's view: frames of its view at the weights' input size).
     """
     from hfbench.scenarios.render.camera import CameraConfig
 
@@ -135,10 +136,19 @@ def evaluate_encoder(
             f"encoder metadata lacks {', '.join(repr(k) for k in missing)} (needed to collect "
             "evaluation frames like the training ones); retrain with 'hfbench encoder train'"
         )
-    try:
-        camera = CameraConfig(**meta["camera"])
-    except TypeError as error:
-        raise EncoderWeightsError(f"encoder metadata has an invalid camera: {error}") from None
+    if "view" in meta:
+        height, width, _ = meta["input_size"]
+        camera = CameraConfig(width=width, height=height)  # only its size: highway-env draws
+    elif "camera" not in meta:
+        raise EncoderWeightsError(
+            "encoder metadata lacks 'camera' (needed to collect evaluation frames like the "
+            "training ones); retrain with 'hfbench encoder train'"
+        )
+    else:
+        try:
+            camera = CameraConfig(**meta["camera"])
+        except TypeError as error:
+            raise EncoderWeightsError(f"encoder metadata has an invalid camera: {error}") from None
     train = collect(meta["scenarios"], frames_per_scenario, seed=seed, camera=camera)
     holdout = None
     if meta.get("holdout"):

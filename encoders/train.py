@@ -4,6 +4,11 @@ One call: collect frames of every catalogue scenario but the held-out one
 (``hfbench.encoders.collect``), train with Adam on the pixel MSE, evaluate on frames of
 the held-out scenario (PSNR) and with linear probes (R²), and write the weights with
 their metadata to ``hfbench/encoders/weights/<name>.pt`` (+ ``.json``).
+
+Named highway-env scenarios (``--scenarios highway:racetrack,highway:lane-keeping``) train
+on highway-env's own top-down view instead of the SUMO camera; the weights then record
+that view's settings (``"view"``) in place of the camera, and serve highway-env's
+scenarios only. One encoder trains on one kind of frame.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from hfbench.encoders.collect import CollectConfig, collect
 from hfbench.encoders.evaluate import evaluate_frames
 from hfbench.scenarios.common.errors import UserError
 from hfbench.scenarios.envs.driving_spec import catalogue_names, load_spec
+from hfbench.scenarios.envs.highway_tracks import highway_track, is_highway
 from hfbench.scenarios.render.camera import CameraConfig
 
 DEFAULT_HOLDOUT = "s_bends"
@@ -80,13 +86,22 @@ class TrainConfig:
         Raises:
             UserError: Unknown scenario, the held-out one among them, or none left.
         """
-        for name in (*self.scenarios, *([self.holdout] if self.holdout else [])):
-            load_spec(name)  # raises ScenarioNotFound
+        held_out = [self.holdout] if self.holdout else []
+        for name in (*self.scenarios, *held_out):  # raises ScenarioNotFound
+            if is_highway(name):
+                highway_track(name)
+            else:
+                load_spec(name)
         names = self.scenarios or tuple(n for n in catalogue_names() if n != self.holdout)
         if self.holdout in names:
             raise UserError(f"scenario {self.holdout!r} is both trained on and held out")
         if not names:
             raise UserError("no scenario left to train the encoder on")
+        if len({is_highway(name) for name in (*names, *held_out)}) > 1:
+            raise UserError(
+                "an encoder trains on the SUMO roads' camera or on highway-env's view, not "
+                "both: name only highway-env scenarios (--scenarios and --holdout) or none"
+            )
         return names
 
 
@@ -214,5 +229,13 @@ def train(config: TrainConfig, log: Any = None, save: bool = True) -> dict[str, 
         "train_seconds": round(t_train, 2),
     }
     path = weights_path(config.name)
-    meta = save_weights(model, path, train_set.sha256(), config.camera, extra) if save else extra
+    view = None
+    if is_highway(names[0]):  # highway-env's view, recorded in place of the camera
+        from hfbench.scenarios.highway.top_down_view import latent_view_config
+
+        view = latent_view_config(cam.height, cam.width)
+    if save:
+        meta = save_weights(model, path, train_set.sha256(), config.camera, extra, view)
+    else:
+        meta = extra
     return {**meta, "path": str(Path(path))}

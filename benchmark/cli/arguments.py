@@ -67,3 +67,31 @@ def add_road_arguments(parser: argparse.ArgumentParser, scenario_help: str) -> N
         "--route", type=edge_list, help="comma-separated edge ids of the route on --net"
     )
     parser.add_argument("--vclass", default=DEFAULT_VCLASS, help="SUMO vehicle class on --net")
+
+
+def car_options(
+    scenario: str | None, vehicle: str | None, friction: float | None
+) -> tuple[str, float]:
+    """``--vehicle`` and ``--friction`` of ``run`` and ``drive``, ``RunConfig``'s defaults
+    where not given (``"dynamic"``, 1.0: dry asphalt).
+
+    Raises:
+        UserError: Either given on a highway-env scenario, which drives highway-env's own
+            car (``HighwayTrack.vehicle``, no grip limit) whatever they say.
+    """
+    from hfbench.protocol.config import default_of
+    from hfbench.scenarios.common.errors import UserError
+    from hfbench.scenarios.envs.highway_tracks import highway_track, is_highway
+
+    if scenario is not None and is_highway(scenario):
+        options = (("--vehicle", vehicle), ("--friction", friction))
+        given = [flag for flag, value in options if value is not None]
+        if given:
+            car = highway_track(scenario).vehicle
+            raise UserError(
+                f"{' and '.join(given)} do not apply to {scenario}: it drives highway-env's "
+                f"own car (vehicle {car!r}, no grip limit)"
+            )
+    if friction is None:
+        friction = default_of("friction")
+    return vehicle or default_of("vehicle"), friction

@@ -16,7 +16,7 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from hfbench.cli.arguments import add_road_arguments, non_negative_int, positive_int
+from hfbench.cli.arguments import add_road_arguments, car_options, non_negative_int, positive_int
 from hfbench.drives.expert_drive import FrameRecorder, drive_spec, run_drive
 from hfbench.oracles.experts.driving_expert import ORACLES
 from hfbench.oracles.human_model.encodings import CHANNELS, ENCODINGS
@@ -35,9 +35,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--encoding", choices=ENCODINGS, default="continuous", help="encoding")
     p.add_argument("--laps", type=positive_int, default=1, help="laps (open roads: passes)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="seed of spawns, expert noise")
-    p.add_argument("--vehicle", choices=VEHICLES, default=VEHICLES[0], help="the ego car's model")
     p.add_argument(
-        "--friction", type=float, default=1.0, help="road friction mu (dynamic car; 0.6 wet)"
+        "--vehicle",
+        choices=VEHICLES,
+        help="the ego car's model (dynamic; not on highway-env's scenarios: their own car)",
+    )
+    p.add_argument(
+        "--friction", type=float, help="road friction mu (dynamic car; 1.0 dry, 0.6 wet)"
     )
     p.add_argument(
         "--channel-profile",
@@ -54,14 +58,15 @@ def main(args: argparse.Namespace) -> int:
     """Drive and print the result."""
     route = tuple(e for e in (args.route or "").split(",") if e)
     spec = drive_spec(args.scenario, args.net, route, args.vclass)
+    vehicle, friction = car_options(args.scenario, args.vehicle, args.friction)
     recorder = FrameRecorder() if args.video is not None else None
     if args.video is not None:
         from hfbench.records.run_files import ensure_writable
 
         ensure_writable(args.video.parent if str(args.video.parent) else Path("."))
-    if not is_valid_friction(args.friction):
-        raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {args.friction}")
-    config = DrivingConfig(vehicle=args.vehicle, friction=args.friction)
+    if not is_valid_friction(friction):
+        raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {friction}")
+    config = DrivingConfig(vehicle=vehicle, friction=friction)
     result = run_drive(
         spec,
         args.oracle,

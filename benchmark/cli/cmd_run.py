@@ -7,7 +7,12 @@ import sys
 from pathlib import Path
 
 from hfbench.analysis import leaderboard
-from hfbench.cli.arguments import add_road_arguments, non_negative_int, positive_int
+from hfbench.cli.arguments import (
+    add_road_arguments,
+    car_options,
+    non_negative_int,
+    positive_int,
+)
 from hfbench.oracles.experts.driving_expert import ORACLES
 from hfbench.protocol.builders import conditions_for, validate
 from hfbench.protocol.conditions import BASELINE
@@ -83,15 +88,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--vehicle",
         choices=VEHICLES,
-        default=default_of("vehicle"),
         help="driving: the ego car, dynamic (tyres that saturate; default) or kinematic "
-        "(the first published results' bicycle, no grip limit)",
+        "(the first published results' bicycle, no grip limit); not on highway-env's "
+        "scenarios (their own car)",
     )
     p.add_argument(
         "--friction",
         type=float,
-        default=default_of("friction"),
-        help="driving, dynamic car: road friction mu (1.0 dry asphalt, 0.6 wet)",
+        help="driving, dynamic car: road friction mu (1.0 dry asphalt, the default; 0.6 wet)",
     )
     p.add_argument("--steer-oracle", choices=ORACLES, default=default_of("steer_oracle"))
     p.add_argument("--head-oracle", choices=ORACLES, default=default_of("head_oracle"))
@@ -225,15 +229,16 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         UserError: Anything the user chose that cannot run.
     """
     name, kind, observations = scenario_name_and_kind(args)
+    vehicle, friction = car_options(name, args.vehicle, args.friction)
     preset = load_preset(args.preset, kind)
     obs = args.obs or observations[0]
     if args.encoder is not None and obs != "latent":
         raise UserError(f"--encoder applies to the latent observation, not {obs!r}")
     encoder = ("", "")
     if obs == "latent":
-        from hfbench.encoders.autoencoder import DEFAULT_WEIGHTS, encoder_identity
+        from hfbench.encoders.autoencoder import default_weights, encoder_identity
 
-        encoder = encoder_identity(args.encoder or DEFAULT_WEIGHTS)
+        encoder = encoder_identity(args.encoder or default_weights(name))
     episodes = args.episodes or (None if args.steps else preset.episodes)
     steps = args.steps or preset.steps
     if episodes is not None:
@@ -263,8 +268,8 @@ def build_configs(args: argparse.Namespace) -> list[RunConfig]:
         eval_episodes=preset.eval_episodes if args.eval_episodes is None else args.eval_episodes,
         steer_oracle=args.steer_oracle,
         head_oracle=args.head_oracle,
-        vehicle=args.vehicle,
-        friction=args.friction,
+        vehicle=vehicle,
+        friction=friction,
         net=str(args.net.resolve()) if args.net is not None else None,
         route=_route(args),
         vclass=args.vclass if args.net is not None else DEFAULT_VCLASS,

@@ -260,14 +260,14 @@ def run_drive(
     if isinstance(spec, str):
         spec = drive_spec(spec)
     cfg = config if config is not None else DrivingConfig()
-    if is_highway(spec.name):  # highway-env's own car (``hfbench.scenarios.highway``)
-        cfg = replace(cfg, vehicle="kinematic", friction=1.0)
+    if is_highway(spec.name):  # highway-env's own car (``HighwayTrack.vehicle``)
+        cfg = replace(cfg, vehicle=highway_track(spec.name).vehicle, friction=1.0)
     level = load_level(channel_profile)
     expert = make_driving_expert(
         channel, encoding, oracle, steer_config=level.steer, head_config=level.head
     )
     log = drive(spec, expert, laps, seed, on_step, cfg)
-    dt = cfg.car.dt if cfg.vehicle == "kinematic" else cfg.single_track.dt
+    dt = cfg.single_track.dt if cfg.vehicle == "dynamic" else cfg.car.dt
     return DriveResult(
         scenario=spec.name,
         vehicle=cfg.vehicle,

@@ -11,8 +11,9 @@ VIDEO_FPS = 10.0  # [frames/s] one frame per env step of 0.1 s: real time
 
 
 def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
-    """Camera frames (frames, H, W, 3) uint8 of pure pursuit driving ``scenario``; on a
-    highway-env scenario, highway-env's own top-down view (it has no camera)."""
+    """The ``latent`` mode's frames (frames, H, W, 3) uint8 of pure pursuit driving
+    ``scenario``: the front camera's, or on a highway-env scenario highway-env's own view at
+    the camera's size (``hfbench.scenarios.highway.top_down_view``)."""
     import hfbench.scenarios.render.camera  # noqa: F401 - registers the camera mode
     from hfbench.oracles.controllers.pure_pursuit import PurePursuit
     from hfbench.oracles.controllers.speed_keeper import SpeedKeeper
@@ -21,10 +22,13 @@ def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
     from hfbench.scenarios.envs.highway_tracks import is_highway
 
     env: DrivingEnv
+    view = None
     if is_highway(scenario):
         from hfbench.scenarios.highway.adapter import HighwayDrivingEnv
+        from hfbench.scenarios.highway.top_down_view import TopDownView
 
-        env = HighwayDrivingEnv(scenario, DrivingConfig(obs="kinematics"), "rgb_array")
+        env = HighwayDrivingEnv(scenario, DrivingConfig(obs="kinematics"))
+        view = TopDownView(env.highway, env.config.camera.height, env.config.camera.width)
     else:
         env = DrivingEnv(load_spec(scenario), DrivingConfig(obs="camera"))
     steer, speed = PurePursuit(), SpeedKeeper()
@@ -32,8 +36,7 @@ def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
     try:
         obs, _ = env.reset(seed=seed)
         while len(out) < frames:
-            frame = env.render()  # None without a render mode: the camera's observation
-            out.append(obs if frame is None else frame)
+            out.append(obs if view is None else view.frame())
             state = env.privileged_state()
             action = np.array([steer.steer(state), speed.throttle(state)], dtype=np.float32)
             obs, _, terminated, truncated, _ = env.step(action)
@@ -42,19 +45,6 @@ def drive_frames(scenario: str, frames: int, seed: int) -> np.ndarray:
     finally:
         env.close()
     return np.stack(out)
-
-
-def write_frames_video(path: Path, frames: np.ndarray) -> None:
-    """mp4 (H.264) of ``frames`` (N, H, W, 3) uint8 RGB alone, at their own size.
-
-    Raises:
-        UserError: The file cannot be written.
-    """
-    from hfbench.scenarios.render.video import VideoWriter
-
-    with VideoWriter(path, VIDEO_FPS) as writer:
-        for frame in frames:
-            writer.write(frame)
 
 
 def write_video(path: Path, frames: np.ndarray, recon: np.ndarray, scale: int) -> None:

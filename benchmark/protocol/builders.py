@@ -27,7 +27,7 @@ from hfbench.protocol.conditions import (
 )
 from hfbench.protocol.config import RunConfig
 from hfbench.scenarios.common.errors import InvalidNetwork, UserError
-from hfbench.scenarios.envs.highway_tracks import is_highway
+from hfbench.scenarios.envs.highway_tracks import HIGHWAY_VEHICLES, is_highway
 from hfbench.scenarios.envs.pendulum import make_pendulum_env
 from hfbench.scenarios.envs.registry import get_scenario
 from hfbench.scenarios.envs.unwrapped import box_action_space
@@ -79,8 +79,10 @@ def validate(config: RunConfig) -> None:
         raise UserError("--expert-acts must be between 1 and --period")
     if config.feedback_steps < 0:
         raise UserError("--feedback-steps must be >= 0")
-    if config.vehicle not in VEHICLES:
-        raise UserError(f"--vehicle must be one of {', '.join(VEHICLES)}, got {config.vehicle!r}")
+    # highway-env's scenarios drive its own car (RunConfig sets it, ``HighwayTrack.vehicle``).
+    vehicles = HIGHWAY_VEHICLES if is_highway(config.scenario) else VEHICLES
+    if config.vehicle not in vehicles:
+        raise UserError(f"--vehicle must be one of {', '.join(vehicles)}, got {config.vehicle!r}")
     if not is_valid_friction(config.friction):
         raise UserError(f"--friction must lie in (0, {MAX_FRICTION}], got {config.friction}")
 

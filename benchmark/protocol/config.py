@@ -108,7 +108,10 @@ class RunConfig:
             (batched only; sb3 is always fp32).
         vehicle: The ego car's model (driving): ``"dynamic"`` (single track with tyres
             that saturate, ``hfbench.scenarios.vehicle.single_track``) or ``"kinematic"``
-            (the kinematic bicycle of the first published results; no grip limit).
+            (the kinematic bicycle of the first published results; no grip limit). On
+            highway-env's scenarios its own car, set here: ``"highway-kinematic"``
+            (racetrack: its kinematic ``Vehicle``) or ``"highway-bicycle"`` (lane keeping:
+            its ``BicycleVehicle``, linear tyres).
         friction: Road friction coefficient μ [-] of the dynamic car, in (0, 1.5]
             (1.0 dry asphalt, about 0.6 wet); the kinematic car ignores it.
         highway_env: On a highway-env scenario (``"highway:..."``), its highway-env
@@ -151,10 +154,12 @@ class RunConfig:
             object.__setattr__(self, "vehicle", LATER_FIELDS["vehicle"])
             object.__setattr__(self, "friction", LATER_FIELDS["friction"])
         elif self.scenario in HIGHWAY_TRACKS:
-            # highway-env's own car (no grip limit) and config, whatever --vehicle says.
-            object.__setattr__(self, "vehicle", "kinematic")
+            # highway-env's own car (no grip limit: "highway-kinematic", "highway-bicycle")
+            # and config; hfbench run refuses an explicit --vehicle or --friction here.
+            track = HIGHWAY_TRACKS[self.scenario]
+            object.__setattr__(self, "vehicle", track.vehicle)
             object.__setattr__(self, "friction", LATER_FIELDS["friction"])
-            object.__setattr__(self, "highway_env", HIGHWAY_TRACKS[self.scenario].describe())
+            object.__setattr__(self, "highway_env", track.describe())
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (tuples become lists); the fields of ``LATER_FIELDS`` only when

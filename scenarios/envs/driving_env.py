@@ -38,12 +38,13 @@ import numpy as np
 
 from hfbench.scenarios.common.scalar import clamp, wrap_angle
 from hfbench.scenarios.envs.driving_spec import DrivingSpec, load_spec
+from hfbench.scenarios.envs.highway_tracks import HIGHWAY_VEHICLES
 from hfbench.scenarios.envs.observations import OBSERVATION_TYPES, observation_factory
 from hfbench.scenarios.render.camera_config import CameraConfig
 from hfbench.scenarios.road.centre_line import Road
 from hfbench.scenarios.sumo.traffic import TrafficSim, collides
 from hfbench.scenarios.sumo.traffic_process import TrafficProcess, open_traffic
-from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES, make_car
+from hfbench.scenarios.vehicle.cars import MAX_FRICTION, VEHICLES, Car, make_car
 from hfbench.scenarios.vehicle.kinematic_bicycle import BicycleParams
 from hfbench.scenarios.vehicle.single_track import SingleTrackParams
 
@@ -76,7 +77,10 @@ class DrivingConfig:
         traffic: Simulate background traffic; ``None`` follows the scenario.
         vehicle: The ego car's model: ``"dynamic"`` (single track whose tyres saturate at
             ``friction``·g, ``hfbench.scenarios.vehicle.single_track``) or ``"kinematic"``
-            (the kinematic bicycle, no grip limit; the first published results).
+            (the kinematic bicycle, no grip limit; the first published results). The
+            highway-env adapter sets its track's own car (``"highway-kinematic"``,
+            ``"highway-bicycle"``: ``highway_tracks.HIGHWAY_VEHICLES``), which a
+            ``DrivingEnv`` refuses.
         friction: Road friction coefficient μ [-] of the dynamic car, in (0, 1.5]: 1.0
             dry asphalt, about 0.6 wet. The kinematic car ignores it.
         car: Constants of the kinematic bicycle (``vehicle="kinematic"``).
@@ -125,7 +129,7 @@ class DrivingConfig:
             raise ValueError("DrivingConfig.preview_distances must hold at least one distance")
         for distance in self.preview_distances:
             _check_real("preview_distances", distance, 0.0, 1000.0)
-        if self.vehicle not in VEHICLES:
+        if self.vehicle not in (*VEHICLES, *HIGHWAY_VEHICLES):
             raise ValueError(
                 f"DrivingConfig.vehicle must be one of {', '.join(VEHICLES)}, got {self.vehicle!r}"
             )
@@ -203,6 +207,9 @@ class DrivingEnv(gym.Env):
 
     # One frame per step of dt = 0.1 s: videos play in real time.
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012
+    # The ego car (``hfbench.scenarios.vehicle.cars``; highway-env's adapter puts its own
+    # vehicle behind the same protocol).
+    _car: Car
     # Per-episode counters (``_clear_episode``).
     _seg: int
     _steer: float
@@ -288,21 +295,11 @@ class DrivingEnv(gym.Env):
         lat0 = rng.uniform(-cfg.spawn_lateral, cfg.spawn_lateral)
         dh = rng.uniform(-cfg.spawn_heading, cfg.spawn_heading)
         sumo_seed = int(rng.integers(0, 2**31 - 1))
-        s0 = _finite_option(options, "s", s0)
-        lat0 = _finite_option(options, "lateral", lat0)
-        dh = _finite_option(options, "heading_offset", dh)
-        speed = options.get("speed", cfg.spawn_speed)
-        speed = self.cruise_speed if speed is None else _finite_option({"speed": speed}, "speed", 0)
-        if not 0.0 <= speed <= self.car.max_speed:
-            raise ValueError(
-                f"reset option speed must lie in [0, {self.car.max_speed}] m/s, got {speed}"
-            )
-        if not road.closed and not 0.0 <= s0 < road.length - END_MARGIN:
-            # Beyond the end, the first step would count as reaching it: a free success.
-            raise ValueError(
-                f"reset option s must lie in [0, {road.length - END_MARGIN:.1f}) m on this "
-                f"open road, got {s0}"
-            )
+        s0 = finite_option(options, "s", s0)
+        lat0 = finite_option(options, "lateral", lat0)
+        dh = finite_option(options, "heading_offset", dh)
+        speed = self._spawn_speed(options)
+        self._check_spawn_s(s0)
 
         s0 = float(road.wrap_s(s0))
         px, py = road.point_at(s0)
@@ -333,7 +330,7 @@ class DrivingEnv(gym.Env):
         Raises:
             ValueError: ``action`` is not two finite numbers.
         """
-        steer_cmd, throttle = _finite_action(action)
+        steer_cmd, throttle = finite_action(action)
         steer_cmd = clamp(steer_cmd, -1.0, 1.0)
         throttle = clamp(throttle, self.min_throttle, 1.0)
         throttle = clamp(throttle + self.config.throttle_offset, 0.0, 1.0)
@@ -358,6 +355,16 @@ class DrivingEnv(gym.Env):
         s_prev = self._s
         self._set_state(car.x, car.y, car.heading, car.speed)
         self._steer = car.steer
+        if self._sim is not None:
+            self._vehicles = self._sim.step(car.x, car.y, car.heading, car.speed)
+            self._collision = collides(
+                car.x, car.y, car.heading, self._vehicles, self.car.length, self.car.width
+            )
+        self._count_progress(s_prev)
+
+    def _count_progress(self, s_prev: float) -> None:
+        """After a step from arc length ``s_prev`` [m]: progress along the route (across a
+        closed route's seam), the step count, and the wrong-way and stall ends."""
         road = self.road
         ds = self._s - s_prev
         if road.closed:
@@ -367,11 +374,6 @@ class DrivingEnv(gym.Env):
         self._steps += 1
         if self._progress > self._best_progress + _STALL_PROGRESS:
             self._best_progress, self._best_step = self._progress, self._steps
-        if self._sim is not None:
-            self._vehicles = self._sim.step(car.x, car.y, car.heading, car.speed)
-            self._collision = collides(
-                car.x, car.y, car.heading, self._vehicles, self.car.length, self.car.width
-            )
         self._wrong_way = abs(self._heading_error) > WRONG_WAY_ANGLE
         self._stalled = (self._steps - self._best_step) * self.car.dt >= STALL_TIME
 
@@ -424,6 +426,35 @@ class DrivingEnv(gym.Env):
             closer()
 
     # ------------------------------------------------------------------ state
+
+    def _spawn_speed(self, options: dict[str, Any]) -> float:
+        """The reset option ``"speed"`` [m/s], else ``config.spawn_speed``, else the cruise
+        speed.
+
+        Raises:
+            ValueError: Not a finite number in [0, the car's top speed].
+        """
+        speed = options.get("speed", self.config.spawn_speed)
+        speed = self.cruise_speed if speed is None else finite_option({"speed": speed}, "speed", 0)
+        if not 0.0 <= speed <= self.car.max_speed:
+            raise ValueError(
+                f"reset option speed must lie in [0, {self.car.max_speed}] m/s, got {speed}"
+            )
+        return speed
+
+    def _check_spawn_s(self, s0: float) -> None:
+        """A spawn at arc length ``s0`` [m] must lie before an open road's end.
+
+        Raises:
+            ValueError: ``s0`` outside [0, length - ``END_MARGIN``) on an open road.
+        """
+        road = self.road
+        if not road.closed and not 0.0 <= s0 < road.length - END_MARGIN:
+            # Beyond the end, the first step would count as reaching it: a free success.
+            raise ValueError(
+                f"reset option s must lie in [0, {road.length - END_MARGIN:.1f}) m on this "
+                f"open road, got {s0}"
+            )
 
     def _clear_episode(self) -> None:
         """Zero the per-episode counters and the projection hint."""
@@ -513,7 +544,7 @@ def _check_real(name: str, value: Any, low: float, high: float) -> None:
         raise ValueError(f"DrivingConfig.{name} must be finite and in [{low}, {high}], got {value}")
 
 
-def _finite_action(action: Any) -> tuple[float, float]:
+def finite_action(action: Any) -> tuple[float, float]:
     """``(steer, throttle)`` of an action of shape (2,).
 
     Raises:
@@ -534,7 +565,7 @@ def _finite_action(action: Any) -> tuple[float, float]:
     return steer, throttle
 
 
-def _finite_option(options: dict[str, Any], key: str, default: float) -> float:
+def finite_option(options: dict[str, Any], key: str, default: float) -> float:
     """``options[key]`` (or ``default`` if absent) as a finite float.
 
     Raises:

@@ -28,8 +28,22 @@ from hfbench.scenarios.envs.driving_spec import DrivingSpec
 HIGHWAY_PREFIX = "highway:"  # scenario names: "highway:racetrack", as "net:<stem>"
 HIGHWAY_ENV_VERSION = "1.12"  # the tested highway-env release line (pyproject.toml)
 # Observation modes of the highway-env scenarios, the default first: highway-env's own
-# Kinematics, then the suite's road-relative state computed on highway-env's lanes.
-HIGHWAY_OBSERVATIONS = ("kinematics", "truth", "truth_scaled")
+# Kinematics, the suite's road-relative state computed on highway-env's lanes, and
+# highway-env's rendered view through the autoencoder trained on its frames.
+HIGHWAY_OBSERVATIONS = ("kinematics", "truth", "truth_scaled", "latent")
+# The ``latent`` mode's autoencoder of the highway-env scenarios (``hfbench.encoders``
+# weights name): trained on highway-env's view of both tracks, not on the SUMO camera.
+HIGHWAY_ENCODER = "highway"
+# The ``latent`` mode's view (``hfbench.scenarios.highway.top_down_view``), at the frame
+# size of ``DrivingConfig.camera``: 2 px per metre shows 32 m around the ego car in 64 px
+# (a 5 m car is 10 px long; a racetrack lane 10 px wide), the car at the centre.
+HIGHWAY_LATENT_VIEW: dict[str, Any] = {
+    "scaling": 2.0,  # [px/m]
+    "centering_position": [0.5, 0.5],  # the ego car's place in the frame, [0, 1] each way
+}
+# The cars of the highway-env tracks, as ``RunConfig.vehicle`` records them: highway-env's
+# own, neither of the suite's (``hfbench.scenarios.vehicle.cars.VEHICLES``).
+HIGHWAY_VEHICLES = ("highway-kinematic", "highway-bicycle")
 ENTRY_POINT = "hfbench.scenarios.highway.adapter:make_highway_env"
 
 # Set in every highway-env config (over the env's own defaults).
@@ -37,6 +51,10 @@ HIGHWAY_CONFIG: dict[str, Any] = {
     "simulation_frequency": 10,  # [Hz] one integration step per action, dt = 0.1 s
     "policy_frequency": 10,  # [Hz]
     "offscreen_rendering": True,  # frames drawn on a surface, never a window
+    # [px] render()'s view: a multiple of 16 (H.264 macroblocks), so videos keep the frame
+    # size (racetrack-v1's own 600 px made the video writer resize to 608 px, with a warning)
+    "screen_width": 608,
+    "screen_height": 608,
     "action": {
         "type": "ContinuousAction",
         "longitudinal": True,
@@ -100,6 +118,12 @@ class HighwayTrack:
     dynamical: bool = False
     config: dict[str, Any] = field(default_factory=dict)
     observations: tuple[str, ...] = HIGHWAY_OBSERVATIONS
+
+    @property
+    def vehicle(self) -> str:
+        """The car as ``RunConfig.vehicle`` records it: ``"highway-bicycle"`` (highway-env's
+        ``BicycleVehicle``) or ``"highway-kinematic"`` (its kinematic ``Vehicle``)."""
+        return HIGHWAY_VEHICLES[1] if self.dynamical else HIGHWAY_VEHICLES[0]
 
     def highway_config(self) -> dict[str, Any]:
         """The whole config the adapter gives highway-env (a new dict per call)."""
@@ -185,6 +209,8 @@ HIGHWAY_TRACKS: dict[str, HighwayTrack] = {
             cruise_speed=10.0,
             dynamical=True,
             max_steps=800,
+            # [px] lane-keeping-v0's own view is 600 x 250: a multiple of 16 for videos
+            config={"screen_height": 256},
             features_range={
                 "x": [-600.0, 600.0],
                 "y": [-600.0, 600.0],

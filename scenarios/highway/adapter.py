@@ -8,18 +8,20 @@ the observation models use it unchanged:
 * ``privileged_state()`` is a ``DrivingState`` computed on highway-env's own lanes
   (``lane_route.LaneRoute``: ``local_coordinates``, ``heading_at``, ``position``); the
   pure-pursuit and LQR oracles, the speed keeper and the human-like channels read it;
-* the action is the suite's ``[steer in -1..1, throttle in 0..1]``, the paper's +0.2 added
-  to the throttle. The steer sets highway-env's front-wheel angle, ``steer · π/4`` (its
-  own range); the executed throttle commands a target speed ``throttle · max_speed``
-  tracked as by the suite's kinematic bicycle (``speed_gain``, acceleration clipped to
-  [-6, 3] m/s²), and that acceleration goes to highway-env;
-* the car is highway-env's kinematic ``Vehicle``: the same equations as the suite's
-  ``--vehicle kinematic`` (slip ``β = atan(tan δ / 2)`` at the centre, yaw rate
-  ``v sin β / (L / 2)``, explicit Euler at dt = 0.1 s), with highway-env's 5 m length as
-  wheelbase; no grip limit, so the friction-limited default car's speed choice never
-  arises here (``DrivingConfig.vehicle`` is recorded as ``"kinematic"``);
+* the action is the suite's ``[steer in -1..1, throttle in -1..1]``, the paper's +0.2
+  added to the throttle; ``DrivingEnv.step`` takes it as on the suite's roads and hands it
+  to the car, highway-env's ego vehicle behind the suite's ``Car`` protocol
+  (``highway_car.HighwayCar``: the steer sets highway-env's front-wheel angle, the throttle
+  a target speed tracked by an acceleration, and highway-env's step moves its world);
+* the car is highway-env's own: on ``racetrack`` its kinematic ``Vehicle``, the same
+  equations as the suite's ``--vehicle kinematic`` (slip ``β = atan(tan δ / 2)`` at the
+  centre, yaw rate ``v sin β / (L / 2)``, explicit Euler at dt = 0.1 s) with highway-env's
+  5 m length as wheelbase; on ``lane-keeping`` its ``BicycleVehicle`` (linear tyres). No
+  grip limit, so the friction-limited default car's speed choice never arises here;
+  ``DrivingConfig.vehicle`` says which car it is (``HighwayTrack.vehicle``:
+  ``"highway-kinematic"``, ``"highway-bicycle"``);
 * the reward is the suite's: speed along the lane over the acceleration range,
-  ``speed · cos(heading error) / 9``, and ``-100`` with the end of the episode when
+  ``speed · cos(heading error + sideslip) / 9``, and ``-100`` with the end of the episode when
   highway-env says the car crashed or left the road (``vehicle.crashed``,
   ``vehicle.on_road``), or when it faces the wrong way or stalls (the suite's
   ``WRONG_WAY_ANGLE``, ``STALL_TIME``). A lap (racetrack) or the road's end (lane keeping)
@@ -32,8 +34,10 @@ the observation models use it unchanged:
   black frames; drawing on its offscreen surface needs no display).
 
 Observation modes (``DrivingConfig.obs``): ``"kinematics"`` (highway-env's own,
-``kinematics_observation``), or the suite's ``"truth"`` and ``"truth_scaled"``, computed
-on highway-env's lanes.
+``kinematics_observation``), the suite's ``"truth"`` and ``"truth_scaled"``, computed
+on highway-env's lanes, and ``"latent"``: highway-env's view at 64 × 64
+(``top_down_view``) through the autoencoder trained on its frames (``DrivingConfig.encoder``
+``"highway"``, the default here).
 """
 
 from __future__ import annotations
@@ -45,57 +49,30 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from hfbench.scenarios.common.scalar import clamp, wrap_angle
-from hfbench.scenarios.envs.driving_env import (
-    END_MARGIN,
-    OFF_ROAD_PENALTY,
-    STALL_TIME,
-    WRONG_WAY_ANGLE,
-    DrivingConfig,
-    DrivingEnv,
-    DrivingState,
-    _finite_action,
-    _finite_option,
-)
-from hfbench.scenarios.envs.highway_tracks import HighwayTrack, highway_track
+from hfbench.scenarios.common.scalar import wrap_angle
+from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv, finite_option
+from hfbench.scenarios.envs.highway_tracks import HIGHWAY_ENCODER, HighwayTrack, highway_track
 from hfbench.scenarios.envs.observations import observation_factory
+from hfbench.scenarios.highway.highway_car import HighwayCar, highway_car_params
 from hfbench.scenarios.highway.kinematics_observation import KinematicsObservation
 from hfbench.scenarios.highway.lane_route import LaneRoute
-from hfbench.scenarios.vehicle.kinematic_bicycle import BicycleParams
-
-_STALL_PROGRESS = 0.1  # [m] progress beyond the best so far that counts as new (as DrivingEnv)
 
 # One route per (track, lane): lanes are geometry, equal at every highway-env reset.
 _ROUTES: dict[tuple[str, int], LaneRoute] = {}
 
 
-def highway_car(config: dict[str, Any]) -> BicycleParams:
-    """The suite's description of highway-env's kinematic ``Vehicle`` under ``config``."""
-    from highway_env.vehicle.kinematics import Vehicle
-
-    accel = config["action"]["acceleration_range"]
-    steer = config["action"]["steering_range"]
-    return BicycleParams(
-        wheelbase=Vehicle.LENGTH,  # its yaw rate is v sin β / (LENGTH / 2)
-        max_steer=float(steer[1]),
-        min_accel=float(accel[0]),
-        max_accel=float(accel[1]),
-        length=Vehicle.LENGTH,
-        width=Vehicle.WIDTH,
-        dt=1.0 / config["policy_frequency"],
-    )
-
-
 class HighwayDrivingEnv(DrivingEnv):
     """A highway-env scenario with the suite's action, reward, ends and privileged state.
 
-    A ``DrivingEnv`` by interface: it overrides every method that touches SUMO or the
-    suite's car (reset, step, render, close, the state and the info).
+    A ``DrivingEnv`` whose car is highway-env's (``HighwayCar``): it overrides what touches
+    SUMO or the suite's roads (reset, the move and its projection on highway-env's lanes,
+    render, close); the step, reward, ends, info and privileged state are ``DrivingEnv``'s.
 
     Args:
         scenario: A highway-env scenario name, e.g. ``"highway:racetrack"``.
-        config: A ``DrivingConfig`` or a dict of its fields; ``vehicle`` and ``friction``
-            are set to highway-env's kinematic car (no grip limit).
+        config: A ``DrivingConfig`` or a dict of its fields (``obs`` defaults to
+            ``"kinematics"``, ``encoder`` to ``"highway"``); ``vehicle`` and ``friction``
+            are set to the track's own car (``HighwayTrack.vehicle``; no grip limit).
         render_mode: ``None``, ``"rgb_array"`` (highway-env's top-down view) or ``"human"``
             (the same in a pygame window).
 
@@ -116,12 +93,12 @@ class HighwayDrivingEnv(DrivingEnv):
         import highway_env  # noqa: F401 - registers highway-env's ids
 
         self.track: HighwayTrack = highway_track(scenario)
-        if isinstance(config, dict):
+        if config is None or isinstance(config, dict):
             from hfbench.scenarios.envs.config_dict import from_dict
 
-            config = from_dict(DrivingConfig, config)
-        config = config if config is not None else DrivingConfig(obs="kinematics")
-        self.config = replace(config, vehicle="kinematic", friction=1.0)
+            defaults = {"obs": "kinematics", "encoder": HIGHWAY_ENCODER}
+            config = from_dict(DrivingConfig, {**defaults, **(config or {})})
+        self.config = replace(config, vehicle=self.track.vehicle, friction=1.0)
         if self.config.obs not in self.track.observations:
             known = ", ".join(self.track.observations)
             raise ValueError(f"observation mode {self.config.obs!r} not available (have: {known})")
@@ -139,8 +116,10 @@ class HighwayDrivingEnv(DrivingEnv):
         # Its rgb_array mode draws on an offscreen surface, on demand (lane-keeping-v0's
         # constructor takes no render_mode: set after it).
         self.highway.render_mode = "rgb_array"
-        self._params = highway_car(hw_config)
-        self.car = self._params
+        params = highway_car_params(hw_config)
+        self._highway_car = HighwayCar(self.highway, params)
+        self._car = self._highway_car
+        self.car = params
         self.cruise_speed = self.track.cruise_speed
         self.max_steps = self.config.max_steps or self.track.max_steps
         self.traffic_enabled = True
@@ -162,7 +141,6 @@ class HighwayDrivingEnv(DrivingEnv):
             self._obs_model = observation_factory(self, self.config.obs)
         self.observation_space = self._obs_model.space
         self._clear_episode()
-        self._highway_reward = 0.0
         self._read_pose()
 
     # ------------------------------------------------------------------ gymnasium API
@@ -186,28 +164,17 @@ class HighwayDrivingEnv(DrivingEnv):
         options = options or {}
         self.highway.reset(seed=int(rng.integers(0, 2**31 - 1)))
         vehicle = self.highway.vehicle
-        lat0 = _finite_option(
-            options, "lateral", rng.uniform(-cfg.spawn_lateral, cfg.spawn_lateral)
-        )
-        dh = _finite_option(
+        lat0 = finite_option(options, "lateral", rng.uniform(-cfg.spawn_lateral, cfg.spawn_lateral))
+        dh = finite_option(
             options, "heading_offset", rng.uniform(-cfg.spawn_heading, cfg.spawn_heading)
         )
-        speed = options.get("speed", cfg.spawn_speed)
-        speed = self.cruise_speed if speed is None else _finite_option({"speed": speed}, "speed", 0)
-        if not 0.0 <= speed <= self.car.max_speed:
-            raise ValueError(
-                f"reset option speed must lie in [0, {self.car.max_speed}] m/s, got {speed}"
-            )
+        speed = self._spawn_speed(options)
         self._route = self._route_of(int(vehicle.lane_index[2]))
         self.road = self._route.road
         self._clear_episode()
         if "s" in options:
-            s0 = _finite_option(options, "s", 0.0)
-            if not self.road.closed and not 0.0 <= s0 < self.road.length - END_MARGIN:
-                raise ValueError(
-                    f"reset option s must lie in [0, {self.road.length - END_MARGIN:.1f}) m "
-                    f"on this open road, got {s0}"
-                )
+            s0 = finite_option(options, "s", 0.0)
+            self._check_spawn_s(s0)
             s0 = float(self.road.wrap_s(s0))
             px, py = self.road.point_at(s0)
             x, y, h = float(px), float(py), float(self.road.heading_at(s0))
@@ -216,46 +183,12 @@ class HighwayDrivingEnv(DrivingEnv):
             long, lat = lane.local_coordinates(vehicle.position)
             h = float(lane.heading_at(long))
             x, y = (float(v) for v in lane.position(long, lat))
-        vehicle.position = np.array([x - lat0 * math.sin(h), y + lat0 * math.cos(h)])
-        vehicle.heading = float(wrap_angle(h + dh))
-        vehicle.speed = float(speed)
-        vehicle.on_state_update()
+        x, y = x - lat0 * math.sin(h), y + lat0 * math.cos(h)
+        self._car.place(x, y, float(wrap_angle(h + dh)), float(speed))
         self._read_pose()
         if self.render_mode == "human":
             self.render()
         return self._obs_model.observe(self), self._info(False)
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        """Apply ``[steer, throttle]`` through highway-env; the module docstring gives the
-        reward and the ends.
-
-        Raises:
-            ValueError: ``action`` is not two finite numbers.
-        """
-        steer_cmd, throttle = _finite_action(action)
-        steer_cmd = clamp(steer_cmd, -1.0, 1.0)
-        throttle = clamp(throttle, self.min_throttle, 1.0)
-        throttle = clamp(throttle + self.config.throttle_offset, 0.0, 1.0)
-        self._executed = (steer_cmd, throttle)
-        car = self._params
-        speed = float(self.highway.vehicle.speed)
-        accel = clamp(
-            car.speed_gain * (throttle * car.max_speed - speed), car.min_accel, car.max_accel
-        )
-        accel_cmd = 2.0 * (accel - car.min_accel) / car.accel_range - 1.0
-        _, self._highway_reward, *_ = self.highway.step(
-            np.array([accel_cmd, steer_cmd], dtype=np.float32)
-        )
-        self._advance()
-        lap_completed = self._goal_reached()
-        failed = self._failed()
-        reward = OFF_ROAD_PENALTY if failed else self._reward()
-        terminated = failed or lap_completed
-        truncated = not terminated and self._steps >= self.max_steps
-        if self.render_mode == "human":
-            self.render()
-        info = self._info(lap_completed and not failed)
-        return self._obs_model.observe(self), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """highway-env's view (``rgb_array``: RGB (H, W, 3) uint8) or a window (``human``)."""
@@ -285,6 +218,16 @@ class HighwayDrivingEnv(DrivingEnv):
         if closer is not None:
             closer()
 
+    # ------------------------------------------------------------------ step hooks
+
+    def _move(self, steer_cmd: float, throttle: float) -> None:
+        """highway-env's step (the car and its traffic), then the car's place on the route,
+        progress, stall and wrong way (``DrivingEnv._count_progress``)."""
+        s_prev = self._s
+        self._car.step(steer_cmd, throttle)
+        self._read_pose()
+        self._count_progress(s_prev)
+
     # ------------------------------------------------------------------ state
 
     def _route_of(self, lane_index: int) -> LaneRoute:
@@ -296,15 +239,14 @@ class HighwayDrivingEnv(DrivingEnv):
         return _ROUTES[key]
 
     def _read_pose(self) -> None:
-        """The car's pose from highway-env, projected on the route."""
-        vehicle = self.highway.vehicle
-        self._x, self._y = (float(v) for v in vehicle.position)
-        self._heading = float(vehicle.heading)
-        self._speed = float(vehicle.speed)
+        """The car's pose from highway-env, projected on the route; its road and crash
+        flags and the other vehicles, from highway-env."""
+        car, vehicle = self._car, self.highway.vehicle
+        self._x, self._y, self._heading, self._speed = car.x, car.y, car.heading, car.speed
         pose = self._route.locate(vehicle.position, self._heading, self._seg)
         self._seg = pose.segment
         self._s, self._lateral, self._heading_error = pose.s, pose.lateral, pose.heading_error
-        self._steer = float(vehicle.action.get("steering", 0.0)) if vehicle.action else 0.0
+        self._steer = car.steer
         self._on_road = bool(vehicle.on_road)
         self._collision = bool(vehicle.crashed)
         others = [v for v in self.highway.road.vehicles if v is not vehicle]
@@ -312,81 +254,9 @@ class HighwayDrivingEnv(DrivingEnv):
             [[v.position[0], v.position[1], v.heading, v.speed] for v in others], dtype=float
         ).reshape(-1, 4)
 
-    def _advance(self) -> None:
-        """Progress, stall and wrong way after highway-env's step (as ``DrivingEnv._move``)."""
-        s_prev = self._s
-        self._read_pose()
-        road = self.road
-        ds = self._s - s_prev
-        if road.closed:
-            half = 0.5 * road.length
-            ds = ds - road.length if ds > half else (ds + road.length if ds < -half else ds)
-        self._progress += ds
-        self._steps += 1
-        if self._progress > self._best_progress + _STALL_PROGRESS:
-            self._best_progress, self._best_step = self._progress, self._steps
-        self._wrong_way = abs(self._heading_error) > WRONG_WAY_ANGLE
-        self._stalled = (self._steps - self._best_step) * self.car.dt >= STALL_TIME
-
-    def _reward(self) -> float:
-        """The speed along the lane over the acceleration range: speed · cos(course error)
-        / accel range, the course error being the heading error plus the sideslip
-        (highway-env's ``BicycleVehicle``; 0 for its kinematic car)."""
-        course_error = self._heading_error + self._sideslip()
-        return self._speed * math.cos(course_error) * self._reward_scale
-
-    def _sideslip(self) -> float:
-        """Sideslip angle [rad] of highway-env's dynamic bicycle, 0 for its kinematic car."""
-        lateral_speed = float(getattr(self.highway.vehicle, "lateral_speed", 0.0))
-        return math.atan2(lateral_speed, max(self._speed, 1e-6)) if lateral_speed else 0.0
-
-    def _lateral_accel(self) -> float:
-        """Lateral acceleration of the kinematic car [m/s²]: speed × yaw rate."""
-        beta = math.atan(0.5 * math.tan(self._steer))
-        return self._speed**2 * math.sin(beta) / (0.5 * self.car.wheelbase)
-
     def _info(self, lap_completed: bool) -> dict[str, Any]:
-        return {
-            "s": self._s,
-            "progress": self._progress,
-            "laps": self._laps,
-            "on_road": self._on_road,
-            "collision": self._collision,
-            "wrong_way": self._wrong_way,
-            "stalled": self._stalled,
-            "lap_completed": lap_completed,
-            "pose": (self._x, self._y),
-            "lateral": self._lateral,
-            "lateral_accel": self._lateral_accel(),
-            "executed_action": self._executed,
-            "throttle_offset": self.config.throttle_offset,
-            "highway_reward": float(self._highway_reward),
-        }
-
-    def privileged_state(self) -> DrivingState:
-        """The truth about the car and its lane, from highway-env (never seen by the policy)."""
-        return DrivingState(
-            x=self._x,
-            y=self._y,
-            heading=self._heading,
-            speed=self._speed,
-            steer=self._steer,
-            s=self._s,
-            lateral=self._lateral,
-            heading_error=self._heading_error,
-            curvature=self.road.curvature_fast(self._s),
-            vehicles=self._vehicles.copy(),
-            road=self.road,
-            dt=self.car.dt,
-            wheelbase=self.car.wheelbase,
-            max_steer=self.car.max_steer,
-            throttle_offset=self.config.throttle_offset,
-            cruise_speed=self.cruise_speed,
-            friction=math.inf,  # the kinematic car has no grip limit
-            lateral_accel=self._lateral_accel(),
-            max_speed=self.car.max_speed,
-            min_throttle=self.min_throttle,
-        )
+        """``DrivingEnv``'s info, with highway-env's own reward of the step."""
+        return {**super()._info(lap_completed), "highway_reward": self._highway_car.highway_reward}
 
 
 def make_highway_env(
@@ -394,7 +264,5 @@ def make_highway_env(
 ) -> gym.Env:
     """The suite ids' entry point (``hfbench/HighwayRacetrack-v0`` and
     ``hfbench/HighwayLaneKeeping-v0``): a ``HighwayDrivingEnv``; a dict ``config`` goes over
-    ``{"obs": "kinematics"}``."""
-    if config is None or isinstance(config, dict):
-        config = {"obs": "kinematics", **(config or {})}
+    ``{"obs": "kinematics", "encoder": "highway"}``."""
     return HighwayDrivingEnv(scenario, config, render_mode)

@@ -109,7 +109,7 @@ def test_record_video_writes_highway_frames(
 
 def test_run_configs_record_highway_envs_config_and_car() -> None:
     config = RunConfig(scenario="highway:racetrack", condition="sac", seed=0, steps=10)
-    assert config.vehicle == "kinematic"
+    assert config.vehicle == "highway-kinematic"  # highway-env's own car, not the suite's
     assert "racetrack-v1" in config.highway_env and "policy_frequency" in config.highway_env
     other = RunConfig(scenario="highway:lane-keeping", condition="sac", seed=0, steps=10)
     assert other.run_id() != config.run_id()
