@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 
-from hfbench.oracles.controllers.pendulum_lqr import PendulumLQR
-from hfbench.oracles.experts.expert import Expert, OracleExpert
+from hfbench.oracles.experts.expert import Expert
+from hfbench.oracles.experts.pendulum_expert import make_pendulum_expert
+from hfbench.oracles.human_model.pendulum_hand import PendulumHandConfig
 from hfbench.oracles.human_model.quantizer import Quantizer
 from hfbench.protocol.conditions import (
     COMBINED_CHANNEL,
@@ -125,7 +126,9 @@ def _pendulum_expert(condition: Condition, config: RunConfig, env: gym.Env) -> E
     if condition.encoding == "discrete":
         space = box_action_space(env)
         quantizer = Quantizer(float(space.low[0]), float(space.high[0]), config.bins)
-    return OracleExpert(PendulumLQR(env), quantizer)
+    # A shipped level's hand (--channel-profile typical); none: the ideal LQR, bit for bit.
+    hand = PendulumHandConfig(**dict(config.channel_params))
+    return make_pendulum_expert(env, hand, quantizer)
 
 
 def _driving_expert(condition: Condition, config: RunConfig, env: gym.Env) -> Expert:

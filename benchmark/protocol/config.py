@@ -96,8 +96,10 @@ class RunConfig:
         encoder_sha256: SHA-256 (hex) of the encoder's weights file, ``""`` with no
             encoder: runs with different weights never share an id.
         channel_params: (name, value) constants of the condition's channel (a person's
-            simulated twin, ``--channel-profile``): ``SteerChannelConfig`` or
-            ``HeadChannelConfig`` fields; empty = the default simulated human.
+            simulated twin or a shipped level, ``--channel-profile``):
+            ``SteerChannelConfig`` or ``HeadChannelConfig`` fields, ``PendulumHandConfig``
+            fields on the pendulum; empty = the default simulated human (the ideal LQR
+            on the pendulum).
         human: The device through which a person gives the feedback (``--human``: e.g.
             ``"wheel"``, ``"opentrack"``), or None for the simulated human.
         sac: SAC hyper-parameters.

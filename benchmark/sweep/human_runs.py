@@ -357,19 +357,29 @@ def apply_channel_profile(configs: list[RunConfig], path: Path) -> list[RunConfi
 
 def apply_human_level(configs: list[RunConfig], name: str) -> list[RunConfig]:
     """Give the steer and head conditions the shipped level ``name``'s constants of their
-    channel (``HumanLevel.params``: the level's non-default ones; none for ``expert``).
+    channel, and the pendulum's oracle conditions its hand's (``HumanLevel.params``: the
+    level's non-default ones; none for ``expert``).
 
     Raises:
-        UserError: No steer or head condition among ``configs``.
+        UserError: No steer, head or pendulum oracle condition among ``configs``.
     """
     level = load_level(name)
-    if not any(_channel(config) is not None for config in configs):
+    if not any(_level_channel(config) is not None for config in configs):
         raise UserError(
-            f"channel profile {name} applies to steer-* and head-* conditions; none is run"
+            f"channel profile {name} applies to steer-*, head-* and the pendulum's oracle-* "
+            "conditions; none is run"
         )
     return [
         config
-        if (channel := _channel(config)) is None
+        if (channel := _level_channel(config)) is None
         else replace(config, channel_params=level.params(channel))
         for config in configs
     ]
+
+
+def _level_channel(config: RunConfig) -> str | None:
+    """The table of a level file the config's condition takes (``"steer"``, ``"head"``,
+    ``"pendulum"`` for the pendulum's LQR expert), or None (the baseline, combined)."""
+    if get_condition(config.condition).expert == "pendulum_lqr":
+        return "pendulum"
+    return _channel(config)

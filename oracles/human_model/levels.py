@@ -1,12 +1,15 @@
 """Named quality levels of the simulated human, shipped as channel profiles.
 
 Each level is a TOML file in this package's ``profiles/`` folder: a one-line
-``description`` and the tables ``[steer]`` and ``[head]`` of the ``SteerChannelConfig`` and
-``HeadChannelConfig`` constants it sets; the rest keep their defaults. ``expert`` sets
+``description`` and the tables ``[steer]``, ``[head]`` and ``[pendulum]`` of the
+``SteerChannelConfig``, ``HeadChannelConfig`` and ``PendulumHandConfig`` constants it sets
+(the wheel, the head and the hand on the pendulum's actuator); the rest keep their
+defaults. ``expert`` sets
 none (the simulated human of the published runs), ``typical`` and ``novice`` switch on
 the imperfections of the human-operator model (``docs/design-notes.md``, "Simulated
 humans as imperfect as people"). ``hfbench run --channel-profile typical`` gives the
-conditions of each channel their level's constants; a run records them in
+conditions of each channel (the pendulum's oracle conditions: ``"pendulum"``) their level's
+constants; a run records them in
 ``RunConfig.channel_params`` (``HumanLevel.params``: those that differ from the defaults,
 so the ``expert`` runs keep the ids of runs without a profile).
 """
@@ -15,14 +18,17 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from importlib import resources
 from typing import Any
 
 from hfbench.oracles.human_model.channels import HeadChannelConfig, SteerChannelConfig
+from hfbench.oracles.human_model.pendulum_hand import PendulumHandConfig
 
 LEVELS = ("expert", "typical", "novice")  # best first
 PROFILE_FOLDER = "profiles"
+LEVEL_CHANNELS = ("steer", "head", "pendulum")  # the tables of a level file
+ChannelConfig = SteerChannelConfig | HeadChannelConfig | PendulumHandConfig
 
 
 @dataclass(frozen=True)
@@ -34,15 +40,17 @@ class HumanLevel:
         description: One line on what the level is.
         steer: The wheel's constants.
         head: The head channel's constants.
+        pendulum: The hand's constants on the pendulum's actuator (ideal by default).
     """
 
     name: str
     description: str
     steer: SteerChannelConfig
     head: HeadChannelConfig
+    pendulum: PendulumHandConfig = field(default_factory=PendulumHandConfig)
 
-    def config(self, channel: str) -> SteerChannelConfig | HeadChannelConfig:
-        """The constants of ``channel`` (``"steer"`` or ``"head"``).
+    def config(self, channel: str) -> ChannelConfig:
+        """The constants of ``channel`` (``"steer"``, ``"head"`` or ``"pendulum"``).
 
         Raises:
             ValueError: Unknown channel.
@@ -51,7 +59,9 @@ class HumanLevel:
             return self.steer
         if channel == "head":
             return self.head
-        raise ValueError(f"unknown channel {channel!r} (choose from: steer, head)")
+        if channel == "pendulum":
+            return self.pendulum
+        raise ValueError(f"unknown channel {channel!r} (choose from: {', '.join(LEVEL_CHANNELS)})")
 
     def params(self, channel: str) -> tuple[tuple[str, float], ...]:
         """The (name, value) constants of ``channel`` that differ from the defaults, sorted
@@ -84,7 +94,7 @@ def load_level(name: str) -> HumanLevel:
         raise ValueError(f"unknown human level {name!r} (choose from: {', '.join(LEVELS)})")
     text = (resources.files(__package__) / PROFILE_FOLDER / f"{name}.toml").read_text()
     data = tomllib.loads(text)
-    unknown = sorted(set(data) - {"description", "steer", "head"})
+    unknown = sorted(set(data) - {"description", *LEVEL_CHANNELS})
     if unknown:
         raise ValueError(f"human level {name}: unknown keys {', '.join(unknown)}")
     description = data.get("description")
@@ -92,15 +102,17 @@ def load_level(name: str) -> HumanLevel:
         raise ValueError(f"human level {name}: needs a one-line description")
     steer = _channel_config(name, SteerChannelConfig, data.get("steer", {}))
     head = _channel_config(name, HeadChannelConfig, data.get("head", {}))
+    pendulum = _channel_config(name, PendulumHandConfig, data.get("pendulum", {}))
     assert isinstance(steer, SteerChannelConfig) and isinstance(head, HeadChannelConfig)
-    return HumanLevel(name, description, steer, head)
+    assert isinstance(pendulum, PendulumHandConfig)
+    return HumanLevel(name, description, steer, head, pendulum)
 
 
 def _channel_config(
     name: str,
-    kind: type[SteerChannelConfig] | type[HeadChannelConfig],
+    kind: type[SteerChannelConfig] | type[HeadChannelConfig] | type[PendulumHandConfig],
     table: Any,
-) -> SteerChannelConfig | HeadChannelConfig:
+) -> ChannelConfig:
     """One channel's table of a level file, checked and built."""
     if not isinstance(table, dict):
         raise ValueError(f"human level {name}: {kind.__name__} needs a table")
