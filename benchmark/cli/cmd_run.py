@@ -79,7 +79,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="steps of every --period the expert takes (1; e.g. --period 3 --expert-acts 2)",
     )
     p.add_argument("--bins", type=positive_int, help="bins of the discrete encoding")
-    p.add_argument("--obs", help="observation: truth, camera or latent")
+    p.add_argument(
+        "--obs",
+        help="observation: latent (the default on SUMO roads), truth, truth_scaled (the truth "
+        "features over their typical magnitudes) or camera; highway-env: kinematics, truth, "
+        "truth_scaled, latent; each scenario's in hfbench list",
+    )
     p.add_argument(
         "--encoder",
         help="autoencoder of the latent observation: plain (the paper's), readout, or a .pt path",
