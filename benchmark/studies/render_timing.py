@@ -6,7 +6,9 @@ one lap of ``curvy_loop`` and of ``urban_grid`` (a frame per metre of centre lin
 on it and heading along it, as ``hfbench perf`` renders), drawn by the full scene
 (``RoadRenderer(full_scene=True)``: every body, the ground included), by the culled default,
 and by the renderer of ``BASELINE_COMMIT`` (the code before culling, read from git where
-this is a checkout), beside pybullet's frame of an empty scene (the floor). Each round
+this is a checkout), beside pybullet's frame of an empty scene (the floor) and the culled
+renderer drawing only the road bodies under the lens (the part of a frame that culling
+leaves: ``lens_tiles``, its frames are not the camera's). Each round
 renders the lap with every renderer in turn; a renderer's figure is its best of ``REPEATS``
 rounds, so a load that comes and goes slows all of them alike. Every culled frame is also
 compared with the full scene's and the baseline's.
@@ -99,6 +101,24 @@ class _EmptyScene:
         self._p.disconnect(physicsClientId=self.client)
 
 
+def lens_tiles_renderer(road: Any, config: Any) -> Any:
+    """The culled renderer drawing only the road bodies whose bounding circle holds the
+    lens: the tile under the car, whose triangles cross the lens's plane (TinyRenderer
+    clips them, and their screen boxes span most of the image) and cover the bottom of
+    every frame. Its frames miss the road farther ahead; its rate bounds the culled
+    renderer's from above while those triangles are drawn unchanged."""
+    from hfbench.scenarios.render.camera import RoadRenderer
+
+    class _LensTiles(RoadRenderer):
+        def _cull(self, ex: float, ey: float, ch: float, sh: float) -> None:
+            holds = np.hypot(self._centre[:, 0] - ex, self._centre[:, 1] - ey) < self._radius
+            for k in np.flatnonzero(holds != self._shown).tolist():
+                self._show(*self._bodies[k], bool(holds[k]))
+            self._shown = holds
+
+    return _LensTiles(road, config)
+
+
 def _lap(road: Any) -> list[tuple[float, float, float]]:
     """Poses a metre apart along the centre line: x [m], y [m], heading [rad]."""
     s = np.arange(0.0, road.length, 1.0)
@@ -131,6 +151,7 @@ def measure_scenario(scenario: str, baseline: type | None) -> dict[str, Any]:
     poses = _lap(road)
     unequal = {name: 0 for name in renderers if name != "culled"}
     renderers["empty_scene"] = _EmptyScene(config)
+    renderers["lens_tiles"] = lens_tiles_renderer(road, config)
     drawn = []
     for pose in poses:
         frame = renderers["culled"].render(*pose)
@@ -142,10 +163,14 @@ def measure_scenario(scenario: str, baseline: type | None) -> dict[str, Any]:
         for name, renderer in renderers.items():
             best[name] = min(best[name], _seconds(renderer, poses))
     figures = {f"{name}_frames_per_s": len(poses) / best[name] for name in renderers}
-    ratios = {"culled_vs_full_scene": best["full_scene"] / best["culled"]}
+    ratios = {
+        "culled_vs_full_scene": best["full_scene"] / best["culled"],
+        "lens_tiles_share_of_culled": best["lens_tiles"] / best["culled"],
+    }
     if "baseline" in best:
         ratios["culled_vs_baseline"] = best["baseline"] / best["culled"]
         ratios["full_scene_vs_baseline"] = best["baseline"] / best["full_scene"]
+        ratios["lens_tiles_vs_baseline"] = best["baseline"] / best["lens_tiles"]
     bodies = renderers["culled"].drawn[1]
     for renderer in renderers.values():
         renderer.close()
@@ -167,7 +192,11 @@ def measure() -> dict[str, Any]:
         f"centre line; best of {REPEATS} rounds, the renderers interleaved in each round, one "
         "process; full_scene draws every body and the ground, culled is the default, baseline "
         f"is the camera of commit {BASELINE_COMMIT[:12]} (before culling), empty_scene is a "
-        "pybullet frame of nothing at the same camera (clear, flip and copy: the floor)",
+        "pybullet frame of nothing at the same camera (clear, flip and copy: the floor), "
+        "lens_tiles is the culled renderer drawing only the road bodies whose bounding circle "
+        "holds the lens (the triangles TinyRenderer clips at the lens's plane; not the "
+        "camera's frames): lens_tiles_vs_baseline is the most the culled frame could gain "
+        "over the baseline while those triangles are drawn unchanged",
         "baseline_commit": BASELINE_COMMIT if baseline is not None else None,
         "scenarios": {name: measure_scenario(name, baseline) for name in SCENARIOS},
         **provenance(),

@@ -44,12 +44,16 @@ def test_a_short_measurement_records_rates_ratios_and_equality(
         "culled_frames_per_s",
         "baseline_frames_per_s",
         "empty_scene_frames_per_s",
+        "lens_tiles_frames_per_s",
     }
     assert all(v > 0 for v in result["figures"].values())
     assert set(result["ratios"]) == {
         "culled_vs_full_scene",
         "culled_vs_baseline",
         "full_scene_vs_baseline",
+        "lens_tiles_share_of_culled",
+        "lens_tiles_vs_baseline",
     }
+    assert 0 < result["ratios"]["lens_tiles_share_of_culled"] < 1.5
     assert result["culled_frames_unequal"] == {"full_scene": 0, "baseline": 0}
     assert 0 < result["road_bodies_drawn_mean"] < result["road_bodies"]
