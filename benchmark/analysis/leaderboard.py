@@ -8,6 +8,7 @@ import dataclasses
 import io
 import math
 from collections import defaultdict
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -15,7 +16,9 @@ from rich.console import Console
 from rich.table import Table
 
 from hfbench.analysis import aggregate, measures, statistics
+from hfbench.oracles.human_model.levels import LEVEL_CHANNELS, level_of
 from hfbench.protocol import conditions
+from hfbench.protocol.config import RunConfig
 from hfbench.records.run_files import validate
 from hfbench.records.run_record import RunRecord
 from hfbench.scenarios.vehicle.kinematic_bicycle import DT
@@ -25,6 +28,7 @@ BASELINE = conditions.BASELINE.name
 BOOTSTRAP_SEED = 0
 LEADERBOARD_FILE = "leaderboard.json"  # a sweep folder's leaderboard (hfbench run writes it)
 PENDULUM_SCENARIO = "pendulum"  # the one scenario outside the driving aggregate
+PENDULUM_CHANNEL = "pendulum"  # the levels' table of the pendulum's oracle conditions
 
 
 def _mean_std(values: list[float | None]) -> dict[str, Any]:
@@ -183,6 +187,26 @@ def resolving_measures(
     }
 
 
+def baseline_protocol(config: RunConfig) -> str:
+    """The protocol whose ``sac`` runs a run is compared with: its own without the channel's
+    constants. ``sac`` has no channel, so the runs of a simulated-human level (``--channel-
+    profile``, which records its constants in ``channel_params``) compare with the ``sac``
+    runs that share everything else with them."""
+    return replace(config, channel_params=()).protocol_id()
+
+
+def human_level(config: RunConfig) -> str | None:
+    """The shipped level of a run's expert channel (``expert``, ``typical``, ``novice``),
+    ``"custom"`` for another profile (a calibrated twin), None for a run without an expert."""
+    channel = conditions.get_condition(config.condition).channel
+    if channel is None:
+        return None
+    if channel not in LEVEL_CHANNELS:  # the combined channel keeps the published expert
+        return "expert" if not config.channel_params else "custom"
+    level = level_of(PENDULUM_CHANNEL if channel == "oracle" else channel, config.channel_params)
+    return level or "custom"
+
+
 def _entry(
     runs: list[RunRecord], baseline: list[RunRecord] | None, ranges: ProtocolRanges
 ) -> dict[str, Any]:
@@ -218,6 +242,9 @@ def _entry(
         },
         "steps_per_second": float(np.mean(rates)) if rates else None,
         "oracles": {"steer": config.steer_oracle, "head": config.head_oracle},
+        "vehicle": None if first.scenario == PENDULUM_SCENARIO else config.vehicle,
+        "friction": None if first.scenario == PENDULUM_SCENARIO else config.friction,
+        "human_level": human_level(config),
         **resolving_measures(runs, baseline, ranges, stats["mean"]),
     }
 
@@ -394,14 +421,24 @@ def build(runs: list[RunRecord]) -> dict[str, Any]:
     )
     for run in sorted(unique.values(), key=lambda r: (r.scenario, r.condition, r.seed)):
         groups[(run.scenario, run.protocol_id)][run.condition].append(run)
+    baselines = {
+        (scenario, baseline_protocol(by_condition[BASELINE][0].config)): by_condition[BASELINE]
+        for (scenario, _), by_condition in groups.items()
+        if BASELINE in by_condition
+    }
     entries = []
-    for (_, _), by_condition in sorted(groups.items()):
-        baseline = by_condition.get(BASELINE)
-        ranges = protocol_ranges([r for group in by_condition.values() for r in group])
+    for (scenario, _), by_condition in sorted(groups.items()):
+        own = by_condition.get(BASELINE)
+        first = next(iter(by_condition.values()))[0]
+        baseline = own or baselines.get((scenario, baseline_protocol(first.config)))
+        pool = [r for group in by_condition.values() for r in group]
+        ranges = protocol_ranges(pool if own or baseline is None else pool + baseline)
         order = sorted(by_condition, key=lambda c: (c != BASELINE, c))
         for condition in order:
             compare_to = baseline if condition != BASELINE else None
-            entries.append(_entry(by_condition[condition], compare_to, ranges))
+            entry = _entry(by_condition[condition], compare_to, ranges)
+            entry["baseline_protocol_id"] = baseline[0].protocol_id if baseline else None
+            entries.append(entry)
     versions = sorted({tuple(sorted(r.versions.items())) for r in unique.values()})
     machines = sorted({r.machine["cpu"] for r in unique.values()})
     document = {

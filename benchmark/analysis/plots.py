@@ -29,6 +29,7 @@ from matplotlib.ticker import MaxNLocator
 
 from hfbench.analysis import aggregate, leaderboard
 from hfbench.analysis.curves import iqm_by_episode, iqm_by_steps, window_end_episode
+from hfbench.analysis.protocol_labels import protocol_tags, settings_from_entries
 from hfbench.protocol.conditions import BASELINE, colour, condition_order, paper_improvement
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir, validate
 from hfbench.records.run_record import RunRecord, load_records
@@ -67,6 +68,13 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "-" for c in text)
 
 
+def _tag_slug(tag: str) -> str:
+    """A protocol tag in a file name: ``latent, dynamic`` -> ``latent_dynamic``, ``μ 0.6``
+    -> ``mu0.6``, ``(ab12cd34)`` -> ``ab12cd34``."""
+    words = tag.replace("μ ", "mu").replace("(", " ").replace(")", " ").replace(",", " ")
+    return "_".join(_slug(word) for word in words.split())
+
+
 def _group(runs: list[RunRecord]) -> dict[tuple[str, str], dict[str, list[RunRecord]]]:
     """Runs by (scenario, protocol) and condition, ``sac`` first, seeds in order."""
     groups: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(
@@ -81,38 +89,13 @@ def _group(runs: list[RunRecord]) -> dict[tuple[str, str], dict[str, list[RunRec
     return dict(sorted(groups.items()))
 
 
-def _protocol_tags(keys: list[tuple[str, str, str]]) -> dict[tuple[str, str], str]:
-    """The tag that tells a scenario's protocols apart in file names, by (scenario,
-    protocol): none where a scenario has one protocol, its observation mode where that
-    differs between them (``curves_curvy_loop_latent``), else the protocol id's first 8
-    characters.
-
-    Args:
-        keys: ``(scenario, protocol id, obs)`` of every protocol in the folder.
-    """
-    by_scenario: dict[str, list[tuple[str, str]]] = defaultdict(list)
-    for scenario, protocol, obs in dict.fromkeys(keys):
-        by_scenario[scenario].append((protocol, obs))
-    tags: dict[tuple[str, str], str] = {}
-    for scenario, protocols in by_scenario.items():
-        observations = [obs for _, obs in protocols]
-        for protocol, obs in protocols:
-            if len(protocols) == 1:
-                tags[(scenario, protocol)] = ""
-            elif len(set(observations)) == len(observations):
-                tags[(scenario, protocol)] = obs
-            else:
-                tags[(scenario, protocol)] = protocol[:8]
-    return tags
-
-
 def _stem(kind: str, scenario: str, tag: str, tail: str = "") -> str:
     """File stem such as ``curves_pendulum``, ``curves_curvy_loop_latent`` or
     ``trajectories_hairpin_sac_seed0``; ``tag`` tells a scenario's protocols apart
-    (``_protocol_tags``)."""
+    (``protocol_labels.protocol_tags``)."""
     stem = f"{kind}_{_slug(scenario)}"
     if tag:
-        stem += f"_{_slug(tag)}"
+        stem += f"_{_tag_slug(tag)}"
     return f"{stem}_{_slug(tail)}" if tail else stem
 
 
@@ -531,15 +514,7 @@ def plot_folder(
     runs, document = load_sweep(folder, skip_invalid, report_invalid, leaderboard_only=True)
     groups = _group(runs)
     improvements = _improvement_entries(document)
-    tags = _protocol_tags(
-        [(r.scenario, r.protocol_id, r.config.obs) for r in runs]
-        if runs
-        else [
-            (e["scenario"], e["protocol_id"], e.get("obs", ""))
-            for entries in improvements.values()
-            for e in entries
-        ]
-    )
+    tags = protocol_tags(settings_from_entries(document["entries"]))
     written: list[Path] = []
     for (scenario, protocol), by_condition in groups.items():
         tag = tags[(scenario, protocol)]

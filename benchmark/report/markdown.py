@@ -13,6 +13,7 @@ from typing import Any, NamedTuple
 
 from hfbench.analysis import leaderboard, plots
 from hfbench.analysis.plots import PLOTS_FOLDER, load_sweep
+from hfbench.analysis.protocol_labels import protocol_tags, settings_of_groups
 from hfbench.protocol.conditions import Track, channels_of, condition_order, find, get_condition
 from hfbench.protocol.config import LATER_FIELDS, RunConfig, default_of
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
@@ -66,18 +67,9 @@ def _labels(
     groups: dict[tuple[str, str], dict[str, dict[str, Any]]],
 ) -> dict[tuple[str, str], str]:
     """Scenario name per (scenario, protocol); where a scenario has several protocols, with
-    the observation mode if that tells them apart, else with the protocol id."""
-    scenarios = [s for s, _ in groups]
-    obs = {key: next(iter(by_condition.values()))["obs"] for key, by_condition in groups.items()}
-    labels = {}
-    for s, p in groups:
-        if scenarios.count(s) == 1:
-            labels[(s, p)] = s
-            continue
-        modes = [obs[key] for key in groups if key[0] == s]
-        unique = modes.count(obs[(s, p)]) == 1
-        labels[(s, p)] = f"{s} {obs[(s, p)]}" if unique else f"{s} ({p[:8]})"
-    return labels
+    the settings that tell them apart (``protocol_labels.protocol_tags``)."""
+    tags = protocol_tags(settings_of_groups(groups))
+    return {(s, p): f"{s} {tags[(s, p)]}".rstrip() for s, p in groups}
 
 
 def _table_head(*columns: str) -> list[str]:

@@ -84,6 +84,21 @@ def level_names() -> tuple[str, ...]:
     return LEVELS
 
 
+def level_of(channel: str, params: tuple[tuple[str, float], ...]) -> str | None:
+    """The shipped level whose ``channel`` constants are ``params`` (what a run records in
+    ``RunConfig.channel_params``), or None where none is (a calibrated twin's or a hand-made
+    profile). No constants is ``"expert"``.
+
+    Raises:
+        ValueError: Unknown channel.
+    """
+    recorded = tuple(sorted((name, float(value)) for name, value in params))
+    for name in LEVELS:
+        if load_level(name).params(channel) == recorded:
+            return name
+    return None
+
+
 def load_level(name: str) -> HumanLevel:
     """The shipped level ``name``.
 

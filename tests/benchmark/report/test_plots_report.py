@@ -257,18 +257,21 @@ def test_a_scenario_with_several_protocols_is_labelled_by_its_observation_where_
 
 
 def test_figure_names_tell_a_scenarios_protocols_apart_by_observation_where_that_differs():
-    from hfbench.analysis.plots import _protocol_tags, _stem
+    from hfbench.analysis.plots import _stem
+    from hfbench.analysis.protocol_labels import protocol_tags, settings_from_entries
 
-    tags = _protocol_tags(
-        [
-            ("curvy_loop", "a" * 16, "truth"),
-            ("curvy_loop", "b" * 16, "latent"),
-            ("hairpin", "c" * 16, "latent"),
-            ("s_bends", "d" * 16, "latent"),
-            ("s_bends", "e" * 16, "latent"),
-            ("s_bends", "d" * 16, "latent"),  # another run of the same protocol
+    entries = [
+        {"scenario": s, "protocol_id": p * 16, "condition": "sac", "obs": obs}
+        for s, p, obs in [
+            ("curvy_loop", "a", "truth"),
+            ("curvy_loop", "b", "latent"),
+            ("hairpin", "c", "latent"),
+            ("s_bends", "d", "latent"),
+            ("s_bends", "e", "latent"),
         ]
-    )
+    ]
+    entries.append(dict(entries[3]))  # another entry of the same protocol
+    tags = protocol_tags(settings_from_entries(entries))
     stems = {key: _stem("curves", key[0], tag) for key, tag in tags.items()}
     assert list(stems.values()) == [
         "curves_curvy_loop_truth",
