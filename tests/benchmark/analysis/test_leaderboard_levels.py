@@ -5,56 +5,15 @@ from __future__ import annotations
 
 from hfbench.analysis import leaderboard
 from hfbench.oracles.human_model.levels import load_level
-from hfbench.protocol.config import RunConfig
 from hfbench.records.run_files import validate
-from hfbench.records.run_record import EpisodeLog, RunRecord, RunSummary
+from hfbench.records.run_record import RunRecord
+from tests.benchmark.analysis.test_measures import _run as driving_run
 
 
 def _run(condition: str, seed: int, mean: float, params: tuple = ()) -> RunRecord:
-    """A driving run of three 100-step episodes returning ``mean`` each, plus the seed."""
-    config = RunConfig(
-        scenario="curvy_loop",
-        condition=condition,
-        seed=seed,
-        steps=300,
-        feedback_steps=100,
-        channel_params=params,
-    )
+    """A driving run of three 100-step episodes returning ``mean + seed`` each."""
     returns = [mean + seed] * 3
-    log = EpisodeLog(
-        returns=returns,
-        lengths=[100] * 3,
-        start_steps=[0, 100, 200],
-        expert_steps=[0] * 3,
-        successes=[False] * 3,
-    )
-    record = RunRecord(
-        run_id=config.run_id(),
-        protocol_id=config.protocol_id(),
-        scenario=config.scenario,
-        condition=condition,
-        seed=seed,
-        config=config,
-        versions=dict.fromkeys(
-            ("hfbench", "stable-baselines3", "torch", "gymnasium", "mujoco"), "0"
-        ),
-        machine={"cpu": "test", "cores": 1, "python": "3.11"},
-        git_commit=None,
-        episodes=log,
-        summary=RunSummary(
-            train_mean_return=mean + seed,
-            post_window_mean_return=None,
-            episodes=3,
-            eval_mean_return=None,
-            expert_steps=0,
-            policy_steps=300,
-            expert_policy_gap=None,
-        ),
-        eval_returns=[],
-        wall_seconds=1.0,
-        steps_per_second=None,
-    )
-    return RunRecord.from_dict(record.to_dict())
+    return driving_run(condition, seed, returns, [100] * 3, [False] * 3, channel_params=params)
 
 
 def test_a_level_borrows_the_sac_of_its_protocol_and_is_named() -> None:

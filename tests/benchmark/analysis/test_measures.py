@@ -97,10 +97,16 @@ def _run(
     lengths: list[int],
     successes: list[bool],
     evaluation: tuple[list[int], list[bool], list[float]] | None = None,
+    channel_params: tuple[tuple[str, float], ...] = (),
 ) -> RunRecord:
     """A driving run record with these training episodes (back to back from step 0)."""
     config = RunConfig(
-        scenario="curvy_loop", condition=condition, seed=seed, steps=2000, feedback_steps=200
+        scenario="curvy_loop",
+        condition=condition,
+        seed=seed,
+        steps=2000,
+        feedback_steps=200,
+        channel_params=channel_params,
     )
     starts = [sum(lengths[:i]) for i in range(len(lengths))]
     log = EpisodeLog(
