@@ -101,8 +101,14 @@ class LatentObservation:
         self.source = frame_source(env)
         view = self.source.view_config
         camera = cam if view is None else None  # highway-env's view has no camera
-        self.encoder = load_encoder(cfg.encoder, (cam.height, cam.width), cfg.latent_size, camera)
-        check_frames(self.encoder.metadata, cfg.encoder, view)
+        try:
+            self.encoder = load_encoder(
+                cfg.encoder, (cam.height, cam.width), cfg.latent_size, camera
+            )
+            check_frames(self.encoder.metadata, cfg.encoder, view)
+        except BaseException:
+            self.source.close()  # refused weights leave no scene held (shared_camera)
+            raise
         self.include_speed = cfg.latent_include_speed
         n = cfg.latent_size
         low = np.full(n + self.include_speed, -1.0, dtype=np.float32)

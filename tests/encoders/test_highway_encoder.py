@@ -23,6 +23,7 @@ from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
 from hfbench.scenarios.envs.highway_tracks import HIGHWAY_ENCODER, HIGHWAY_TRACKS
 from hfbench.scenarios.highway.adapter import HighwayDrivingEnv
 from hfbench.scenarios.highway.top_down_view import latent_view_config
+from hfbench.scenarios.render.shared_camera import shared_scenes
 
 torch.set_num_threads(1)
 
@@ -75,5 +76,7 @@ def test_the_latent_env_encodes_highway_envs_view(name: str) -> None:
 def test_camera_weights_are_refused_on_highway_env_and_view_weights_on_sumo() -> None:
     with pytest.raises(EncoderWeightsError, match="--encoder highway"):
         HighwayDrivingEnv("highway:racetrack", DrivingConfig(obs="latent", encoder="plain"))
+    before = shared_scenes()
     with pytest.raises(EncoderWeightsError, match="trained on highway-env's view"):
         DrivingEnv("curvy_loop", DrivingConfig(obs="latent", encoder=HIGHWAY_ENCODER))
+    assert shared_scenes() == before  # the refused env holds no camera scene
