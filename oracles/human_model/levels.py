@@ -16,6 +16,7 @@ so the ``expert`` runs keep the ids of runs without a profile).
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import asdict, dataclass, field, fields
@@ -99,6 +100,7 @@ def level_of(channel: str, params: tuple[tuple[str, float], ...]) -> str | None:
     return None
 
 
+@functools.cache  # shipped files, read once: the leaderboard names every entry's level
 def load_level(name: str) -> HumanLevel:
     """The shipped level ``name``.
 
