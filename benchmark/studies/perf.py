@@ -53,33 +53,17 @@ def rate(step: Callable[[], int], seconds: float) -> float:
 
 def driving_env_rate(scenario: str, obs: str, seconds: float, vehicle: str = "dynamic") -> float:
     """Env steps/s of a driving scenario (SUMO's or highway-env's) under its LQR steering
-    expert (resets included), on the car ``vehicle`` (``DrivingConfig.vehicle``; highway-env
-    drives its own)."""
+    expert (resets included, the expert's own time not), on the car ``vehicle``
+    (``DrivingConfig.vehicle``; highway-env drives its own)."""
     from hfbench.drives.expert_drive import drive_spec, driving_env_of
-    from hfbench.oracles.experts.driving_expert import make_driving_expert
     from hfbench.scenarios.envs.driving_env import DrivingConfig
+    from hfbench.studies.env_stepping import expert_driven_steps_per_second
 
     env = driving_env_of(drive_spec(scenario), DrivingConfig(obs=obs, vehicle=vehicle))
-    expert = make_driving_expert("steer", "continuous", "lqr")
-    rng = np.random.default_rng(0)
-    env.reset(seed=0)
-    expert.reset(rng)
-    elapsed = [0.0]
-
-    def one() -> int:
-        action = expert.act(env)
-        start = time.perf_counter()
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-            expert.reset(rng)
-        elapsed[0] += time.perf_counter() - start
-        return 1
-
-    wall = rate(one, seconds)
-    env.close()
-    # Report the env's own cost (step + reset), without the expert's.
-    return wall * (seconds / max(elapsed[0], 1e-9)) if elapsed[0] > 0 else wall
+    try:
+        return expert_driven_steps_per_second(env, seconds)
+    finally:
+        env.close()
 
 
 def render_rates(seconds: float) -> tuple[float, float]:

@@ -11,18 +11,14 @@ that both see the same load, and times the env's steps and resets alone.
 
 from __future__ import annotations
 
-import time
-
-import numpy as np
-
 ROUNDS = 3  # alternating rounds; each placement's best counts
 SCENARIO = "highway_traffic"
 
 
 def _steps_per_second(holder_first: bool, seconds: float) -> float:
     """Env steps/s over ``seconds`` of env time, the world in a child when ``holder_first``."""
-    from hfbench.oracles.experts.driving_expert import make_driving_expert
     from hfbench.scenarios.envs.driving_env import DrivingConfig, DrivingEnv
+    from hfbench.studies.env_stepping import expert_driven_steps_per_second
 
     config = DrivingConfig(obs="truth")
     holder = None
@@ -30,22 +26,8 @@ def _steps_per_second(holder_first: bool, seconds: float) -> float:
         holder = DrivingEnv(SCENARIO, config)
         holder.reset(seed=1)
     env = DrivingEnv(SCENARIO, config)
-    expert = make_driving_expert("steer", "continuous", "lqr")
-    rng = np.random.default_rng(0)
     try:
-        env.reset(seed=0)
-        expert.reset(rng)
-        steps, spent = 0, 0.0
-        while spent < seconds:
-            action = expert.act(env)
-            start = time.perf_counter()
-            _, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                env.reset()
-                expert.reset(rng)
-            spent += time.perf_counter() - start
-            steps += 1
-        return steps / spent
+        return expert_driven_steps_per_second(env, seconds)
     finally:
         env.close()
         if holder is not None:
