@@ -22,6 +22,7 @@ import torch
 from hfbench.protocol.conditions import ORACLE_DISCRETE, STEER_DISCRETE
 
 WARMUP_SECONDS = 0.5
+SPLIT_EVAL_EPISODES = 1  # per run of the latent sweep's split (studies.sweep_split)
 
 
 @dataclass(frozen=True)
@@ -239,6 +240,15 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
         from hfbench.studies.trainer_perf import SWEEPS, trainer_figures
 
         figures.update(trainer_figures(config.sweep_steps, config.seconds, log))
+        from hfbench.studies.sweep_split import split_bounds, sweep_split
+        from hfbench.training.batched.sac import resolve_precision
+
+        precision = resolve_precision("auto", torch.device("cpu"))
+        split = sweep_split(config.sweep_steps, SPLIT_EVAL_EPISODES, precision)
+        split.update(split_bounds(split, precision, config.seconds))
+        for name, value in split.items():
+            log(f"{name:48s} {value:,.3f}")
+        figures.update(split)
         from hfbench.studies.load_timing import load_figures
 
         figures.update(load_figures(config.seconds, log))

@@ -63,7 +63,7 @@ def baseline_renderer() -> type | None:
     return module.RoadRenderer
 
 
-class _EmptyScene:
+class EmptyScene:
     """pybullet's cost of a frame with nothing to draw (clearing, flipping and copying the
     image): the floor under any scene's frame at this camera."""
 
@@ -150,7 +150,7 @@ def measure_scenario(scenario: str, baseline: type | None) -> dict[str, Any]:
         renderers["baseline"] = baseline(road, config)
     poses = _lap(road)
     unequal = {name: 0 for name in renderers if name != "culled"}
-    renderers["empty_scene"] = _EmptyScene(config)
+    renderers["empty_scene"] = EmptyScene(config)
     renderers["lens_tiles"] = lens_tiles_renderer(road, config)
     drawn = []
     for pose in poses:

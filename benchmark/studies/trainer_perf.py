@@ -110,8 +110,10 @@ def update_figures(precision: str, seconds: float) -> dict[str, float]:
     }
 
 
-def sweep_configs(scenario: str, obs: str, trainer: str, precision: str, steps: int) -> list:
-    """The 10 runs of one throughput sweep."""
+def sweep_configs(
+    scenario: str, obs: str, trainer: str, precision: str, steps: int, vehicle: str = "dynamic"
+) -> list:
+    """The 10 runs of one throughput sweep (``vehicle``: the driving car, ``RunConfig``'s)."""
     if scenario == "pendulum":
         conditions = [SAC.name, ORACLE_DISCRETE.name]
     else:
@@ -128,6 +130,7 @@ def sweep_configs(scenario: str, obs: str, trainer: str, precision: str, steps: 
             eval_episodes=0,
             trainer=trainer,
             precision=precision,
+            vehicle=vehicle,
         )
         for condition in conditions
         for seed in range(seeds)
@@ -135,18 +138,25 @@ def sweep_configs(scenario: str, obs: str, trainer: str, precision: str, steps: 
 
 
 def sweep_rate(
-    scenario: str, obs: str, trainer: str, precision: str, steps: int, workers: int | None = None
+    scenario: str,
+    obs: str,
+    trainer: str,
+    precision: str,
+    steps: int,
+    workers: int | None = None,
+    vehicle: str = "dynamic",
 ) -> float:
     """Env steps/s summed over the 10 runs of one sweep (wall time, process starts included).
 
     Args:
         workers: ``--workers``; None is the runner's default (sb3: one process per core;
             batched: one batch in this process).
+        vehicle: The driving car (``RunConfig.vehicle``).
     """
     from hfbench.sweep.orchestrator import run_sweep
     from hfbench.sweep.work_units import SweepOptions
 
-    configs = sweep_configs(scenario, obs, trainer, precision, steps)
+    configs = sweep_configs(scenario, obs, trainer, precision, steps, vehicle)
     with tempfile.TemporaryDirectory(prefix="hfbench-perf-") as folder:
         start = time.perf_counter()
         result = run_sweep(configs, Path(folder), SweepOptions(workers=workers, save_policy=False))
