@@ -407,6 +407,29 @@ def welch_p(scores: Sequence[float] | np.ndarray, baseline: Sequence[float] | np
     return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
 
+def holm_adjusted(p_values: Sequence[float | None]) -> list[float | None]:
+    """Holm's step-down adjustment of a family of p-values (family-wise error at any level).
+
+    The ``k``-th smallest of the ``m`` known p-values becomes ``max_{j<=k} min(1, (m - j + 1)
+    p_(j))``; None and NaN entries are not in the family and stay None. (statsmodels'
+    ``multipletests(method="holm")`` computes the same; it is not a dependency for five
+    lines.)
+
+    Args:
+        p_values: The family's p-values in [0, 1], in any order.
+
+    Returns:
+        The adjusted p-values in the input's order, each in [0, 1] and >= its own.
+    """
+    known = [(p, i) for i, p in enumerate(p_values) if p is not None and not math.isnan(p)]
+    adjusted: list[float | None] = [None] * len(p_values)
+    running = 0.0
+    for rank, (p, i) in enumerate(sorted(known)):
+        running = max(running, min(1.0, (len(known) - rank) * p))
+        adjusted[i] = running
+    return adjusted
+
+
 def mann_whitney_p(
     scores: Sequence[float] | np.ndarray, baseline: Sequence[float] | np.ndarray
 ) -> float:

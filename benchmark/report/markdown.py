@@ -11,7 +11,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from hfbench.analysis import leaderboard, plots
+from hfbench.analysis import leaderboard, plots, statistics
 from hfbench.analysis.plots import PLOTS_FOLDER, load_sweep
 from hfbench.analysis.protocol_labels import protocol_tags, settings_of_groups
 from hfbench.protocol.conditions import Track, channels_of, condition_order, find, get_condition
@@ -169,6 +169,76 @@ def against_the_paper(document: dict[str, Any]) -> str:
         difference = _pct(c["difference_pct"], c["difference_ci_low"], c["difference_ci_high"])
         order.append(f"| {label} | {c['channel']} | {difference} | {_p(p)} | {verdict} |")
     return "\n".join(lines + (order if len(order) > 3 else [])) + "\n"
+
+
+def paper_encoding_gap(track: Track, channel: str) -> float | None:
+    """The paper's discrete − continuous on a channel in this report's unit, ``100 ·
+    (discrete − continuous) / continuous`` of the mean return, from its Table 2 improvements
+    over SAC: ``100 · ((1 + d/100) / (1 + c/100) − 1)`` [%]; None where it has no pair."""
+    discrete, continuous = find(track, channel, "discrete"), find(track, channel, "continuous")
+    if discrete is None or continuous is None:
+        return None
+    d, c = discrete.paper_improvement_pct, continuous.paper_improvement_pct
+    if d is None or c is None:
+        return None
+    return 100.0 * ((1.0 + d / 100.0) / (1.0 + c / 100.0) - 1.0)
+
+
+ANSWER_ALPHA = 0.05
+
+
+def title_answer(document: dict[str, Any]) -> str:
+    """The paper's title question, one row per scenario, protocol and channel: discrete −
+    continuous on the paper's metric with its 95 % CI, Welch p, Holm's p over that
+    scenario's comparisons, the MDE at 80 % power, the paper's gap against the interval and
+    the answer: shown (Holm p < ``ANSWER_ALPHA``) one way or the other, or not shown with
+    what could have been detected."""
+    comparisons = document.get("encodings") or []
+    if not comparisons:
+        return "_No channel here ran with both encodings._\n"
+    labels = _labels(_by_protocol(document))
+    holm: dict[int, float | None] = {}
+    for scenario in sorted({c["scenario"] for c in comparisons}):
+        family = [k for k, c in enumerate(comparisons) if c["scenario"] == scenario]
+        adjusted = statistics.holm_adjusted([comparisons[k]["welch_p"] for k in family])
+        holm.update(zip(family, adjusted, strict=True))
+    lines = _table_head(
+        "scenario",
+        "channel",
+        "seeds (discrete / continuous)",
+        "discrete − continuous [95 % CI]",
+        "Welch p",
+        "Holm p",
+        "MDE",
+        "paper",
+        "the paper's value is",
+        "answer",
+    )
+    for k, c in enumerate(comparisons):
+        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        track: Track = "pendulum" if c["scenario"] == leaderboard.PENDULUM_SCENARIO else "driving"
+        low, high = c["difference_ci_low"], c["difference_ci_high"]
+        paper = paper_encoding_gap(track, c["channel"])
+        if paper is None or low is None or high is None:
+            where = "—"
+        else:
+            where = (
+                "inside it" if low <= paper <= high else ("below it" if paper < low else "above it")
+            )
+        p_holm, mde = holm[k], c["mde_pct"]
+        if p_holm is not None and p_holm < ANSWER_ALPHA and (c["difference_pct"] or 0.0) != 0.0:
+            better = "discrete" if c["difference_pct"] > 0 else "continuous"
+            answer = f"{better} trains better (shown)"
+        elif mde is None:
+            answer = "not shown (no spread to size a detectable effect)"
+        else:
+            answer = f"not shown (80 % power only from ±{mde:.1f} %)"
+        lines.append(
+            f"| {label} | {c['channel']} | {c['n_discrete']} / {c['n_continuous']} "
+            f"| {_pct(c['difference_pct'], low, high)} | {_p(c['welch_p'])} | {_p(p_holm)} "
+            f"| {'—' if mde is None else f'{mde:.1f} %'} | {_pct(paper)} | {where} | {answer} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def paper_table_2() -> str:
@@ -757,6 +827,16 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "## How to read this",
         "",
         HOW_TO_READ,
+        "## The title question: does discrete feedback train better than continuous?",
+        "",
+        "Per scenario, protocol and channel: the paper's metric of the discrete condition "
+        "against the continuous one, `100 · (discrete − continuous) / |continuous|` with its "
+        "95 % CI (Welch below 10 seeds, else bootstrap); Holm's adjustment runs over each "
+        "scenario's comparisons; shown means Holm p < 0.05; the MDE is the difference a "
+        "two-sided Welch test at 0.05 detects with 80 % power for these seeds and spreads; "
+        "the paper's value is its discrete − continuous in the same unit, from its Table 2.",
+        "",
+        title_answer(document),
         "## Table 2: improvement over SAC",
         "",
         "Ours (95 % CI: Welch below 10 seeds, else bootstrap) beside the paper's value for "

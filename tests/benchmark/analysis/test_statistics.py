@@ -15,6 +15,7 @@ from hfbench.analysis.statistics import (
     ConditionStats,
     difference_fields,
     first_success_episode,
+    holm_adjusted,
     improvement_ci,
     improvement_interval,
     improvement_percent,
@@ -410,3 +411,11 @@ def test_summarize_measure_leaves_out_missing_seeds_and_compares_with_welch() ->
     alone = summarize_measure([8.3])
     assert (alone.mean, alone.ci_low, alone.ci_high, alone.difference) == (8.3, None, None, None)
     assert summarize_measure([None, None]).mean is None
+
+
+def test_holm_adjusts_a_family_step_down() -> None:
+    # m = 3: sorted 0.01, 0.02, 0.04 -> 0.03, max(0.03, 0.04), max(0.04, 0.04)
+    assert holm_adjusted([0.04, 0.01, 0.02]) == pytest.approx([0.04, 0.03, 0.04])
+    assert holm_adjusted([0.5, 0.9]) == [1.0, 1.0]  # capped at 1
+    assert holm_adjusted([None, 0.01, float("nan")]) == [None, 0.01, None]
+    assert holm_adjusted([]) == []

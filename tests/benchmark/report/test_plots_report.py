@@ -19,6 +19,7 @@ from hfbench.analysis.plots import load_sweep, plot_trajectories
 from hfbench.cli.cmd_run import build_configs
 from hfbench.cli.entry import build_parser, main
 from hfbench.records.run_record import RunRecord, load_records
+from hfbench.report import markdown
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PAPER_NUMBERS = ("37.9", "91.1", "10.3", "62.9", "43.6", "74.9")
@@ -235,6 +236,43 @@ def test_discrete_is_set_against_continuous_per_channel_where_both_ran(sweep_cop
     assert "| curvy_loop | steer |" in against and "| reproduced, significant |" in against
     # Each feedback condition's gain against the paper's 37.9 / 91.1 / 62.9 %.
     assert against.count("| curvy_loop | steer-") == 2 and "| 62.9 % |" in against
+    answer = text.split("## The title question")[1].split("\n## ")[0]
+    (row,) = [line for line in answer.splitlines() if line.startswith("| curvy_loop |")]
+    assert "| steer | 4 / 4 |" in row and "| +38.6 % |" in row  # the paper's 1.911 / 1.379
+    assert row.endswith("| discrete trains better (shown) |")
+
+
+def test_the_title_answer_adjusts_within_a_scenario_and_says_what_was_not_shown():
+    def comparison(channel: str, p: float, difference: float) -> dict:
+        return {
+            "scenario": "pendulum" if channel == "oracle" else "curvy_loop",
+            "protocol_id": "p",
+            "channel": channel,
+            "n_discrete": 10,
+            "n_continuous": 10,
+            "difference_pct": difference,
+            "difference_ci_low": difference - 5.0,
+            "difference_ci_high": difference + 5.0,
+            "welch_p": p,
+            "mde_pct": 12.5,
+        }
+
+    document = {
+        "entries": [],
+        "encodings": [
+            comparison("steer", 0.03, -20.0),  # Holm over the two: 2 x 0.03, not shown
+            comparison("head", 0.5, 20.0),  # 0.5: not shown either
+            comparison("oracle", 0.03, 21.0),  # a family of its own: shown
+        ],
+    }
+    rows = markdown.title_answer(document).splitlines()[2:]
+    assert rows[0].endswith(
+        "| 0.060 | 12.5 % | +38.6 % | above it | not shown (80 % power only from ±12.5 %) |"
+    )
+    assert "| 0.500 | 0.500 |" in rows[1] and "not shown" in rows[1]
+    assert "| 0.030 |" in rows[2] and "| +21.8 % | inside it |" in rows[2]
+    assert rows[2].endswith("| discrete trains better (shown) |")
+    assert markdown.paper_encoding_gap("driving", "head") == pytest.approx(47.688, abs=1e-3)
 
 
 def test_a_scenario_with_several_protocols_is_labelled_by_its_observation_where_that_differs():
