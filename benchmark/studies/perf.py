@@ -293,9 +293,9 @@ def measure_all(config: PerfConfig, log: Callable[[str], None] = print) -> dict[
             )
             if batched and reference:
                 ratios[f"{stem}_batched_vs_sb3"] = batched / reference
-            per_core = figures.get(f"{stem}_batched_per_core_steps_per_s")
-            if per_core and reference:
-                ratios[f"{stem}_batched_per_core_vs_sb3"] = per_core / reference
+            one_batch = figures.get(f"{stem}_batched_one_batch_steps_per_s")
+            if batched and one_batch:
+                ratios[f"{stem}_batched_vs_one_batch"] = batched / one_batch
     if config.sweep_steps > 0:
         from hfbench.studies.load_timing import IDEAL_LOAD_RATIO
 

@@ -8,7 +8,8 @@ the published sweep ran) once with that code and once with this one, each in a f
 process (its imports and process starts counted), in alternating rounds; each code's figure
 is its best round. Both run the same torch, pybullet and SUMO of this environment, at the
 precision ``--precision auto`` picks here; each runs its own default car (the baseline had
-only the kinematic one), so a third figure runs this code on ``--vehicle kinematic``.
+only the kinematic one), so a third figure runs this code on ``--vehicle kinematic``, and a
+fourth with ``--workers 1`` (one batch on every core, the layout the default replaced).
 """
 
 from __future__ import annotations
@@ -127,13 +128,14 @@ def measure(steps: int = STEPS, rounds: int = ROUNDS) -> dict[str, Any]:
         if site is None:
             raise RuntimeError(f"commit {BASELINE_COMMIT[:12]} cannot be read from git here")
         plan = {
-            "baseline": (site, "trainer_perf", ""),
-            "current": (None, "studies.trainer_perf", ""),
-            "current_kinematic": (None, "studies.trainer_perf", ', vehicle="kinematic"'),
+            "baseline": (site, "trainer_perf", workers, ""),
+            "current": (None, "studies.trainer_perf", workers, ""),
+            "current_kinematic": (None, "studies.trainer_perf", workers, ', vehicle="kinematic"'),
+            "current_one_batch": (None, "studies.trainer_perf", 1, ""),
         }
         for _ in range(rounds):
-            for name, (where, module, extra) in plan.items():
-                value = sweep_rate_in_process(where, module, steps, workers, precision, extra)
+            for name, (where, module, batches, extra) in plan.items():
+                value = sweep_rate_in_process(where, module, steps, batches, precision, extra)
                 best[name] = max(best.get(name, 0.0), value)
                 print(f"[sweep timing] {name:18s} {value:7.1f} steps/s", flush=True)
     return {
@@ -143,7 +145,9 @@ def measure(steps: int = STEPS, rounds: int = ROUNDS) -> dict[str, Any]:
             "over runs per second of wall time in a fresh process each (imports, process "
             f"starts included); best of {rounds} alternating rounds. baseline is commit "
             f"{BASELINE_COMMIT[:12]} (its default: the kinematic car), current this code "
-            "(the dynamic car), current_kinematic this code on the kinematic car"
+            "(the dynamic car), current_kinematic this code on the kinematic car, "
+            "current_one_batch this code with --workers 1 (one batch on every core: the "
+            "default before orchestrator.default_batches)"
         ),
         "baseline_commit": BASELINE_COMMIT,
         "steps_per_run": steps,
@@ -153,6 +157,7 @@ def measure(steps: int = STEPS, rounds: int = ROUNDS) -> dict[str, Any]:
         "ratios": {
             "current_vs_baseline": best["current"] / best["baseline"],
             "current_kinematic_vs_baseline": best["current_kinematic"] / best["baseline"],
+            "current_vs_current_one_batch": best["current"] / best["current_one_batch"],
         },
         **provenance(),
     }

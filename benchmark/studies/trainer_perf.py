@@ -3,15 +3,15 @@ update's FLOP rate against the machine's matmul peak.
 
 - **Sweep throughput**: the same 10 runs (pendulum: ``sac`` and ``oracle-discrete`` × 5
   seeds; driving: the 5 driving conditions × 2 seeds) swept by ``--trainer sb3`` with one
-  worker process per core, then by ``--trainer batched`` (one batch in this process, then
-  ``--workers`` = cores: one batch per core, as sb3 has one run per core), into a temporary
-  folder: env steps summed over runs per second of wall time, process starts,
+  worker process per core, then by ``--trainer batched`` (its default: one batch per core,
+  as sb3 has one run per core; then ``--workers 1``, one batch on every core), into a
+  temporary folder: env steps summed over runs per second of wall time, process starts,
   evaluation-free. Both are measured back to back, so the ratio holds under the same load.
 - **Update FLOP rate**: SAC's gradient step at SB3's defaults, counted as
   ``4 A + 12 C`` FLOPs per agent (``update_flops``), times the agents' updates per second of
   ``BatchedSAC.update``, against a large square matmul at the same precision and threads:
-  on every core (one batch in this process gets them all) and on one thread (each batch of
-  ``--workers`` = cores).
+  on every core (what ``--workers 1`` gives its one batch) and on one thread (what each of
+  the default's batches gets).
 """
 
 from __future__ import annotations
@@ -149,8 +149,8 @@ def sweep_rate(
     """Env steps/s summed over the 10 runs of one sweep (wall time, process starts included).
 
     Args:
-        workers: ``--workers``; None is the runner's default (sb3: one process per core;
-            batched: one batch in this process).
+        workers: ``--workers``; None is the runner's default (one process per core: sb3 a
+            run each, batched a batch each).
         vehicle: The driving car (``RunConfig.vehicle``).
     """
     from hfbench.sweep.orchestrator import run_sweep
@@ -192,11 +192,11 @@ def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> d
         for trainer in ("sb3", "batched"):
             value = sweep_rate(scenario, obs, trainer, precision, steps)
             keep(f"sweep_{scenario}_{obs}_{trainer}_steps_per_s", value)
-        if cores > 1:  # batched as sb3 runs: one process (one batch) per core
-            value = sweep_rate(scenario, obs, "batched", precision, steps, workers=cores)
-            keep(f"sweep_{scenario}_{obs}_batched_per_core_steps_per_s", value)
-    # On every core (what one batch in this process gets, ``batched_runner.batch_units``),
-    # then on one thread (what each batch gets with ``--workers`` = cores).
+        if cores > 1:  # the layout the default replaced: one batch on every core
+            value = sweep_rate(scenario, obs, "batched", precision, steps, workers=1)
+            keep(f"sweep_{scenario}_{obs}_batched_one_batch_steps_per_s", value)
+    # On every core (what ``--workers 1`` gives its one batch), then on one thread (what each
+    # of the default's batches gets, ``batched_units.batch_units``).
     threads = torch.get_num_threads()
     try:
         settings = [(cores, "")] + ([(1, "_one_thread")] if cores > 1 else [])

@@ -67,6 +67,22 @@ def todo_runs(configs: Iterable[RunConfig], out: Path, result: SweepResult) -> l
     return todo
 
 
+def default_batches(options: SweepOptions) -> int:
+    """Batches per (scenario, protocol) group where ``--workers`` is not given: one per core
+    on the CPU, each in its own process on one thread, and one on a CUDA device or on Ray.
+
+    On the 2-vCPU Xeon two one-thread batches ran the ``curvy_loop`` latent 10-run sweep
+    about 1.6 times as fast as one batch on both threads (``results/sweep_timing.json``:
+    torch's threads share one update poorly, and rendering, encoding and env steps run on one
+    core in a single process); the pendulum and truth sweeps gained 2-7 %
+    (``results/perf.json``). Runs do not depend on their batch: a run's training returns are
+    the same in either layout.
+    """
+    if options.backend != "local" or options.device != "cpu":
+        return 1
+    return os.cpu_count() or 1
+
+
 def run_sweep(
     configs: Iterable[RunConfig],
     out: Path,
@@ -109,7 +125,7 @@ def run_sweep(
     todo = todo_runs(configs, out, result)
     reporter.start(len(todo), len(result.skipped), sum(c.budget for c in todo), unit)
     if batched:
-        workers = options.workers or 1
+        workers = options.workers or default_batches(options)
         units = batch_units(todo, out, workers, options)
     else:
         workers = options.workers or os.cpu_count() or 1

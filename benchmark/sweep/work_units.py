@@ -160,7 +160,8 @@ class SweepOptions:
 
     Attributes:
         workers: Local worker processes (sb3: runs at a time; batched: batches per scenario
-            and protocol), >= 1; None: the CPU count for sb3, 1 for batched.
+            and protocol), >= 1; None: the CPU count for sb3, ``orchestrator.default_batches``
+            for batched (one per core on the CPU).
         backend: ``"local"`` (this machine) or ``"ray"`` (Ray tasks).
         address: Ray cluster address (``ray.init(address=...)``); None starts a local Ray.
         tensorboard_dir: TensorBoard logs of every run go there, or None (sb3 trainer).
