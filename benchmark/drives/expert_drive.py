@@ -34,7 +34,7 @@ from hfbench.scenarios.sumo.lane_route import DEFAULT_VCLASS
 from hfbench.scenarios.vehicle.single_track import GRAVITY
 
 if TYPE_CHECKING:
-    from hfbench.scenarios.render.camera import RoadRenderer
+    from hfbench.encoders.latent import FrameSource
 
 StepHook = Callable[[DrivingEnv], None]
 """Called with the env after the reset and after every step (e.g. a video recorder)."""
@@ -293,27 +293,33 @@ def run_drive(
 
 
 class FrameRecorder:
-    """Renders the front camera at every step of a drive (an ``on_step`` hook)."""
+    """Records the latent mode's frame at every step of a drive (an ``on_step`` hook): the
+    front camera on the SUMO roads, highway-env's top-down view on its scenarios
+    (``encoders.latent.frame_source``)."""
 
     def __init__(self) -> None:
         self.frames: list[np.ndarray] = []
-        self._renderer: RoadRenderer | None = None
+        self._source: FrameSource | None = None
+        self.weights: str | None = None  # the scenario's default_weights, once it drew
 
     def __call__(self, env: Any) -> None:
-        """Render the camera at the env's current pose."""
-        from hfbench.scenarios.render.camera import CameraConfig, RoadRenderer
+        """Draw the env's current state."""
+        from hfbench.encoders.autoencoder import default_weights
+        from hfbench.encoders.latent import frame_source
 
-        if self._renderer is None:
-            self._renderer = RoadRenderer(env.road, CameraConfig())
-        state = env.privileged_state()
-        self.frames.append(self._renderer.render(state.x, state.y, state.heading, state.vehicles))
+        if self._source is None:
+            self._source = frame_source(env)
+            self.weights = default_weights(env.scenario.name)
+        self.frames.append(self._source.frame(env))
 
     def write(self, path: Path) -> None:
-        """The recorded frames beside the shipped encoder's reconstructions, as an mp4."""
+        """The recorded frames beside the reconstructions of the weights trained on them
+        (``encoders.autoencoder.default_weights``), as an mp4."""
         from hfbench.drives.frames import write_video
         from hfbench.encoders.autoencoder import load_encoder
 
         frames = np.stack(self.frames)
-        write_video(path, frames, load_encoder().reconstruct(frames), scale=4)
-        if self._renderer is not None:
-            self._renderer.close()
+        encoder = load_encoder(self.weights) if self.weights else load_encoder()
+        write_video(path, frames, encoder.reconstruct(frames), scale=4)
+        if self._source is not None:
+            self._source.close()

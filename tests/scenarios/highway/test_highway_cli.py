@@ -118,3 +118,29 @@ def test_render_writes_the_latent_view_beside_its_reconstruction(tmp_path: Path,
     assert len(_video_frames(video)) == 4
     assert main([*argv, "--video", str(video), "--encoder", "plain"]) == 2
     assert "--encoder highway" in capsys.readouterr().err
+
+
+def test_drive_video_records_highway_envs_view_and_its_weights(tmp_path: Path) -> None:
+    from hfbench.drives.expert_drive import FrameRecorder
+    from hfbench.scenarios.envs.driving_env import DrivingConfig
+    from hfbench.scenarios.highway.adapter import HighwayDrivingEnv
+    from hfbench.scenarios.highway.top_down_view import TopDownView
+
+    env = HighwayDrivingEnv("highway:lane-keeping", DrivingConfig(obs="kinematics"))
+    recorder = FrameRecorder()
+    try:
+        env.reset(seed=0)
+        view = TopDownView(env.highway, env.config.camera.height, env.config.camera.width)
+        for _ in range(3):
+            recorder(env)
+            env.step(np.zeros(2, dtype=np.float32))
+        expected = view.frame()
+        recorder(env)
+        view.close()
+    finally:
+        env.close()
+    assert np.array_equal(recorder.frames[-1], expected)  # not the SUMO camera's frame
+    assert recorder.weights == "highway"
+    video = tmp_path / "drive.mp4"
+    recorder.write(video)
+    assert len(_video_frames(video)) == 4
