@@ -3,8 +3,10 @@
 Each trainer's gradient steps are measured as a sweep runs them, in child processes started
 for the measurement (OpenMP reads its wait policy once, when torch loads):
 
-- **batched**: one process, ``BatchedSAC.update`` of ``UPDATE_AGENTS`` pendulum-sized agents
-  on every core (one batch in a process gets them all, ``sweep.batched_units``);
+- **batched**: as its default runs a sweep, one process per core, each timing
+  ``BatchedSAC.update`` of its share of ``UPDATE_AGENTS`` pendulum-sized agents on one thread
+  (``sweep.orchestrator.default_batches``), their rates summed;
+- **batched_one_batch**: ``--workers 1``, one process with all the agents on every core;
 - **sb3**: one process per core, each timing Stable-Baselines3 SAC's ``train`` on one torch
   thread (``SACConfig.torch_threads``), their rates summed.
 
@@ -43,7 +45,17 @@ IDEAL_LOAD_RATIO = ideal_load_ratio(os.cpu_count() or 1)
 
 
 def _batched_child(seconds: float) -> float:
-    """Agent-updates/s of the batched update on every core of this process."""
+    """Agent-updates/s of one of the default's batches: one thread, its share of the agents."""
+    import torch
+
+    from hfbench.studies.trainer_perf import UPDATE_AGENTS, update_rate
+
+    torch.set_num_threads(1)
+    return update_rate("fp32", seconds, max(1, UPDATE_AGENTS // (os.cpu_count() or 1)))
+
+
+def _one_batch_child(seconds: float) -> float:
+    """Agent-updates/s of all the agents as one batch on every core (``--workers 1``)."""
     import torch
 
     from hfbench.studies.trainer_perf import update_rate
@@ -70,7 +82,11 @@ def _sb3_child(seconds: float) -> float:
     return count / (now - start)
 
 
-CHILDREN: dict[str, Callable[[float], float]] = {"batched": _batched_child, "sb3": _sb3_child}
+CHILDREN: dict[str, Callable[[float], float]] = {
+    "batched": _batched_child,
+    "batched_one_batch": _one_batch_child,
+    "sb3": _sb3_child,
+}
 
 
 def _start(trainer: str, seconds: float, policy: str) -> subprocess.Popen[str]:
@@ -80,8 +96,9 @@ def _start(trainer: str, seconds: float, policy: str) -> subprocess.Popen[str]:
 
 
 def _rate(trainer: str, seconds: float, policy: str) -> float:
-    """The trainer's rate as a sweep runs it: sb3 in one process per core, summed."""
-    processes = 1 if trainer == "batched" else (os.cpu_count() or 1)
+    """The trainer's rate as a sweep runs it, summed over its processes: one per core (sb3, and
+    the batched trainer's default), one for ``batched_one_batch``."""
+    processes = 1 if trainer == "batched_one_batch" else (os.cpu_count() or 1)
     children = [_start(trainer, seconds, policy) for _ in range(processes)]
     total = 0.0
     for child in children:
@@ -138,9 +155,10 @@ def measure(seconds: float = 3.0) -> dict[str, Any]:
     return {
         "what": "Each trainer's gradient-step rate alone and beside one busy process "
         f"(pure-Python loop), {seconds} s windows in child processes, OpenMP wait policy "
-        "PASSIVE and ACTIVE; batched: one process on every core, fp32, "
-        f"{UPDATE_AGENTS} pendulum-sized agents; sb3: one process per core, one thread "
-        "each, summed",
+        "PASSIVE and ACTIVE; fp32, "
+        f"{UPDATE_AGENTS} pendulum-sized agents in all; batched: one process per core, one "
+        "thread and its share of the agents each, summed; batched_one_batch: one process "
+        "on every core; sb3: one process per core, one thread each, summed",
         "ideal_load_ratio": IDEAL_LOAD_RATIO,
         "figures": load_figures(seconds),
         **provenance(),

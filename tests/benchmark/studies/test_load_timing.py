@@ -18,12 +18,13 @@ def test_sb3_processes_measure_a_positive_rate() -> None:
     assert load_timing._rate("sb3", 0.3, "PASSIVE") > 0
 
 
-def test_batched_child_measures_a_positive_rate() -> None:
+@pytest.mark.parametrize("trainer", ["batched", "batched_one_batch"])
+def test_batched_children_measure_a_positive_rate(trainer: str) -> None:
     import torch
 
     threads = torch.get_num_threads()
     try:
-        assert load_timing._batched_child(0.3) > 0
+        assert load_timing.CHILDREN[trainer](0.3) > 0
     finally:
         torch.set_num_threads(threads)
 
