@@ -30,6 +30,7 @@ from collections.abc import Callable
 from typing import Any
 
 CHILD_FLAG = "--child"
+MODULE = "hfbench.studies.load_timing"  # not __name__: "__main__" under python -m
 BUSY_CODE = "while True:\n    pass\n"
 WAIT_POLICIES = ("PASSIVE", "ACTIVE")
 SB3_LEARNING_STARTS = 300  # [steps] random transitions in SB3's buffer before timing
@@ -91,7 +92,7 @@ CHILDREN: dict[str, Callable[[float], float]] = {
 
 def _start(trainer: str, seconds: float, policy: str) -> subprocess.Popen[str]:
     env = {**os.environ, "OMP_WAIT_POLICY": policy}
-    command = [sys.executable, "-m", __name__, CHILD_FLAG, trainer, str(seconds)]
+    command = [sys.executable, "-m", MODULE, CHILD_FLAG, trainer, str(seconds)]
     return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, text=True)
 
 
