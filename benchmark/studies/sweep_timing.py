@@ -9,7 +9,9 @@ process (its imports and process starts counted), in alternating rounds; each co
 is its best round. Both run the same torch, pybullet and SUMO of this environment, at the
 precision ``--precision auto`` picks here; each runs its own default car (the baseline had
 only the kinematic one), so a third figure runs this code on ``--vehicle kinematic``, and a
-fourth with ``--workers 1`` (one batch on every core, the layout the default replaced).
+fourth with ``--workers 1`` (one batch on every core, the layout the default replaced), and
+the baseline runs once more at its own default (no ``--workers``: one batch), so that the
+default command is compared with the default command.
 """
 
 from __future__ import annotations
@@ -80,7 +82,12 @@ def baseline_package(folder: Path) -> Path | None:
 
 
 def sweep_rate_in_process(
-    site: Path | None, module: str, steps: int, workers: int, precision: str, extra: str = ""
+    site: Path | None,
+    module: str,
+    steps: int,
+    workers: int | None,
+    precision: str,
+    extra: str = "",
 ) -> float:
     """Env steps/s of the 10-run sweep in a fresh Python process: the baseline's package at
     ``site`` (first on ``PYTHONPATH``) or, for None, this one. ``module`` is the module of
@@ -129,6 +136,7 @@ def measure(steps: int = STEPS, rounds: int = ROUNDS) -> dict[str, Any]:
             raise RuntimeError(f"commit {BASELINE_COMMIT[:12]} cannot be read from git here")
         plan = {
             "baseline": (site, "trainer_perf", workers, ""),
+            "baseline_default": (site, "trainer_perf", None, ""),
             "current": (None, "studies.trainer_perf", workers, ""),
             "current_kinematic": (None, "studies.trainer_perf", workers, ', vehicle="kinematic"'),
             "current_one_batch": (None, "studies.trainer_perf", 1, ""),
@@ -147,9 +155,11 @@ def measure(steps: int = STEPS, rounds: int = ROUNDS) -> dict[str, Any]:
             f"{BASELINE_COMMIT[:12]} (its default: the kinematic car), current this code "
             "(the dynamic car), current_kinematic this code on the kinematic car, "
             "current_one_batch this code with --workers 1 (one batch on every core: the "
-            "default before orchestrator.default_batches)"
+            "default before orchestrator.default_batches), baseline_default the baseline "
+            "without --workers (its default, one batch); current is this code's default"
         ),
         "baseline_commit": BASELINE_COMMIT,
+        "baseline_default_workers": "None (its default: one batch on every core)",
         "steps_per_run": steps,
         "precision": precision,
         "workers": workers,
@@ -158,6 +168,7 @@ def measure(steps: int = STEPS, rounds: int = ROUNDS) -> dict[str, Any]:
             "current_vs_baseline": best["current"] / best["baseline"],
             "current_kinematic_vs_baseline": best["current_kinematic"] / best["baseline"],
             "current_vs_current_one_batch": best["current"] / best["current_one_batch"],
+            "current_default_vs_baseline_default": best["current"] / best["baseline_default"],
         },
         **provenance(),
     }
