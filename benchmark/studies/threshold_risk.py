@@ -146,3 +146,23 @@ def seeds_to_separate(
         if passes <= expert_disabled_pass:
             return k
     return math.inf
+
+
+def seeds_above(
+    mean: float, std: float, calibration_seeds: int, floor: float, false_failure: float
+) -> int | float:
+    """The fewest test seeds k at which the minimum placed at ``false_failure``
+    (:func:`predictive_lower_bound`) lies above ``floor`` (the random policy's return);
+    ``math.inf`` where no k up to ``MAX_TEST_SEEDS`` does.
+
+    Args:
+        mean: The condition's calibrated mean return.
+        std: Its per-seed standard deviation (ddof 1).
+        calibration_seeds: n, >= 2.
+        floor: The return the minimum must exceed.
+        false_failure: Probability in (0, 0.5) the minimum is placed at.
+    """
+    for k in range(1, MAX_TEST_SEEDS + 1):
+        if predictive_lower_bound(mean, std, calibration_seeds, k, false_failure) > floor:
+            return k
+    return math.inf

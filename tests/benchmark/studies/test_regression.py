@@ -1,7 +1,7 @@
 """Reward-threshold regression: train at the budgets of results/thresholds.toml with the real
-stack (the batched trainer, the seeds from ``TEST_FIRST_SEED`` on, never calibrated on) and
-assert every threshold and ordering. Entries with ``ci = true`` run by default;
-``pytest -m regression`` runs them all."""
+stack (the batched trainer at the pinned ``PRECISION``, fp32 on every CPU, the seeds from
+``TEST_FIRST_SEED`` on, never calibrated on) and assert every threshold and ordering. Entries
+with ``ci = true`` run by default; ``pytest -m regression`` runs them all."""
 
 from __future__ import annotations
 
@@ -9,14 +9,18 @@ import numpy as np
 import pytest
 
 from hfbench.protocol.conditions import get_condition
+from hfbench.studies.threshold_risk import ordering_failure_probability, probability_below
 from hfbench.studies.thresholds import (
     BUDGETS,
-    CALIBRATION_SEEDS,
+    DEFAULT_RUN_MAX_FAILURE,
+    EXPERT_DISABLED_MAX_PASS,
+    PRECISION,
     TEST_FIRST_SEED,
     Budget,
     budget_of,
     load_thresholds,
     per_seed_returns,
+    run_false_failure,
     threshold_failure,
 )
 from hfbench.sweep.orchestrator import run_sweep
@@ -49,10 +53,11 @@ def returns_of(tmp_path_factory):
             conditions = tuple(c for c in budget.conditions if (c in budget.ci_conditions) == ci)
             folder = tmp_path_factory.mktemp(f"{budget.scenario}-{budget.obs}-{condition}")
             configs = [c for name in conditions for c in budget.test_configs(name)]
+            assert {c.precision for c in configs} == {PRECISION}
             run_sweep(configs, folder, SweepOptions(workers=1))
             for name, returns in per_seed_returns(folder, configs).items():
                 _returns[(budget, name)] = returns
-        assert len(_returns[key]) == budget.test_seeds
+        assert len(_returns[key]) == budget.seeds_of(condition)
         return _returns[key]
 
     return get
@@ -76,20 +81,63 @@ def test_ordering(entry, returns_of):
 
 
 def test_the_thresholds_defend_the_claims():
-    """Every budget's feedback conditions have a threshold above plain SAC's mean + 3 SE
-    there, the test seeds are not the calibration's, and the published latent observation is
-    covered."""
+    """Every budget's feedback conditions have a threshold that plain SAC (a build whose
+    expert never acts) rarely reaches, every entry was measured at the pinned precision on
+    the budget's car and seeds, the test seeds are not the calibration's, the published
+    latent observation is covered, and one default run fails a working build with a
+    probability of at most ``DEFAULT_RUN_MAX_FAILURE``."""
     thresholds = THRESHOLDS["threshold"]
-    assert TEST_FIRST_SEED >= CALIBRATION_SEEDS
-    assert all(e["measured_seeds"] == CALIBRATION_SEEDS for e in thresholds)
+    assert THRESHOLDS["precision"] == PRECISION
+    assert max(b.calibration_seeds for b in BUDGETS) <= TEST_FIRST_SEED
+    for entry in [*thresholds, *THRESHOLDS["ordering"]]:
+        budget = budget_of(entry)
+        assert entry["precision"] == PRECISION
+        assert entry["vehicle"] == budget.car
+        assert entry["measured_seeds"] == budget.calibration_seeds
+        if "condition" in entry:
+            assert entry["test_seeds"] == budget.seeds_of(entry["condition"])
+        else:
+            assert entry["better_test_seeds"] == budget.seeds_of(entry["better"])
+            assert entry["worse_test_seeds"] == budget.seeds_of(entry["worse"])
+        assert entry["false_failure"] <= budget.false_failure * (1 + 1e-3)
     for budget in BUDGETS:
         for condition in budget.conditions:
             entries = [
                 e for e in thresholds if budget_of(e) == budget and e["condition"] == condition
             ]
-            assert len(entries) == 1, f"{budget.scenario} {budget.obs} {condition}: no threshold"
+            assert len(entries) == 1, f"{budget.name} {condition}: no threshold"
             if not get_condition(condition).is_baseline:
-                # above sac's mean + 3 SE, hence above its mean: a disabled expert fails
-                assert entries[0]["min_return"] > entries[0]["baseline_upper"]
-                assert entries[0]["baseline_upper"] > entries[0]["baseline_mean"]
+                assert entries[0]["expert_disabled_pass"] <= EXPERT_DISABLED_MAX_PASS
+                assert entries[0]["min_return"] > entries[0]["baseline_mean"]
     assert any(e["obs"] == "latent" and e["ci"] for e in thresholds)
+    default = run_false_failure(THRESHOLDS, default_run=True)
+    assert default <= DEFAULT_RUN_MAX_FAILURE
+    assert THRESHOLDS["false_failure_default_run"] == pytest.approx(default, rel=1e-2)
+    everything = run_false_failure(THRESHOLDS, default_run=False)
+    assert THRESHOLDS["false_failure_regression_run"] == pytest.approx(everything, rel=1e-2)
+
+
+def test_the_stated_probabilities_follow_from_the_stated_calibration():
+    """Each entry's probabilities, recomputed from the mean, std and seeds beside it."""
+    for entry in THRESHOLDS["threshold"]:
+        k, n = entry["test_seeds"], entry["measured_seeds"]
+        stated = probability_below(
+            entry["min_return"], entry["measured_mean"], entry["measured_std"], n, k
+        )
+        assert entry["false_failure"] == pytest.approx(stated, rel=2e-2, abs=1e-5)
+        if "expert_disabled_pass" in entry:
+            passes = 1.0 - probability_below(
+                entry["min_return"], entry["baseline_mean"], entry["baseline_std"], n, k
+            )
+            assert entry["expert_disabled_pass"] == pytest.approx(passes, rel=2e-2, abs=1e-5)
+    for entry in THRESHOLDS["ordering"]:
+        stated = ordering_failure_probability(
+            entry["measured_better_mean"],
+            entry["measured_better_std"],
+            entry["measured_worse_mean"],
+            entry["measured_worse_std"],
+            entry["measured_seeds"],
+            entry["better_test_seeds"],
+            entry["worse_test_seeds"],
+        )
+        assert entry["false_failure"] == pytest.approx(stated, rel=2e-2, abs=1e-5)

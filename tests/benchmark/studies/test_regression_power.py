@@ -1,7 +1,9 @@
 """The regression suite can fail in the way that matters: a feedback path that silently stops
 working (the expert never acts) trains plain SAC, and every feedback condition then falls
-below its threshold (the default run checks the pendulum's budget, ``pytest -m regression``
-every budget)."""
+below its threshold (``pytest -m regression`` checks every budget, the default run those
+with ``ci_expert_disabled``). Each threshold's ``expert_disabled_pass`` in
+results/thresholds.toml is the probability that this test finds it passed; the default run
+checks that it is small (test_regression.py)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ import pytest
 
 from hfbench.protocol.conditions import get_condition
 from hfbench.studies.thresholds import (
+    PRECISION,
     budget_of,
     load_thresholds,
     per_seed_returns,
@@ -27,7 +30,7 @@ PARAMS = [
     pytest.param(
         b,
         id=f"{b.scenario}-{b.obs}",
-        marks=[] if b.scenario == "pendulum" else [pytest.mark.slow],
+        marks=[] if b.ci_expert_disabled else [pytest.mark.slow],
     )
     for b in BUDGETS
 ]
@@ -37,6 +40,7 @@ PARAMS = [
 def test_thresholds_fail_when_the_expert_never_acts(budget, monkeypatch, tmp_path):
     entries = [e for e in FEEDBACK_THRESHOLDS if budget_of(e) == budget]
     configs = [c for e in entries for c in budget.test_configs(e["condition"])]
+    assert {c.precision for c in configs} == {e["precision"] for e in entries} == {PRECISION}
     monkeypatch.setattr(batched_trainer, "make_expert", lambda config, env: None)  # the mutation
     result = run_sweep(configs, tmp_path, SweepOptions(workers=1))
     assert len(result.completed) == len(configs)

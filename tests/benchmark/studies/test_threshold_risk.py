@@ -90,3 +90,10 @@ def test_seeds_to_separate_is_the_fewest_that_do():
     assert disabled_passes(k) <= 0.01 < disabled_passes(k - 1)
     # A lead too small for the calibration's 1/n: no number of test seeds separates.
     assert threshold_risk.seeds_to_separate(60.0, 50.0, 50.0, 20.0, 5, 0.001, 0.01) == math.inf
+
+
+def test_seeds_above_is_the_fewest_whose_minimum_clears_the_floor():
+    k = threshold_risk.seeds_above(-61.0, 13.5, 20, -83.0, 0.001)
+    assert threshold_risk.predictive_lower_bound(-61.0, 13.5, 20, k, 0.001) > -83.0
+    assert threshold_risk.predictive_lower_bound(-61.0, 13.5, 20, k - 1, 0.001) <= -83.0
+    assert threshold_risk.seeds_above(-80.0, 13.5, 20, -83.0, 0.001) == math.inf
