@@ -42,4 +42,4 @@ def test_package_sets_passive_wait_policy_unless_the_user_chose() -> None:
 
 def test_children_start_by_the_modules_own_name() -> None:
     # Under ``python -m`` the parent's __name__ is "__main__": the children need the real one.
-    assert load_timing.MODULE == load_timing.__name__
+    assert load_timing.__name__ == load_timing.MODULE
