@@ -39,7 +39,6 @@ def test_package_sets_passive_wait_policy_unless_the_user_chose() -> None:
     assert out.stdout.strip() == "ACTIVE"
 
 
-
 def test_children_start_by_the_modules_own_name() -> None:
     # Under ``python -m`` the parent's __name__ is "__main__": the children need the real one.
     assert load_timing.__name__ == load_timing.MODULE
