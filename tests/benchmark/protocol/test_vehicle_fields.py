@@ -15,14 +15,19 @@ from hfbench.scenarios.common.errors import UserError
 RUNS = Path(__file__).resolve().parents[3] / "results" / "runs"
 
 
-def test_published_run_files_read_as_the_kinematic_car_with_their_ids() -> None:
-    files = sorted(RUNS.glob("curvy_loop__*.json"))[:10] + sorted(RUNS.glob("pendulum__*.json"))[:3]
-    assert files
-    for path in files:
-        data = json.loads(path.read_text())
-        assert "vehicle" not in data["config"]
+def test_published_run_files_read_as_the_car_they_drove_with_their_ids() -> None:
+    driving = [json.loads(p.read_text()) for p in sorted(RUNS.glob("curvy_loop__*.json"))]
+    pendulum = [json.loads(p.read_text()) for p in sorted(RUNS.glob("pendulum__*.json"))[:3]]
+    before = [d for d in driving if "vehicle" not in d["config"]]  # before the field existed
+    since = [d for d in driving if "vehicle" in d["config"]]
+    assert len(before) >= 10 and since and pendulum
+    for data in [*before[:10], *pendulum]:
         config = RunConfig.from_dict(data["config"])
         assert config.vehicle == "kinematic"
+        assert config.run_id() == data["run_id"]
+    for data in since[:10]:
+        config = RunConfig.from_dict(data["config"])
+        assert config.vehicle == data["config"]["vehicle"] == "dynamic"
         assert config.run_id() == data["run_id"]
 
 
