@@ -90,7 +90,8 @@ def test_a_full_disk_during_a_checkpoint_write_is_one_line_per_run_exit_1(
             f.flush()
 
     monkeypatch.setattr(trainer, "atomic_open", full_disk)  # one batch: it runs here
-    argv = [*ONE_RUN, "--conditions", "sac,oracle-discrete", "--out", str(tmp_path / "out")]
+    argv = [*ONE_RUN, "--conditions", "sac,oracle-discrete", "--workers", "1"]
+    argv += ["--out", str(tmp_path / "out")]
     capsys.readouterr()
     assert main(argv) == 1
     err = capsys.readouterr().err.strip().splitlines()

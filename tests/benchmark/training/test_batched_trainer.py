@@ -115,7 +115,7 @@ def _sweep_script(out: Path, checkpoint_every: int) -> str:
         "from hfbench.sweep.orchestrator import run_sweep\n"
         "from hfbench.sweep.work_units import SweepOptions\n"
         f"run_sweep(small_runs(steps=300, window=200), Path({str(out)!r}),\n"
-        f"    SweepOptions(checkpoint_every={checkpoint_every}, save_policy=False))\n"
+        f"    SweepOptions(workers=1, checkpoint_every={checkpoint_every}, save_policy=False))\n"
     )
 
 
@@ -142,11 +142,15 @@ def test_kill_9_then_rerun_resumes_from_the_checkpoint_with_identical_files(tmp_
         lambda self, path: (loaded.append(path), original(self, path)),
     )
     configs = small_runs(steps=300, window=200)
-    result = run_sweep(configs, killed, SweepOptions(checkpoint_every=100, save_policy=False))
+    # One batch in this process: its checkpoint is the killed sweep's, and the patch sees it.
+    options = SweepOptions(workers=1, checkpoint_every=100, save_policy=False)
+    result = run_sweep(configs, killed, options)
     assert len(loaded) == 1 and len(result.completed) == 4
     assert not list(checkpoints.glob("*.pt")), "a finished batch leaves no checkpoint"
     monkeypatch.setattr(BatchTrainer, "load_checkpoint", original)
-    run_sweep(configs, reference, SweepOptions(checkpoint_every=10_000, save_policy=False))
+    run_sweep(
+        configs, reference, SweepOptions(workers=1, checkpoint_every=10_000, save_policy=False)
+    )
     assert comparable(killed) == comparable(reference)
 
 
