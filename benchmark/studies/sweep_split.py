@@ -192,7 +192,6 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
     import torch
 
     from hfbench.scenarios.render.camera import CameraConfig
-    from hfbench.studies.perf import rate
     from hfbench.studies.render_timing import EmptyScene
     from hfbench.studies.trainer_perf import matmul_peak
 
@@ -204,12 +203,14 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
         torch.set_num_threads(saved_threads)
     scene = EmptyScene(CameraConfig())
 
-    def frame() -> int:
-        scene.render(0.0, 0.0, 0.0)
-        return 1
-
     try:
-        floor = rate(frame, seconds)
+        for _ in range(10):  # warm-up
+            scene.render(0.0, 0.0, 0.0)
+        frames, start = 0, time.perf_counter()
+        while (now := time.perf_counter()) - start < seconds:
+            scene.render(0.0, 0.0, 0.0)
+            frames += 1
+        floor = frames / (now - start)
     finally:
         scene.close()
     achieved = (

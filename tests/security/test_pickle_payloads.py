@@ -153,6 +153,8 @@ BATCHED = [
     "--quiet",
     "--trainer",
     "batched",
+    "--workers",
+    "1",  # one batch, whose checkpoint batch_checkpoint plants
 ]
 
 

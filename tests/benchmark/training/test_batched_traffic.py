@@ -118,7 +118,7 @@ def sumo_children(parent: int) -> list[int]:
 
 def test_ctrl_c_of_a_traffic_batch_leaves_no_sumo_process(tmp_path):
     argv = ["run", "--scenario", "highway_traffic", "--obs", "truth", "--conditions", "sac"]
-    argv += ["--seeds", "3", "--steps", "5000", "--quiet", "--out", str(tmp_path)]
+    argv += ["--seeds", "3", "--steps", "5000", "--workers", "1", "--quiet", "--out", str(tmp_path)]
     command = [
         sys.executable,
         "-c",
