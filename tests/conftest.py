@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 from pathlib import Path
 
 import pytest
@@ -43,3 +44,14 @@ def tiny_sweep(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("tiny-sweep")
     assert main([*TINY_PENDULUM, "--out", str(out)]) == 0
     return out
+
+
+@pytest.fixture(autouse=True)
+def _stop_signals_as_a_terminal_leaves_them():
+    """Each test starts with SIGINT and SIGTERM unblocked and SIGINT raising
+    KeyboardInterrupt: a child process inherits the mask and an ignored SIGINT, and the
+    Ctrl-C tests' children must see the signal."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
