@@ -9,6 +9,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+BF16_CPU_FLAGS = ("avx512_bf16", "amx_bf16")  # either: the CPU computes bf16 natively
+
 TRACKED_PACKAGES = (
     "hfbench",
     "stable-baselines3",
@@ -45,6 +47,25 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
+def cpu_has_native_bf16(cpuinfo: str | None = None) -> bool:
+    """Whether the CPU flags (``/proc/cpuinfo``) include avx512_bf16 or AMX-BF16.
+
+    Args:
+        cpuinfo: Text of /proc/cpuinfo; read from disk when None.
+    """
+    if cpuinfo is None:
+        try:
+            with open("/proc/cpuinfo") as f:
+                cpuinfo = f.read()
+        except OSError:
+            return False
+    flags = set()
+    for line in cpuinfo.splitlines():
+        if line.startswith("flags"):
+            flags.update(line.split(":", 1)[1].split())
+    return any(flag in flags for flag in BF16_CPU_FLAGS)
+
+
 @functools.cache
 def git_commit() -> str | None:
     """Commit of the source tree hfbench runs from, if it is a git checkout: read once per
@@ -64,12 +85,18 @@ def git_commit() -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-def machine() -> dict[str, str | int]:
-    """Machine facts recorded beside timings."""
+def machine() -> dict[str, str | int | bool]:
+    """Machine facts recorded beside timings: the CPU's model and its kind for torch
+    (``cpu_kind``: the vector extension torch's kernels use, ``"AVX2"``, ``"AVX512"``, ...;
+    ``native_bf16``: whether ``--precision auto`` is bf16 there), cores and Python."""
     import os
+
+    import torch
 
     return {
         "cpu": cpu_name(),
+        "cpu_kind": torch.backends.cpu.get_cpu_capability(),
+        "native_bf16": cpu_has_native_bf16(),
         "cores": os.cpu_count() or 1,
         "python": platform.python_version(),
         "platform": platform.platform(),

@@ -24,14 +24,16 @@ import torch
 from torch import Tensor
 
 from hfbench.protocol.config import SACConfig
+from hfbench.records.provenance import cpu_has_native_bf16
+from hfbench.training.batched.heap_memory import keep_freed_memory
 from hfbench.training.batched.image_features import FEATURES, StackedNatureCNN
+from hfbench.training.batched.narrow_linear import NARROW_OUTPUTS, narrow_linear
 from hfbench.training.batched.replay_buffer import Batch, BatchedReplayBuffer
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # sac/policies.py: the actor's log-std clamp
 SQUASH_EPSILON = 1e-6  # SquashedDiagGaussianDistribution: log(1 - tanh^2 + eps)
 ENT_COEF_INIT = 1.0  # ent_coef="auto": log_ent_coef starts at log(1.0)
 HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
-BF16_CPU_FLAGS = ("avx512_bf16", "amx_bf16")
 
 
 class Losses(NamedTuple):
@@ -41,25 +43,6 @@ class Losses(NamedTuple):
     critic: Tensor
     ent_coef: Tensor
     ent_coef_value: Tensor
-
-
-def cpu_has_native_bf16(cpuinfo: str | None = None) -> bool:
-    """Whether the CPU flags (``/proc/cpuinfo``) include avx512_bf16 or AMX-BF16.
-
-    Args:
-        cpuinfo: Text of /proc/cpuinfo; read from disk when None.
-    """
-    if cpuinfo is None:
-        try:
-            with open("/proc/cpuinfo") as f:
-                cpuinfo = f.read()
-        except OSError:
-            return False
-    flags = set()
-    for line in cpuinfo.splitlines():
-        if line.startswith("flags"):
-            flags.update(line.split(":", 1)[1].split())
-    return any(flag in flags for flag in BF16_CPU_FLAGS)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -139,7 +122,8 @@ def _cut_optimizer(
 
 
 def mlp(x: Tensor, weights: list[Tensor], biases: list[Tensor]) -> Tensor:
-    """Stacked MLP with ReLU between layers, none after the last.
+    """Stacked MLP with ReLU between layers, none after the last (a last layer of few
+    outputs through ``narrow_linear``).
 
     Args:
         x: (G, B, in).
@@ -151,6 +135,8 @@ def mlp(x: Tensor, weights: list[Tensor], biases: list[Tensor]) -> Tensor:
     """
     last = len(weights) - 1
     for k, (w, b) in enumerate(zip(weights, biases, strict=True)):
+        if k == last and w.shape[-1] <= NARROW_OUTPUTS:
+            return narrow_linear(x, w, b)
         x = torch.baddbmm(b, x, w)  # under autocast its bias is cast once, as the weight
         if k < last:
             x = torch.relu_(x)
@@ -207,6 +193,7 @@ class BatchedSAC:
         # setting, as SB3 leaves it off) makes the update about a quarter faster and changes
         # no value above 1e-38.
         torch.set_flush_denormal(True)
+        keep_freed_memory()  # the update's temporaries on warm pages (heap_memory.py)
         self.spaces = spaces
         self.n = len(seeds)
         self.sac = sac

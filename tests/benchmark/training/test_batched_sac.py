@@ -8,9 +8,10 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from hfbench.protocol.config import SACConfig
+from hfbench.records.provenance import cpu_has_native_bf16
 from hfbench.scenarios.envs.pendulum import make_pendulum_env
 from hfbench.training.batched.replay_buffer import Batch
-from hfbench.training.batched.sac import AgentSpaces, BatchedSAC, cpu_has_native_bf16
+from hfbench.training.batched.sac import AgentSpaces, BatchedSAC
 
 BATCH = 256
 
