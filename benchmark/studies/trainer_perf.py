@@ -82,12 +82,7 @@ def update_rate(precision: str, seconds: float, agents: int = UPDATE_AGENTS) -> 
     sac = SACConfig()
     spaces = AgentSpaces(4, np.array([-3.0]), np.array([3.0]))
     batched = BatchedSAC(spaces, list(range(agents)), sac, 2048, precision=precision)
-    g = torch.Generator().manual_seed(0)
-    replay = batched.replay_buffer
-    for buffer in (replay.observations, replay.next_observations, replay.actions):
-        buffer.normal_(generator=g)
-    replay.rewards.uniform_(generator=g)
-    replay.pos, replay.full = 0, True
+    batched.replay_buffer.fill_random(0)
     for _ in range(3):
         batched.update()
     count, start = 0, time.perf_counter()

@@ -130,6 +130,15 @@ class BatchedReplayBuffer:
             self.rewards[rows, idx],
         )
 
+    def fill_random(self, seed: int) -> None:
+        """Fill every slot with random transitions (observations, next observations and
+        actions standard normal, rewards uniform on [0, 1)), for timing updates."""
+        g = torch.Generator(device=self.observations.device).manual_seed(seed)
+        for buffer in (self.observations, self.next_observations, self.actions):
+            buffer.normal_(generator=g)
+        self.rewards.uniform_(generator=g)
+        self.pos, self.full = 0, True
+
     def retain(self, keep: Tensor) -> None:
         """Keep the agents at positions ``keep`` (ascending): their rows, not moved."""
         self.rows = self.rows[keep]

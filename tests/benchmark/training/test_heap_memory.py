@@ -26,12 +26,7 @@ def test_updates_fault_in_almost_no_fresh_pages():
     try:
         spaces = AgentSpaces(4, np.array([-3.0]), np.array([3.0]))
         agents = BatchedSAC(spaces, [0, 1, 2, 3], SACConfig(), 512)
-        replay = agents.replay_buffer
-        g = torch.Generator().manual_seed(0)
-        for buffer in (replay.observations, replay.next_observations, replay.actions):
-            buffer.normal_(generator=g)
-        replay.rewards.uniform_(generator=g)
-        replay.pos, replay.full = 0, True
+        agents.replay_buffer.fill_random(0)
         for _ in range(3):
             agents.update()
         faults = []
