@@ -60,43 +60,61 @@ def update_flops(obs_dim: int, act_dim: int, sac: SACConfig) -> int:
     return 4 * actor + 12 * critic
 
 
-def matmul_peak(precision: str, seconds: float) -> float:
-    """FLOP/s of a ``PEAK_SIZE``-square matmul in fp32 or bf16 on this CPU (its threads)."""
+INTERLEAVED_ROUNDS = 5  # update and matmul windows, alternating: the host's drift hits both
+
+
+def _calls_per_second(call: Callable[[], object], seconds: float) -> float:
+    count, start = 0, time.perf_counter()
+    while (now := time.perf_counter()) - start < seconds:
+        call()
+        count += 1
+    return count / (now - start)
+
+
+def _matmul_call(precision: str) -> Callable[[], object]:
     dtype = torch.bfloat16 if precision == "bf16" else torch.float32
     a = torch.randn(PEAK_SIZE, PEAK_SIZE).to(dtype)
     b = torch.randn(PEAK_SIZE, PEAK_SIZE).to(dtype)
     for _ in range(2):
         a @ b
-    count, start = 0, time.perf_counter()
-    while (now := time.perf_counter()) - start < seconds:
-        a @ b
-        count += 1
-    return 2 * PEAK_SIZE**3 * count / (now - start)
+    return lambda: a @ b
+
+
+def _update_call(precision: str, agents: int) -> Callable[[], object]:
+    from hfbench.training.batched.sac import AgentSpaces, BatchedSAC
+
+    spaces = AgentSpaces(4, np.array([-3.0]), np.array([3.0]))
+    batched = BatchedSAC(spaces, list(range(agents)), SACConfig(), 2048, precision=precision)
+    batched.replay_buffer.fill_random(0)
+    for _ in range(3):
+        batched.update()
+    return batched.update
+
+
+def matmul_peak(precision: str, seconds: float) -> float:
+    """FLOP/s of a ``PEAK_SIZE``-square matmul in fp32 or bf16 on this CPU (its threads)."""
+    return 2 * PEAK_SIZE**3 * _calls_per_second(_matmul_call(precision), seconds)
 
 
 def update_rate(precision: str, seconds: float, agents: int = UPDATE_AGENTS) -> float:
     """Agent-updates/s of ``BatchedSAC.update`` for pendulum-sized agents at SB3's defaults,
     on minibatches of a buffer of random transitions."""
-    from hfbench.training.batched.sac import AgentSpaces, BatchedSAC
-
-    sac = SACConfig()
-    spaces = AgentSpaces(4, np.array([-3.0]), np.array([3.0]))
-    batched = BatchedSAC(spaces, list(range(agents)), sac, 2048, precision=precision)
-    batched.replay_buffer.fill_random(0)
-    for _ in range(3):
-        batched.update()
-    count, start = 0, time.perf_counter()
-    while (now := time.perf_counter()) - start < seconds:
-        batched.update()
-        count += 1
-    return agents * count / (now - start)
+    return agents * _calls_per_second(_update_call(precision, agents), seconds)
 
 
 def update_figures(precision: str, seconds: float) -> dict[str, float]:
-    """The batched update's achieved FLOP/s, the matmul peak and their ratio."""
+    """The batched update's achieved FLOP/s, the matmul peak and their ratio: the best of
+    ``INTERLEAVED_ROUNDS`` alternating windows of each, ``seconds`` in all per side (this
+    host's speed drifts by a third within minutes; alternating windows see the same drift).
+    """
     flops = update_flops(4, 1, SACConfig())
-    achieved = update_rate(precision, seconds) * flops
-    peak = matmul_peak(precision, seconds)
+    update, matmul = _update_call(precision, UPDATE_AGENTS), _matmul_call(precision)
+    window = seconds / INTERLEAVED_ROUNDS
+    updates, products = [], []
+    for _ in range(INTERLEAVED_ROUNDS):
+        updates.append(UPDATE_AGENTS * _calls_per_second(update, window))
+        products.append(2 * PEAK_SIZE**3 * _calls_per_second(matmul, window))
+    achieved, peak = max(updates) * flops, max(products)
     return {
         f"update_{precision}_agent_updates_per_s": achieved / flops,
         f"update_{precision}_gflop_per_s": achieved / 1e9,
@@ -166,13 +184,15 @@ SWEEPS = (("pendulum", "truth"), ("curvy_loop", "truth"), ("curvy_loop", "latent
 
 def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> dict[str, float]:
     """Every trainer figure: the three sweeps on both trainers, then the update's FLOP rate
-    and the matmul peak at fp32 and bf16, on every core and on one thread.
+    and the matmul peak at fp32 and (where the CPU has native bf16) bf16, on every core and
+    on one thread.
 
     Args:
         steps: Env steps per run of each throughput sweep, > learning starts (100).
         seconds: Measurement window of the update and matmul figures [s].
         log: Where each figure is printed as it lands.
     """
+    from hfbench.records.provenance import cpu_has_native_bf16
     from hfbench.training.batched.sac import resolve_precision
 
     precision = resolve_precision("auto", torch.device("cpu"))
@@ -190,6 +210,8 @@ def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> d
         if cores > 1:  # the layout the default replaced: one batch on every core
             value = sweep_rate(scenario, obs, "batched", precision, steps, workers=1)
             keep(f"sweep_{scenario}_{obs}_batched_one_batch_steps_per_s", value)
+    # bf16 without native support is emulated, hundreds of times slower: not a figure.
+    precisions = ("fp32", "bf16") if cpu_has_native_bf16() else ("fp32",)
     # On every core (what ``--workers 1`` gives its one batch), then on one thread (what each
     # of the default's batches gets, ``batched_units.batch_units``).
     threads = torch.get_num_threads()
@@ -197,7 +219,7 @@ def trainer_figures(steps: int, seconds: float, log: Callable[[str], None]) -> d
         settings = [(cores, "")] + ([(1, "_one_thread")] if cores > 1 else [])
         for count, suffix in settings:
             torch.set_num_threads(count)
-            for p in ("fp32", "bf16"):
+            for p in precisions:
                 for name, value in update_figures(p, seconds).items():
                     keep(name + suffix, value)
     finally:
