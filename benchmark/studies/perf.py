@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from hfbench.protocol.conditions import ORACLE_DISCRETE, STEER_DISCRETE
+from hfbench.studies.rate_window import items_per_second
 
 WARMUP_SECONDS = 0.5
 SPLIT_EVAL_EPISODES = 1  # per run of the latent sweep's split (studies.sweep_split)
@@ -43,13 +44,7 @@ class PerfConfig:
 
 def rate(step: Callable[[], int], seconds: float) -> float:
     """Calls of ``step`` per second (each call returns how many items it did), after warm-up."""
-    end = time.perf_counter() + WARMUP_SECONDS
-    while time.perf_counter() < end:
-        step()
-    count, start = 0, time.perf_counter()
-    while (now := time.perf_counter()) - start < seconds:
-        count += step()
-    return count / (now - start)
+    return items_per_second(step, seconds, WARMUP_SECONDS)
 
 
 def driving_env_rate(scenario: str, obs: str, seconds: float, vehicle: str = "dynamic") -> float:

@@ -192,6 +192,7 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
     import torch
 
     from hfbench.scenarios.render.camera import CameraConfig
+    from hfbench.studies.rate_window import calls_per_second
     from hfbench.studies.render_timing import EmptyScene
     from hfbench.studies.trainer_perf import matmul_peak
 
@@ -206,11 +207,7 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
     try:
         for _ in range(10):  # warm-up
             scene.render(0.0, 0.0, 0.0)
-        frames, start = 0, time.perf_counter()
-        while (now := time.perf_counter()) - start < seconds:
-            scene.render(0.0, 0.0, 0.0)
-            frames += 1
-        floor = frames / (now - start)
+        floor = calls_per_second(lambda: scene.render(0.0, 0.0, 0.0), seconds)
     finally:
         scene.close()
     achieved = (

@@ -28,6 +28,7 @@ import torch
 
 from hfbench.protocol.conditions import ORACLE_DISCRETE, SAC, conditions_of
 from hfbench.protocol.config import RunConfig, SACConfig
+from hfbench.studies.rate_window import calls_per_second
 
 SWEEP_RUNS = 10
 PEAK_SIZE = 2048  # [elements] side of the square matmul that measures the peak
@@ -63,14 +64,6 @@ def update_flops(obs_dim: int, act_dim: int, sac: SACConfig) -> int:
 INTERLEAVED_ROUNDS = 5  # update and matmul windows, alternating: the host's drift hits both
 
 
-def _calls_per_second(call: Callable[[], object], seconds: float) -> float:
-    count, start = 0, time.perf_counter()
-    while (now := time.perf_counter()) - start < seconds:
-        call()
-        count += 1
-    return count / (now - start)
-
-
 def _matmul_call(precision: str) -> Callable[[], object]:
     dtype = torch.bfloat16 if precision == "bf16" else torch.float32
     a = torch.randn(PEAK_SIZE, PEAK_SIZE).to(dtype)
@@ -93,13 +86,13 @@ def _update_call(precision: str, agents: int) -> Callable[[], object]:
 
 def matmul_peak(precision: str, seconds: float) -> float:
     """FLOP/s of a ``PEAK_SIZE``-square matmul in fp32 or bf16 on this CPU (its threads)."""
-    return 2 * PEAK_SIZE**3 * _calls_per_second(_matmul_call(precision), seconds)
+    return 2 * PEAK_SIZE**3 * calls_per_second(_matmul_call(precision), seconds)
 
 
 def update_rate(precision: str, seconds: float, agents: int = UPDATE_AGENTS) -> float:
     """Agent-updates/s of ``BatchedSAC.update`` for pendulum-sized agents at SB3's defaults,
     on minibatches of a buffer of random transitions."""
-    return agents * _calls_per_second(_update_call(precision, agents), seconds)
+    return agents * calls_per_second(_update_call(precision, agents), seconds)
 
 
 def update_figures(precision: str, seconds: float) -> dict[str, float]:
@@ -112,8 +105,8 @@ def update_figures(precision: str, seconds: float) -> dict[str, float]:
     window = seconds / INTERLEAVED_ROUNDS
     updates, products = [], []
     for _ in range(INTERLEAVED_ROUNDS):
-        updates.append(UPDATE_AGENTS * _calls_per_second(update, window))
-        products.append(2 * PEAK_SIZE**3 * _calls_per_second(matmul, window))
+        updates.append(UPDATE_AGENTS * calls_per_second(update, window))
+        products.append(2 * PEAK_SIZE**3 * calls_per_second(matmul, window))
     achieved, peak = max(updates) * flops, max(products)
     return {
         f"update_{precision}_agent_updates_per_s": achieved / flops,
