@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from hfbench.sweep.progress import Reporter
+from hfbench.sweep.quiet_spawn import quiet_orphan_spawns
 from hfbench.sweep.work_units import (
     SweepInterrupted,
     SweepResult,
@@ -245,6 +246,13 @@ def run_in_pool(
     Raises:
         SweepInterrupted: Ctrl-C (130), SIGTERM (143) or a dead worker (1).
     """
+    with quiet_orphan_spawns(EXIT_ORPHANED):
+        _run_in_pool(units, out, workers, reporter, result)
+
+
+def _run_in_pool(
+    units: list[WorkUnit], out: Path, workers: int, reporter: Reporter, result: SweepResult
+) -> None:
     context = multiprocessing.get_context("spawn")
     tally = ProgressTally(reporter)
     manager: SyncManager | None = None
