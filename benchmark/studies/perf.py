@@ -20,9 +20,8 @@ import numpy as np
 import torch
 
 from hfbench.protocol.conditions import ORACLE_DISCRETE, STEER_DISCRETE
-from hfbench.studies.rate_window import items_per_second
+from hfbench.studies.rate_window import WARMUP_SECONDS, items_per_second
 
-WARMUP_SECONDS = 0.5
 SPLIT_EVAL_EPISODES = 1  # per run of the latent sweep's split (studies.sweep_split)
 
 

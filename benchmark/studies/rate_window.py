@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+WARMUP_SECONDS = 0.5  # [s] uncounted calls before a figure's window
+
 
 def items_per_second(step: Callable[[], int], seconds: float, warmup: float = 0.0) -> float:
     """Items per second over a window of ``seconds`` (each call of ``step`` returns how many

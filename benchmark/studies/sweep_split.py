@@ -192,7 +192,7 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
     import torch
 
     from hfbench.scenarios.render.camera import CameraConfig
-    from hfbench.studies.rate_window import calls_per_second
+    from hfbench.studies.rate_window import WARMUP_SECONDS, items_per_second
     from hfbench.studies.render_timing import EmptyScene
     from hfbench.studies.trainer_perf import matmul_peak
 
@@ -204,10 +204,12 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
         torch.set_num_threads(saved_threads)
     scene = EmptyScene(CameraConfig())
 
+    def frame() -> int:
+        scene.render(0.0, 0.0, 0.0)
+        return 1
+
     try:
-        for _ in range(10):  # warm-up
-            scene.render(0.0, 0.0, 0.0)
-        floor = calls_per_second(lambda: scene.render(0.0, 0.0, 0.0), seconds)
+        floor = items_per_second(frame, seconds, WARMUP_SECONDS)
     finally:
         scene.close()
     achieved = (

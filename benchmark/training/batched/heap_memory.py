@@ -3,11 +3,12 @@
 glibc serves allocations above its mmap threshold (128 KiB, rising to the largest block
 freed) with fresh ``mmap`` pages and trims the heap's free top back to the system; one SAC
 update of 4 pendulum agents allocates and frees a few MiB of activations and gradients
-(blocks of 2 MiB at 8 stacked 256 × 256 critics), and touching them again cost about 1,000
-page faults per update (measured with ``getrusage`` on a 2-vCPU AMD EPYC: about 1,050 per
-update at glibc's defaults against 9 to 34 with this setting). With a fixed mmap threshold of
-32 MiB (glibc's largest) and trimming only above 1 GiB of free heap, blocks up to 32 MiB are
-reused from the heap; larger ones (replay buffers) still come from ``mmap``.
+(blocks of 2 MiB at 8 stacked 256 × 256 critics), and touching fresh pages cost hundreds of
+page faults per update (``getrusage`` on a 2-vCPU AMD EPYC: a median of 496.5 per update at
+glibc's defaults against 1.0 with this setting, ``results/narrow_layer_timing_avx2.json``).
+With a fixed mmap threshold of 32 MiB (glibc's largest) and trimming only above 1 GiB of free
+heap, blocks up to 32 MiB are reused from the heap; larger ones (replay buffers) still come
+from ``mmap``.
 """
 
 from __future__ import annotations

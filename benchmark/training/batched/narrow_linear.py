@@ -2,10 +2,11 @@
 log-std), its products arranged for the CPU's GEMM.
 
 ``torch.baddbmm(b, x, w)`` with ``w`` of shape ``(G, 256, 1)`` and its autograd backward
-multiply with one or two columns: MKL's batched GEMM runs such products 4 to 20 times slower
-than the same arithmetic with the long dimension as the output's (measured on a 2-vCPU
-AMD EPYC, one thread, G = 8, B = 256: forward 966 against 170 µs; the input gradient, an
-outer product, 1,327 against 64 µs; the weight gradient 1,029 against 102 µs). This layer
+multiply with one or two columns: MKL's batched GEMM runs such products 4 to 13 times slower
+than the same arithmetic with the long dimension as the output's (a 2-vCPU AMD EPYC, one
+thread, G = 8, B = 256: forward 681 against 167 µs; the input gradient, an outer product,
+568 against 51 µs; the weight gradient 857 against 64 µs;
+``results/narrow_layer_timing_avx2.json``). This layer
 computes the same sums (in another order, so values agree to rounding, not bit for bit):
 forward ``(w^T x^T)^T + b``, input gradient ``dy w^T`` as a broadcast product at one output
 and a GEMM at more, weight gradient ``(dy^T x)^T``.
@@ -35,18 +36,17 @@ class _NarrowLinear(torch.autograd.Function):
             wc, bc = w.to(dtype), b.to(dtype)
             y = torch.baddbmm(bc.mT, wc.mT, x.mT).mT.contiguous()
         ctx.save_for_backward(x, wc)
-        ctx.dtypes = (x.dtype, w.dtype, b.dtype)
+        ctx.dtypes = (w.dtype, b.dtype)
         return y
 
     @staticmethod
     def backward(ctx: Any, dy: Tensor) -> tuple[Tensor | None, Tensor | None, Tensor | None]:
         x, wc = ctx.saved_tensors
-        x_dtype, w_dtype, b_dtype = ctx.dtypes
-        dy = dy.to(x.dtype)
+        w_dtype, b_dtype = ctx.dtypes
+        dy = dy.to(x.dtype)  # so the input gradient is in x's dtype too
         dx = dw = db = None
         if ctx.needs_input_grad[0]:
             dx = dy * wc.mT if wc.shape[-1] == 1 else torch.bmm(dy, wc.mT)
-            dx = dx.to(x_dtype)
         if ctx.needs_input_grad[1]:
             # contiguous: fused Adam reads a gradient in its parameter's layout
             dw = torch.bmm(dy.mT, x).mT.to(w_dtype).contiguous()
