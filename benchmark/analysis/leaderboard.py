@@ -244,6 +244,7 @@ def _entry(
         "oracles": {"steer": config.steer_oracle, "head": config.head_oracle},
         "vehicle": None if first.scenario == PENDULUM_SCENARIO else config.vehicle,
         "friction": None if first.scenario == PENDULUM_SCENARIO else config.friction,
+        "precision": config.precision,
         "human_level": human_level(config),
         **resolving_measures(runs, baseline, ranges, stats["mean"]),
     }

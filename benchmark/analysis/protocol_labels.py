@@ -2,9 +2,10 @@
 
 A folder of runs may hold several protocols of one scenario: the published kinematic-car
 sweeps beside the friction-limited car's, the truth and latent modes, a simulated-human
-level's runs beside the expert's. Tables and figure files tell them apart by the settings
-that differ among them, in the order of ``SETTING_FIELDS``; the protocol id's first 8 hex
-digits are added only where those settings do not tell two apart.
+level's runs beside the expert's, a bf16 sweep beside an fp32 one. Tables and figure files
+tell them apart by the settings that differ among them, in the order of ``SETTING_FIELDS``;
+the protocol id's first 8 hex digits are added only where those settings do not tell two
+apart.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from hfbench.protocol.conditions import get_condition
 # The settings a label may name, in the order it names them; then the feedback channels of
 # the protocol's conditions, named only where the settings leave two protocols alike (a
 # level's steer runs and head runs are two protocols: their channels' constants differ).
-SETTING_FIELDS = ("obs", "vehicle", "friction", "human_level", "episodes", "steps")
+SETTING_FIELDS = ("obs", "vehicle", "friction", "precision", "human_level", "episodes", "steps")
 TIEBREAK_FIELD = "channels"
 
 

@@ -93,7 +93,8 @@ def table_2(document: dict[str, Any]) -> str:
     for key, by_condition in groups.items():
         track: Track = "pendulum" if key[0] == "pendulum" else "driving"
         if track == "pendulum":
-            channels = [(PENDULUM_COLUMN, c, "paper (pendulum)") for c in channels_of(track)]
+            header = PENDULUM_COLUMN if labels[key] == key[0] else labels[key]
+            channels = [(header, c, "paper (pendulum)") for c in channels_of(track)]
         else:
             channels = [(f"{labels[key]}: {c}", c, "paper (CARLA)") for c in channels_of(track)]
         for header, channel, paper_header in channels:

@@ -51,3 +51,16 @@ def test_friction_and_budget_are_readable() -> None:
     wet = {**LATENT_DYNAMIC, "friction": 0.6, "episodes": 45}
     tags = protocol_tags({("c", "a" * 16): LATENT_DYNAMIC, ("c", "b" * 16): wet})
     assert tags == {("c", "a" * 16): "μ 1, 90 episodes", ("c", "b" * 16): "μ 0.6, 45 episodes"}
+
+
+def test_the_precision_tells_two_sweeps_of_one_protocol_apart() -> None:
+    bf16 = {"obs": "truth", "precision": "bf16", "human_level": "expert"}
+    fp32 = {**bf16, "precision": "fp32"}
+    typical = {**fp32, "human_level": "typical"}
+    p = "pendulum"
+    tags = protocol_tags({(p, "a" * 16): bf16, (p, "b" * 16): fp32, (p, "c" * 16): typical})
+    assert tags == {
+        ("pendulum", "a" * 16): "bf16, expert",
+        ("pendulum", "b" * 16): "fp32, expert",
+        ("pendulum", "c" * 16): "fp32, typical",
+    }

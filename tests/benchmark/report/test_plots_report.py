@@ -318,3 +318,33 @@ def test_figure_names_tell_a_scenarios_protocols_apart_by_observation_where_that
         "curves_s_bends_dddddddd",
         "curves_s_bends_eeeeeeee",
     ]
+
+
+def test_table_2_heads_each_pendulum_protocol_with_its_settings():
+    def entry(protocol: str, condition: str, precision: str, level: str | None) -> dict:
+        stats = {"improvement_ci_low": 1.0, "improvement_ci_high": 3.0}
+        return {
+            "scenario": "pendulum",
+            "protocol_id": protocol,
+            "condition": condition,
+            "obs": "truth",
+            "precision": precision,
+            "human_level": level,
+            "improvement_pct": 2.0,
+            "train_return": stats,
+        }
+
+    one = {"entries": [entry("a" * 16, "oracle-discrete", "fp32", "expert")]}
+    assert "| feedback | pendulum (ideal controller) | paper (pendulum) |" in markdown.table_2(one)
+    two = {
+        "entries": [
+            entry("a" * 16, "oracle-discrete", "bf16", "expert"),
+            entry("b" * 16, "oracle-discrete", "fp32", "expert"),
+            entry("c" * 16, "oracle-discrete", "fp32", "typical"),
+        ]
+    }
+    head = markdown.table_2(two).splitlines()[0]
+    assert head == (
+        "| feedback | pendulum bf16, expert | paper (pendulum) | pendulum fp32, expert "
+        "| paper (pendulum) | pendulum fp32, typical | paper (pendulum) |"
+    )
