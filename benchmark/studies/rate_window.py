@@ -28,3 +28,16 @@ def calls_per_second(call: Callable[[], object], seconds: float) -> float:
         return 1
 
     return items_per_second(one, seconds)
+
+
+def items_per_second_between(step: Callable[[], int], start: float, seconds: float) -> float:
+    """Items per second over the window from ``start`` to ``start + seconds`` of
+    ``time.monotonic()`` [s], the clock every process of the machine reads alike, so that
+    processes measured together share one window; ``step`` is called uncounted until
+    ``start`` (a warm-up), and a call that ends inside the window counts."""
+    while time.monotonic() < start:
+        step()
+    count, begin = 0, time.monotonic()
+    while (now := time.monotonic()) < start + seconds:
+        count += step()
+    return count / (now - begin)

@@ -73,7 +73,9 @@ def _matmul_call(precision: str) -> Callable[[], object]:
     return lambda: a @ b
 
 
-def _update_call(precision: str, agents: int) -> Callable[[], object]:
+def update_call(precision: str, agents: int) -> Callable[[], object]:
+    """``BatchedSAC.update`` of ``agents`` pendulum-sized agents at SB3's defaults, ``precision``
+    ``"fp32"`` or ``"bf16"``, on a buffer of random transitions, warmed by three calls."""
     from hfbench.training.batched.sac import AgentSpaces, BatchedSAC
 
     spaces = AgentSpaces(4, np.array([-3.0]), np.array([3.0]))
@@ -92,7 +94,7 @@ def matmul_peak(precision: str, seconds: float) -> float:
 def update_rate(precision: str, seconds: float, agents: int = UPDATE_AGENTS) -> float:
     """Agent-updates/s of ``BatchedSAC.update`` for pendulum-sized agents at SB3's defaults,
     on minibatches of a buffer of random transitions."""
-    return agents * calls_per_second(_update_call(precision, agents), seconds)
+    return agents * calls_per_second(update_call(precision, agents), seconds)
 
 
 def update_figures(precision: str, seconds: float) -> dict[str, float]:
@@ -101,7 +103,7 @@ def update_figures(precision: str, seconds: float) -> dict[str, float]:
     host's speed drifts by a third within minutes; alternating windows see the same drift).
     """
     flops = update_flops(4, 1, SACConfig())
-    update, matmul = _update_call(precision, UPDATE_AGENTS), _matmul_call(precision)
+    update, matmul = update_call(precision, UPDATE_AGENTS), _matmul_call(precision)
     window = seconds / INTERLEAVED_ROUNDS
     updates, products = [], []
     for _ in range(INTERLEAVED_ROUNDS):
