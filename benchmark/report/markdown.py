@@ -18,6 +18,7 @@ from hfbench.protocol.conditions import Track, channels_of, condition_order, fin
 from hfbench.protocol.config import LATER_FIELDS, RunConfig, default_of
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
 from hfbench.records.run_record import RunRecord
+from hfbench.report.cross_check import cross_check_section
 from hfbench.report.html_page import write_html
 from hfbench.scenarios.common.errors import UserError
 from hfbench.studies import open_questions, trainer_equivalence
@@ -855,6 +856,7 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "differences and what was measured about them.",
         "",
         against_the_paper(document),
+        *cross_check_section(document, _labels(_by_protocol(document))),
         "## Significance against sac",
         "",
         significance_table(document),
