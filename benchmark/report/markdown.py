@@ -20,6 +20,7 @@ from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
 from hfbench.records.run_record import RunRecord
 from hfbench.report.cross_check import cross_check_section
 from hfbench.report.html_page import write_html
+from hfbench.report.markdown_text import code_block, md_text
 from hfbench.scenarios.common.errors import UserError
 from hfbench.studies import open_questions, trainer_equivalence
 
@@ -68,9 +69,10 @@ def _labels(
     groups: dict[tuple[str, str], dict[str, dict[str, Any]]],
 ) -> dict[tuple[str, str], str]:
     """Scenario name per (scenario, protocol); where a scenario has several protocols, with
-    the settings that tell them apart (``protocol_labels.protocol_tags``)."""
+    the settings that tell them apart (``protocol_labels.protocol_tags``); as Markdown text
+    (``md_text``: a scenario name is a file's string)."""
     tags = protocol_tags(settings_of_groups(groups))
-    return {(s, p): f"{s} {tags[(s, p)]}".rstrip() for s, p in groups}
+    return {(s, p): md_text(f"{s} {tags[(s, p)]}".rstrip()) for s, p in groups}
 
 
 def _table_head(*columns: str) -> list[str]:
@@ -94,7 +96,7 @@ def table_2(document: dict[str, Any]) -> str:
     for key, by_condition in groups.items():
         track: Track = "pendulum" if key[0] == "pendulum" else "driving"
         if track == "pendulum":
-            header = PENDULUM_COLUMN if labels[key] == key[0] else labels[key]
+            header = PENDULUM_COLUMN if labels[key] == md_text(key[0]) else labels[key]
             channels = [(header, c, "paper (pendulum)") for c in channels_of(track)]
         else:
             channels = [(f"{labels[key]}: {c}", c, "paper (CARLA)") for c in channels_of(track)]
@@ -161,7 +163,7 @@ def against_the_paper(document: dict[str, Any]) -> str:
         ),
     ]
     for c in document.get("encodings") or []:
-        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        label = labels.get((c["scenario"], c["protocol_id"]), md_text(c["scenario"]))
         p = c["mann_whitney_p"]
         above = (c["difference_pct"] or 0.0) > 0
         if p is not None and p < 0.05:
@@ -217,7 +219,7 @@ def title_answer(document: dict[str, Any]) -> str:
         "answer",
     )
     for k, c in enumerate(comparisons):
-        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        label = labels.get((c["scenario"], c["protocol_id"]), md_text(c["scenario"]))
         track: Track = "pendulum" if c["scenario"] == leaderboard.PENDULUM_SCENARIO else "driving"
         low, high = c["difference_ci_low"], c["difference_ci_high"]
         paper = paper_encoding_gap(track, c["channel"])
@@ -314,7 +316,7 @@ def encodings_table(document: dict[str, Any]) -> str:
         "P(discrete higher)",
     )
     for c in comparisons:
-        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        label = labels.get((c["scenario"], c["protocol_id"]), md_text(c["scenario"]))
         difference = _pct(c["difference_pct"], c["difference_ci_low"], c["difference_ci_high"])
         lines.append(
             f"| {label} | {c['channel']} | {c['n_discrete']} / {c['n_continuous']} "
@@ -348,7 +350,7 @@ def aggregate_table(document: dict[str, Any]) -> str:
             f"{_fmt(a['optimality_gap_ci_high'], 2)}]"
         )
         lines.append(f"| {a['condition']} | {a['n_scenarios']} | {a['n_runs']} | {iqm} | {gap} |")
-    scenarios = ", ".join(t["scenario"] for t in summary["tasks"])
+    scenarios = ", ".join(md_text(t["scenario"]) for t in summary["tasks"])
     lines += ["", f"Scenarios: {scenarios}. Scores normalised {summary['normalisation']}."]
     return "\n".join(lines) + "\n"
 
@@ -497,7 +499,7 @@ def comparisons_table(document: dict[str, Any]) -> str:
     for c in document.get("encodings") or []:
         if "measures" not in c:
             continue
-        label = labels.get((c["scenario"], c["protocol_id"]), c["scenario"])
+        label = labels.get((c["scenario"], c["protocol_id"]), md_text(c["scenario"]))
         paper = {
             "difference": c["difference"],
             "difference_ci_low": c["difference_return_ci_low"],
@@ -705,16 +707,6 @@ def _open_questions(folder: Path) -> list[str]:
     return ["## The paper's open questions (its Sec. 9)", "", text]
 
 
-MARKDOWN_SPECIALS = "\\`*_[]<>|"  # what could start a link, raw HTML, a code span or a cell
-
-
-def md_text(value: object) -> str:
-    """A string from a run file, as Markdown that renders as that text (one line, the
-    characters of ``MARKDOWN_SPECIALS`` backslash-escaped): run files are not trusted."""
-    text = " ".join(str(value).split())
-    return "".join(f"\\{c}" if c in MARKDOWN_SPECIALS else c for c in text)
-
-
 def _provenance(runs: list[RunRecord], document: dict[str, Any]) -> list[str]:
     """Versions, machines, commits and run count; machines from the leaderboard without runs."""
     lines = []
@@ -823,7 +815,8 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
     lines = [
         f"# hfbench report: {folder.name or folder.resolve().name}",
         "",
-        f"{document['provenance']['runs']} runs of {', '.join(scenarios)}; generated from "
+        f"{document['provenance']['runs']} runs of {', '.join(map(md_text, scenarios))}; "
+        "generated from "
         f"{source} by `hfbench report` (do not edit by hand).",
         "",
         "## How to read this",
@@ -908,7 +901,7 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
     for note, command in _commands(commands_of, folder, known_eval):
         if note:
             lines += [note, ""]
-        lines += ["```sh", command, f"hfbench report {shlex.quote(str(folder))}", "```", ""]
+        lines += [*code_block([command, f"hfbench report {shlex.quote(str(folder))}"], "sh"), ""]
     lines += ["## Provenance", "", *_provenance(runs, document), ""]
     path = folder / REPORT_FILE
     text = "\n".join(lines)
