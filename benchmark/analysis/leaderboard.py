@@ -14,8 +14,10 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from hfbench.analysis import aggregate, measures, statistics
+from hfbench.analysis.markdown_text import md_text
 from hfbench.oracles.human_model.levels import LEVEL_CHANNELS, level_of
 from hfbench.protocol import conditions
 from hfbench.protocol.config import RunConfig
@@ -625,8 +627,13 @@ def _markdown_table(header: tuple[str, ...], body: list[list[str]]) -> list[str]
 def to_markdown(document: dict[str, Any]) -> str:
     """The leaderboard as two Markdown tables: the paper's metric with its comparison, then
     the measures that resolve."""
-    lines = _markdown_table(columns(document), rows(document))
-    lines += ["", *_markdown_table(measure_columns(document), measure_rows(document))]
+    keys = KEY_COLUMNS + several_protocols(document)  # the cells that come from files
+
+    def text(body: list[list[str]]) -> list[list[str]]:
+        return [[*map(md_text, row[:keys]), *row[keys:]] for row in body]
+
+    lines = _markdown_table(columns(document), text(rows(document)))
+    lines += ["", *_markdown_table(measure_columns(document), text(measure_rows(document)))]
     return "\n".join(lines) + "\n"
 
 
@@ -678,7 +685,7 @@ def print_table(document: dict[str, Any]) -> None:
     for column in columns(document):
         table.add_column(column)
     for row in rows(document):
-        table.add_row(*row)
+        table.add_row(*map(Text, row))  # plain text: a file's name is not console markup
     console.print(table)
     measures_table = Table(
         title="measures that resolve (means over seeds, Student-t 95 % CI; first laps: median)"
@@ -686,5 +693,5 @@ def print_table(document: dict[str, Any]) -> None:
     for column in measure_columns(document):
         measures_table.add_column(column)
     for row in measure_rows(document):
-        measures_table.add_row(*row)
+        measures_table.add_row(*map(Text, row))
     console.print(measures_table)

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from hfbench.analysis import leaderboard, plots, statistics
+from hfbench.analysis.markdown_text import code_block, md_text
 from hfbench.analysis.plots import PLOTS_FOLDER, load_sweep
 from hfbench.analysis.protocol_labels import protocol_tags, settings_of_groups
 from hfbench.protocol.conditions import Track, channels_of, condition_order, find, get_condition
@@ -20,7 +21,6 @@ from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
 from hfbench.records.run_record import RunRecord
 from hfbench.report.cross_check import cross_check_section
 from hfbench.report.html_page import write_html
-from hfbench.report.markdown_text import code_block, md_text
 from hfbench.scenarios.common.errors import UserError
 from hfbench.studies import open_questions, trainer_equivalence
 

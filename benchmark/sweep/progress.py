@@ -187,7 +187,7 @@ class LiveReporter:
         """Print the run's line above the bar."""
         self.done += 1
         self.progress.update(self.task, runs=f"{self.done}/{self.total}")
-        self.progress.console.print(describe_run(run))
+        self.progress.console.print(describe_run(run), markup=False)  # a name is not markup
 
     def close(self) -> None:
         """Remove the bar."""

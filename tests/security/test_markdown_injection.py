@@ -10,8 +10,8 @@ from pathlib import Path
 
 from markdown_it import MarkdownIt
 
+from hfbench.analysis.markdown_text import code_block, md_text
 from hfbench.cli.entry import main
-from hfbench.report.markdown_text import code_block, md_text
 
 HOSTILE = "[x](http://evil.example) | <b>bold</b> `code` *em*"
 BREAKOUT = "y\n```\n<script>alert(1)</script>\n````"
@@ -82,3 +82,13 @@ def test_a_published_leaderboards_names_are_text_too(tiny_sweep, tmp_path):
 def test_code_block_fences_outlast_any_backtick_run() -> None:
     assert code_block(["a"], "sh") == ["```sh", "a", "```"]
     assert code_block(["````", "b"]) == ["`````", "````", "b", "`````"]
+
+
+def test_hostile_names_are_text_in_the_leaderboards_console_and_markdown_tables(
+    tiny_sweep, tmp_path, capsys
+):
+    folder = _hostile_folder(tiny_sweep, tmp_path, "[link=http://evil.example]x[/link] [/]")
+    assert main(["leaderboard", str(folder)]) == 0  # rich read it as markup, and raised
+    assert "[link=http" in capsys.readouterr().out  # as text (rich would have hidden it)
+    assert main(["leaderboard", str(folder), "--format", "markdown"]) == 0
+    assert _markup(capsys.readouterr().out) == []
