@@ -132,10 +132,16 @@ def _seeds_text(counts: set[int]) -> str:
     return f"{text} seed" if counts == {1} else f"{text} seeds"
 
 
+def _plain(text: str) -> str:
+    """A file's string (a scenario name) as figure text matplotlib draws as it is: its
+    dollar signs escaped, so that none starts mathtext (``$\\foo{$`` raised a parse error)."""
+    return text.replace("$", r"\$")
+
+
 def _over(scenarios: list[str], n_runs: set[int]) -> str:
     """``over 2 scenario(s) (a, b), 10 runs each`` for the aggregate figures' titles."""
     runs = _seeds_text(n_runs).replace("seed", "run")
-    return f"over {len(scenarios)} scenario(s) ({', '.join(scenarios)}), {runs} each"
+    return f"over {len(scenarios)} scenario(s) ({_plain(', '.join(scenarios))}), {runs} each"
 
 
 def plot_learning_curves(
@@ -199,6 +205,7 @@ def plot_learning_curves(
         config.steps, config.feedback_steps, config.period, config.expert_acts, config.episodes
     )
     name = scenario if scenario == leaderboard.PENDULUM_SCENARIO else f"{scenario} ({config.obs})"
+    name = _plain(name)
     figure.suptitle(
         f"{name}: training return, IQM and 95 % bootstrap CI over {seeds}\n{budget}",
         fontsize="large",
@@ -357,7 +364,7 @@ def plot_improvement(
     ax.margins(y=0.12)  # room for the value labels above the bars
     ax.set_xlabel("condition")
     seeds = _seeds_text({len(e["seeds"]) for e in entries})
-    ax.set_title(f"{scenario}: improvement over sac ({seeds})")
+    ax.set_title(f"{_plain(scenario)}: improvement over sac ({seeds})")
     first = entries[0]
     figure.suptitle(
         _budget(
@@ -437,7 +444,8 @@ def plot_trajectories(
     span = f"episodes {min(chosen)}–{max(chosen)}"
     if len(chosen) != max(chosen) - min(chosen) + 1:
         span = f"{len(chosen)} of {span}"
-    ax.set_title(f"{run.scenario} · {run.condition} · seed {run.seed}: {span} (× = episode end)")
+    title = f"{run.scenario} · {run.condition} · seed {run.seed}: {span} (× = episode end)"
+    ax.set_title(_plain(title))
     ax.grid(alpha=0.3)
     if road_xy is not None:
         ax.legend(fontsize="small", loc="best")
