@@ -590,9 +590,15 @@ def rows(document: dict[str, Any]) -> list[list[str]]:
     return out
 
 
+def key_columns(document: dict[str, Any]) -> int:
+    """How many of a row's first cells name its entry (scenario, protocol where the document
+    has several, condition, seeds): ``_key_cells``'s length."""
+    return KEY_COLUMNS + several_protocols(document)
+
+
 def measure_columns(document: dict[str, Any]) -> tuple[str, ...]:
     """The key columns of ``columns(document)``, then ``MEASURE_COLUMNS``."""
-    return (*columns(document)[: KEY_COLUMNS + several_protocols(document)], *MEASURE_COLUMNS)
+    return (*columns(document)[: key_columns(document)], *MEASURE_COLUMNS)
 
 
 def measure_rows(document: dict[str, Any]) -> list[list[str]]:
@@ -627,7 +633,7 @@ def _markdown_table(header: tuple[str, ...], body: list[list[str]]) -> list[str]
 def to_markdown(document: dict[str, Any]) -> str:
     """The leaderboard as two Markdown tables: the paper's metric with its comparison, then
     the measures that resolve."""
-    keys = KEY_COLUMNS + several_protocols(document)  # the cells that come from files
+    keys = key_columns(document)  # the cells that come from files
 
     def text(body: list[list[str]]) -> list[list[str]]:
         return [[*map(md_text, row[:keys]), *row[keys:]] for row in body]

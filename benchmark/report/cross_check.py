@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 from hfbench.analysis import leaderboard
+from hfbench.analysis.markdown_text import md_text
 from hfbench.scenarios.envs.highway_tracks import is_highway
 
 HEADING = "## highway-env against the SUMO tracks"
@@ -87,7 +88,8 @@ def cross_check_section(document: dict[str, Any], labels: dict[Protocol, str]) -
 
     Args:
         document: The leaderboard document.
-        labels: Per (scenario, protocol) the name tables use for it (``curvy_loop latent``).
+        labels: Per (scenario, protocol) the name tables use for it (``curvy_loop latent``),
+            as Markdown text; a protocol it lacks is named by its escaped scenario.
     """
     found = findings(document)
     highway = [k for k in found if is_highway(k[0])]
@@ -119,8 +121,8 @@ def cross_check_section(document: dict[str, Any], labels: dict[Protocol, str]) -
                 if way is not None:
                     counts[way] = counts.get(way, 0) + 1
                 lines.append(
-                    f"| {name} | {labels.get(h, h[0])} | {_cell(theirs)} "
-                    f"| {labels.get(s, s[0])} | {_cell(ours)} | {way or '—'} |"
+                    f"| {name} | {labels.get(h, md_text(h[0]))} | {_cell(theirs)} "
+                    f"| {labels.get(s, md_text(s[0]))} | {_cell(ours)} | {way or '—'} |"
                 )
     total = sum(counts.values())
     same = sum(n for way, n in counts.items() if way.startswith("same"))

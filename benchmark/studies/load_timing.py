@@ -35,7 +35,7 @@ import time
 from collections.abc import Callable
 from typing import Any, NoReturn
 
-from hfbench.studies.rate_window import items_per_second_between
+from hfbench.studies.rate_window import counted, items_per_second_between
 
 CHILD_FLAG = "--child"
 MODULE = "hfbench.studies.load_timing"  # not __name__: "__main__" under python -m
@@ -64,7 +64,7 @@ def _batched_work() -> Callable[[], int]:
 
     torch.set_num_threads(1)
     agents = max(1, UPDATE_AGENTS // (os.cpu_count() or 1))
-    return _counted(update_call("fp32", agents), agents)
+    return counted(update_call("fp32", agents), agents)
 
 
 def _one_batch_work() -> Callable[[], int]:
@@ -74,7 +74,7 @@ def _one_batch_work() -> Callable[[], int]:
     from hfbench.studies.trainer_perf import UPDATE_AGENTS, update_call
 
     torch.set_num_threads(os.cpu_count() or 1)
-    return _counted(update_call("fp32", UPDATE_AGENTS), UPDATE_AGENTS)
+    return counted(update_call("fp32", UPDATE_AGENTS), UPDATE_AGENTS)
 
 
 def _sb3_work() -> Callable[[], int]:
@@ -88,15 +88,7 @@ def _sb3_work() -> Callable[[], int]:
     model = SAC("MlpPolicy", make_pendulum_env(), learning_starts=SB3_LEARNING_STARTS, seed=0)
     model.learn(SB3_LEARNING_STARTS + 1)
     model.train(gradient_steps=20, batch_size=model.batch_size)
-    return _counted(lambda: model.train(gradient_steps=10, batch_size=model.batch_size), 10)
-
-
-def _counted(call: Callable[[], object], items: int) -> Callable[[], int]:
-    def step() -> int:
-        call()
-        return items
-
-    return step
+    return counted(lambda: model.train(gradient_steps=10, batch_size=model.batch_size), 10)
 
 
 WORK: dict[str, Callable[[], Callable[[], int]]] = {

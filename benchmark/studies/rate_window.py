@@ -11,23 +11,8 @@ WARMUP_SECONDS = 0.5  # [s] uncounted calls before a figure's window
 def items_per_second(step: Callable[[], int], seconds: float, warmup: float = 0.0) -> float:
     """Items per second over a window of ``seconds`` (each call of ``step`` returns how many
     it did), after calling it for ``warmup`` seconds [s] uncounted."""
-    end = time.perf_counter() + warmup
-    while time.perf_counter() < end:
-        step()
-    count, start = 0, time.perf_counter()
-    while (now := time.perf_counter()) - start < seconds:
-        count += step()
-    return count / (now - start)
-
-
-def calls_per_second(call: Callable[[], object], seconds: float) -> float:
-    """Calls of ``call`` per second over a window of ``seconds`` [s], no warm-up."""
-
-    def one() -> int:
-        call()
-        return 1
-
-    return items_per_second(one, seconds)
+    _warm_until(step, time.monotonic() + warmup)
+    return _rate_until(step, time.monotonic() + seconds)
 
 
 def items_per_second_between(step: Callable[[], int], start: float, seconds: float) -> float:
@@ -35,9 +20,32 @@ def items_per_second_between(step: Callable[[], int], start: float, seconds: flo
     ``time.monotonic()`` [s], the clock every process of the machine reads alike, so that
     processes measured together share one window; ``step`` is called uncounted until
     ``start`` (a warm-up), and a call that ends inside the window counts."""
-    while time.monotonic() < start:
+    _warm_until(step, start)
+    return _rate_until(step, start + seconds)
+
+
+def counted(call: Callable[[], object], items: int = 1) -> Callable[[], int]:
+    """``call`` as a step of the loops above: each call does ``items`` items."""
+
+    def step() -> int:
+        call()
+        return items
+
+    return step
+
+
+def calls_per_second(call: Callable[[], object], seconds: float) -> float:
+    """Calls of ``call`` per second over a window of ``seconds`` [s], no warm-up."""
+    return items_per_second(counted(call), seconds)
+
+
+def _warm_until(step: Callable[[], object], end: float) -> None:
+    while time.monotonic() < end:
         step()
+
+
+def _rate_until(step: Callable[[], int], end: float) -> float:
     count, begin = 0, time.monotonic()
-    while (now := time.monotonic()) < start + seconds:
+    while (now := time.monotonic()) < end:
         count += step()
     return count / (now - begin)

@@ -192,7 +192,7 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
     import torch
 
     from hfbench.scenarios.render.camera import CameraConfig
-    from hfbench.studies.rate_window import WARMUP_SECONDS, items_per_second
+    from hfbench.studies.rate_window import WARMUP_SECONDS, counted, items_per_second
     from hfbench.studies.render_timing import EmptyScene
     from hfbench.studies.trainer_perf import matmul_peak
 
@@ -203,13 +203,10 @@ def split_bounds(figures: dict[str, float], precision: str, seconds: float) -> d
     finally:
         torch.set_num_threads(saved_threads)
     scene = EmptyScene(CameraConfig())
-
-    def frame() -> int:
-        scene.render(0.0, 0.0, 0.0)
-        return 1
-
     try:
-        floor = items_per_second(frame, seconds, WARMUP_SECONDS)
+        floor = items_per_second(
+            counted(lambda: scene.render(0.0, 0.0, 0.0)), seconds, WARMUP_SECONDS
+        )
     finally:
         scene.close()
     achieved = (
