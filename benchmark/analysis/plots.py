@@ -33,6 +33,7 @@ from hfbench.analysis.protocol_labels import protocol_tags, settings_from_entrie
 from hfbench.protocol.conditions import BASELINE, colour, condition_order, paper_improvement
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir, validate
 from hfbench.records.run_record import RunRecord, load_records
+from hfbench.records.untrusted_files import read_text
 from hfbench.scenarios.common.errors import UserError
 
 PLOTS_FOLDER = "plots"
@@ -482,9 +483,9 @@ def load_sweep(
     published = not any(runs_dir(folder).glob("*.json"))
     if leaderboard_only and published and path.is_file():
         try:
-            document = parse_json(path.read_text())
+            document = parse_json(read_text(path, folder))
             validate(document, "leaderboard")
-        except (ValueError, jsonschema.ValidationError) as error:
+        except (OSError, ValueError, jsonschema.ValidationError) as error:
             message = str(error).splitlines()[0]
             raise UserError(f"not a valid leaderboard: {path} ({message})") from None
         return [], document

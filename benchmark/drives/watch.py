@@ -135,7 +135,7 @@ def load_watched_run(path: Path) -> WatchedRun:
             f"retrain the run into a new folder with `{regenerate_command(record)}` and "
             "watch the run file it writes there)"
         )
-    model = load_policy(policy)
+    model = load_policy(policy, run_folder(path))
     return WatchedRun(path=path, record=record, model=model)
 
 

@@ -124,7 +124,7 @@ def _run_files(folder: Path) -> list[tuple[Path, dict[str, Any]]]:
     """
     out = []
     for path in sorted(runs_dir(folder).glob("*.json")):
-        document = load_run(path)
+        document = load_run(path, folder)
         if document is None:
             raise UserError(f"not a valid run file: {path} (complete or remove it first)")
         out.append((path, document))
@@ -180,7 +180,7 @@ def export_minari(folder: Path, dataset_id: str) -> ExportResult:
     spaces = None
     n_steps = 0
     for run_index, (path, document, npz) in enumerate(recorded):
-        data = read_transitions(npz)
+        data = read_transitions(npz, folder)
         obs_space = _space(data["observation_low"], data["observation_high"],
                            data["observations"].dtype)  # fmt: skip
         act_space = _space(data["action_low"], data["action_high"], np.dtype(np.float32))

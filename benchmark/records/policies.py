@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 from hfbench.records.held_signals import stop_signals_held
 from hfbench.records.pickle_scan import unknown_globals
+from hfbench.records.untrusted_files import MAX_POLICY_BYTES, read_bytes
 from hfbench.scenarios.common.atomic_file import atomic_open
 from hfbench.scenarios.common.errors import UserError
 
@@ -313,19 +314,26 @@ def write_policy(out: Path, config: RunConfig, data: bytes) -> str:
     return relative
 
 
-def load_policy(path: Path) -> BasePolicy:
+def load_policy(path: Path, root: Path | None = None) -> BasePolicy:
     """Load a saved policy on the CPU without unpickling anything: the SB3 policy (an
     ``SACPolicy``: ``predict``, ``observation_space``, ``action_space``) rebuilt from the
     zip's plain settings and its weights (loaded with ``weights_only=True``).
 
+    Args:
+        path: The policy zip.
+        root: The results folder it was found in (a file linking outside it is not read),
+            or None for a file named on the command line.
+
     Raises:
-        UserError: The file is missing, not a zip of the suite, or its settings or weights
+        UserError: The file is missing, links outside ``root``, is no regular file or over
+            ``MAX_POLICY_BYTES``, is not a zip of the suite, or its settings or weights
             are malformed, out of bounds or do not fit each other.
     """
     if not path.is_file():
         raise UserError(f"policy file not found: {path}")
     try:
-        with zipfile.ZipFile(path) as archive:
+        data = read_bytes(path, path.resolve().parent if root is None else root, MAX_POLICY_BYTES)
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
             return _rebuild(archive)
     except (
         zipfile.BadZipFile,

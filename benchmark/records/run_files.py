@@ -21,6 +21,7 @@ from typing import Any, TextIO
 import jsonschema
 
 from hfbench.protocol.conditions import CONDITIONS
+from hfbench.records.untrusted_files import UntrustedFileError, read_text
 from hfbench.scenarios.common.atomic_file import TEMP_SUFFIX, atomic_open
 from hfbench.scenarios.common.errors import UserError
 
@@ -139,15 +140,24 @@ class InvalidRunFiles(UserError):
     """Some run files of the folders read are invalid (each was reported on stderr)."""
 
 
-def read_run(path: Path) -> dict[str, Any]:
+def read_run(path: Path, root: Path | None = None) -> dict[str, Any]:
     """A complete, schema-valid run file.
 
+    Args:
+        path: The run file.
+        root: The results folder it was found in: a file that links outside it is not
+            read (``untrusted_files``). None for a file named on the command line (its own
+            folder, links resolved).
+
     Raises:
-        InvalidRunFile: Unreadable (or missing), truncated, not JSON, or not matching the
-            run schema; the reason is one line.
+        InvalidRunFile: Unreadable (or missing), a link outside ``root``, no regular file,
+            over ``MAX_DOCUMENT_BYTES``, truncated, not JSON, or not matching the run
+            schema; the reason is one line.
     """
     try:
-        document = parse_json(path.read_text())
+        document = parse_json(read_text(path, path.resolve().parent if root is None else root))
+    except UntrustedFileError as error:
+        raise InvalidRunFile(path, error.reason) from None
     except OSError as error:
         raise InvalidRunFile(path, error.strerror or type(error).__name__) from None
     except ValueError as error:  # JSONDecodeError, UnicodeDecodeError, parse_json's own
@@ -177,10 +187,11 @@ def _short(text: str, limit: int = 120) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def load_run(path: Path) -> dict[str, Any] | None:
-    """A complete, schema-valid run file, or None (missing, truncated, or invalid)."""
+def load_run(path: Path, root: Path | None = None) -> dict[str, Any] | None:
+    """A complete, schema-valid run file, or None (missing, truncated, or invalid; ``root``
+    as in ``read_run``)."""
     try:
-        return read_run(path)
+        return read_run(path, root)
     except InvalidRunFile:
         return None
 
@@ -195,7 +206,7 @@ def scan_runs(folders: list[Path]) -> tuple[list[dict[str, Any]], list[InvalidRu
     for folder in folders:
         for path in sorted(runs_dir(folder).glob("*.json")):
             try:
-                runs.append(read_run(path))
+                runs.append(read_run(path, folder))
             except InvalidRunFile as error:
                 invalid.append(error)
     return runs, invalid

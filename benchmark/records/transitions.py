@@ -22,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from hfbench.records.untrusted_files import checked_file
 from hfbench.scenarios.common.atomic_file import atomic_open
 from hfbench.scenarios.common.errors import UserError
 
@@ -149,17 +150,22 @@ REQUIRED_ARRAYS = frozenset(
 )
 
 
-def read_transitions(path: Path) -> dict[str, np.ndarray]:
+def read_transitions(path: Path, root: Path) -> dict[str, np.ndarray]:
     """The arrays of a transitions file (see :meth:`TransitionLog.arrays`).
 
-    The file comes from a results folder: object arrays (pickles) are refused.
+    The file comes from a results folder: object arrays (pickles) are refused, and so is a
+    file that links outside ``root`` or is no regular file.
+
+    Args:
+        path: The ``.npz`` file.
+        root: The results folder it was found in.
 
     Raises:
-        UserError: It is truncated, not an ``.npz``, holds object arrays or lacks an array
-            of ``TransitionLog.arrays``.
+        UserError: It links outside ``root``, is no regular file, is truncated, not an
+            ``.npz``, holds object arrays or lacks an array of ``TransitionLog.arrays``.
     """
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with np.load(checked_file(path, root), allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as error:
         reason = " ".join(str(error).split())[:120] or type(error).__name__

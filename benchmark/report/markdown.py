@@ -19,6 +19,7 @@ from hfbench.protocol.conditions import Track, channels_of, condition_order, fin
 from hfbench.protocol.config import LATER_FIELDS, RunConfig, default_of
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
 from hfbench.records.run_record import RunRecord
+from hfbench.records.untrusted_files import read_text
 from hfbench.report.cross_check import cross_check_section
 from hfbench.report.html_page import write_html
 from hfbench.scenarios.common.errors import UserError
@@ -684,7 +685,7 @@ def _trainer_equivalence(folder: Path) -> list[str]:
     if not path.is_file():
         return []
     try:
-        document = parse_json(path.read_text())
+        document = parse_json(read_text(path, folder))
         text = trainer_equivalence.section(document)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise UserError(f"{path} is not a trainer-equivalence file: {error}") from None
@@ -701,7 +702,7 @@ def _open_questions(folder: Path) -> list[str]:
     if not path.is_file():
         return []
     try:
-        text = open_questions.section(parse_json(path.read_text()))
+        text = open_questions.section(parse_json(read_text(path, folder)))
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise UserError(f"{path} is not an open-questions file: {error}") from None
     return ["## The paper's open questions (its Sec. 9)", "", text]

@@ -288,16 +288,20 @@ def set_aside(checkpoint: Path, reason: str) -> Path:
 
 
 def refuse_planted_checkpoints(units: list[WorkUnit]) -> None:
-    """Refuse a sweep whose folder holds a checkpoint that names code (read, not loaded).
+    """Refuse a sweep whose folder holds a checkpoint that names code (read, not loaded),
+    links outside its folder or is no regular file (a named pipe would block the load).
 
     Raises:
-        UserError: A unit's checkpoint names globals beyond tensors and plain types.
+        UserError: A unit's checkpoint names globals beyond tensors and plain types, links
+            outside the checkpoints folder or is no regular file.
     """
+    from hfbench.records.untrusted_files import checked_file
     from hfbench.scenarios.common.errors import UserError
 
     for unit in units:
-        if unit.checkpoint is None or not unit.checkpoint.is_file():
+        if unit.checkpoint is None or not unit.checkpoint.exists():  # a dangling link too
             continue
+        checked_file(unit.checkpoint, unit.checkpoint.parent)
         names = checkpoint_globals(unit.checkpoint)
         if names:
             shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")

@@ -189,7 +189,7 @@ def run_human_sweep(
     result = SweepResult()
     for config in sessions:
         path = run_path(out, config)
-        done = load_run(path)
+        done = load_run(path, out)
         if done is not None:
             check_participant(path, done.get("human", {}).get("participant"), participant)
             result.skipped.append(path)

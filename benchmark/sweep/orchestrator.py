@@ -58,7 +58,7 @@ def todo_runs(configs: Iterable[RunConfig], out: Path, result: SweepResult) -> l
             todo.append(config)
             continue
         try:
-            read_run(path)
+            read_run(path, out)
         except InvalidRunFile as error:
             print(f"hfbench: warning: {error}; training it again", file=sys.stderr, flush=True)
             todo.append(config)

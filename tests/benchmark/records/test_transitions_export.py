@@ -34,7 +34,7 @@ def _run(folder, condition):
 def test_every_step_is_kept_with_who_acted(recorded):
     path, run = _run(recorded, "oracle-discrete")
     assert run["transitions_file"] == f"transitions/{path.stem}.npz"
-    data = read_transitions(recorded / run["transitions_file"])
+    data = read_transitions(recorded / run["transitions_file"], recorded)
     n = data["rewards"].size
     assert n == STEPS
     assert data["observations"].shape == (n + data["episode_lengths"].size, 4)
@@ -73,7 +73,7 @@ def test_minari_round_trip(recorded, tmp_path, monkeypatch, capsys):
     assert "hfbench/test-v0:" in capsys.readouterr().out
     dataset = minari.load_dataset("hfbench/test-v0")
     _, run = _run(recorded, "oracle-discrete")
-    data = read_transitions(recorded / run["transitions_file"])
+    data = read_transitions(recorded / run["transitions_file"], recorded)
     assert dataset.total_steps == STEPS
     episodes = list(dataset.iterate_episodes())
     acted = np.concatenate([e.infos["expert_acted"][1:] for e in episodes])
