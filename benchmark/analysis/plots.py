@@ -34,6 +34,7 @@ from hfbench.protocol.conditions import BASELINE, colour, condition_order, paper
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir, validate
 from hfbench.records.run_record import RunRecord, load_records
 from hfbench.records.untrusted_files import read_text
+from hfbench.scenarios.common.atomic_file import atomic_path
 from hfbench.scenarios.common.errors import UserError
 
 PLOTS_FOLDER = "plots"
@@ -60,7 +61,9 @@ def _save(figure: Figure, out: Path, stem: str) -> list[Path]:
         path = out / f"{stem}.{fmt}"
         # No timestamp in the files, so a rerun on the same runs writes the same SVG.
         metadata = {"Date": None} if fmt == "svg" else {}
-        figure.savefig(path, format=fmt, dpi=DPI, metadata=metadata)
+        # Through a new temp file: a planted link at ``path`` is replaced, never written through.
+        with atomic_path(path) as temp:
+            figure.savefig(temp, format=fmt, dpi=DPI, metadata=metadata)
         paths.append(path)
     return paths
 

@@ -25,6 +25,7 @@ from markdown_it import MarkdownIt
 from markdown_it.token import Token
 
 from hfbench.analysis.plots import PLOTS_FOLDER
+from hfbench.scenarios.common.atomic_file import atomic_open
 
 HTML_FILE = "report.html"
 VIDEO_SUFFIXES = (".mp4", ".webm")
@@ -151,9 +152,9 @@ def _videos(folder: Path) -> str:
 
 
 def write_html(folder: Path, markdown_text: str, title: str) -> Path:
-    """Write ``folder/report.html`` atomically (temp file, then rename); returns its path."""
+    """Write ``folder/report.html`` atomically (a new temp file, then rename: a planted link
+    at either name is replaced, never written through); returns its path."""
     path = folder / HTML_FILE
-    temp = path.with_name(path.name + ".partial")
-    temp.write_text(render_html(folder, markdown_text, title), encoding="utf-8")
-    temp.replace(path)
+    with atomic_open(path, "wb") as f:
+        f.write(render_html(folder, markdown_text, title).encode("utf-8"))
     return path

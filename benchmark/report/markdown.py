@@ -22,6 +22,7 @@ from hfbench.records.run_record import RunRecord
 from hfbench.records.untrusted_files import read_text
 from hfbench.report.cross_check import cross_check_section
 from hfbench.report.html_page import write_html
+from hfbench.scenarios.common.atomic_file import atomic_open
 from hfbench.scenarios.common.errors import UserError
 from hfbench.studies import open_questions, trainer_equivalence
 
@@ -906,9 +907,8 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
     lines += ["## Provenance", "", *_provenance(runs, document), ""]
     path = folder / REPORT_FILE
     text = "\n".join(lines)
-    temp = path.with_name(path.name + ".partial")
-    temp.write_text(text)
-    temp.replace(path)
+    with atomic_open(path, "w") as f:  # a new temp file: no planted link is written through
+        f.write(text)
     if html:
         write_html(folder, text, lines[0].removeprefix("# "))
     return path

@@ -191,3 +191,24 @@ def test_a_session_checkpoint_runs_no_pickle(tmp_path):
     with pytest.raises(UserError, match="pickled replay buffer"):
         session_checkpoint.exists(folder)
     assert not marker.exists()
+
+
+def test_planted_links_where_hfbench_writes_are_replaced_not_written_through(sweep, tmp_path):
+    """A shared folder may hold links where ``plot`` and ``report`` write (a figure's name,
+    ``report.md``, a temp name an older hfbench used): each is replaced by the new file,
+    and what it pointed at is left as it was."""
+    assert main(["plot", str(sweep)]) == 0
+    figures = sorted((sweep / "plots").glob("*.*"))
+    assert figures
+    victim = tmp_path / "victim.txt"
+    victim.write_text("untouched")
+    names = [*figures, sweep / "report.md", sweep / "report.html", sweep / "report.md.partial",
+             sweep / "report.html.partial"]  # fmt: skip
+    for name in names:
+        name.unlink(missing_ok=True)
+        name.symlink_to(victim)
+    assert main(["plot", str(sweep)]) == 0
+    assert main(["report", str(sweep), "--html"]) == 0
+    assert victim.read_text() == "untouched"
+    for name in [*figures, sweep / "report.md", sweep / "report.html"]:
+        assert not name.is_symlink() and name.stat().st_size > 0, name
