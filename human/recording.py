@@ -84,11 +84,16 @@ def write_session(path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) 
         pq.write_table(table, temp)
 
 
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
 def read_session(path: Path) -> tuple[pa.Table, dict[str, Any]]:
     """A session's table and metadata.
 
     Raises:
-        UserError: Missing file, not Parquet, or not an hfbench session.
+        UserError: Missing file, not Parquet, or not an hfbench session (no metadata, not
+            strict JSON, or columns other than ``SCHEMA``'s).
     """
     if not path.is_file():
         raise UserError(f"no such session file: {path}")
@@ -99,7 +104,14 @@ def read_session(path: Path) -> tuple[pa.Table, dict[str, Any]]:
     raw_meta = (table.schema.metadata or {}).get(META_KEY)
     if raw_meta is None:
         raise UserError(f"{path} is not an hfbench session (no 'hfbench' metadata)")
-    meta = json.loads(raw_meta)
+    try:  # a session may come from someone else: strict JSON, no NaN, bounded nesting
+        meta = json.loads(raw_meta, parse_constant=_no_constant)
+    except (ValueError, RecursionError):
+        raise UserError(f"{path} is not an hfbench session (its metadata is not JSON)") from None
+    if not isinstance(meta, dict):
+        raise UserError(f"{path} is not an hfbench session (its metadata is no JSON object)")
+    if not table.schema.remove_metadata().equals(SCHEMA):
+        raise UserError(f"{path} is not an hfbench session (its columns differ from a session's)")
     if meta.get("format") != SESSION_FORMAT:
         raise UserError(f"{path}: session format {meta.get('format')!r} is not {SESSION_FORMAT}")
     return table, meta
