@@ -89,7 +89,8 @@ def car_options(
         if given:
             car = highway_track(scenario).vehicle
             raise UserError(
-                f"{' and '.join(given)} do not apply to {scenario}: it drives highway-env's "
+                f"{' and '.join(given)} {'does' if len(given) == 1 else 'do'} not apply to "
+                f"{scenario}: it drives highway-env's "
                 f"own car (vehicle {car!r}, no grip limit)"
             )
     if friction is None:

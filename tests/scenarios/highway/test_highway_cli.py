@@ -56,7 +56,8 @@ def test_car_options_are_refused_on_highway_env(command: str, flags, named: str,
     assert main([*argv, "--out", "/nonexistent/x"] if command == "run" else argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert f"{named} do not apply to highway:lane-keeping" in err
+    verb = "do" if " and " in named else "does"
+    assert f"{named} {verb} not apply to highway:lane-keeping" in err
     assert "'highway-bicycle'" in err
 
 
