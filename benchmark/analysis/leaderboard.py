@@ -412,6 +412,18 @@ def encoding_comparisons(
     return out
 
 
+def encoding_holm(comparisons: list[dict[str, Any]]) -> list[float | None]:
+    """Holm-adjusted Welch p of each discrete − continuous comparison (``encodings``), the
+    family being its scenario's comparisons (all its protocols and channels); None where a
+    comparison has no p."""
+    holm: dict[int, float | None] = {}
+    for scenario in sorted({c["scenario"] for c in comparisons}):
+        family = [k for k, c in enumerate(comparisons) if c["scenario"] == scenario]
+        adjusted = statistics.holm_adjusted([comparisons[k]["welch_p"] for k in family])
+        holm.update(zip(family, adjusted, strict=True))
+    return [holm[k] for k in range(len(comparisons))]
+
+
 def build(runs: list[RunRecord]) -> dict[str, Any]:
     """The leaderboard document of a set of run files (any order; duplicates by run id merge).
 

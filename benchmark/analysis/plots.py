@@ -13,6 +13,7 @@ from __future__ import annotations
 import sys
 from collections import defaultdict
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +31,14 @@ from matplotlib.ticker import MaxNLocator
 from hfbench.analysis import aggregate, leaderboard
 from hfbench.analysis.curves import iqm_by_episode, iqm_by_steps, window_end_episode
 from hfbench.analysis.protocol_labels import protocol_tags, settings_from_entries
-from hfbench.protocol.conditions import BASELINE, colour, condition_order, paper_improvement
+from hfbench.protocol.conditions import (
+    BASELINE,
+    Track,
+    colour,
+    condition_order,
+    paper_encoding_gap,
+    paper_improvement,
+)
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir, validate
 from hfbench.records.run_record import RunRecord, load_records
 from hfbench.records.untrusted_files import read_text
@@ -46,6 +54,9 @@ CURVE_RESAMPLES = 500  # bootstrap resamples of a curve's CI band
 PROFILE_TAUS = np.linspace(0.0, 1.0, 101)  # thresholds of the performance profiles
 AGGREGATES_STEM = "aggregate_driving"
 PROFILES_STEM = "profiles_driving"
+TITLE_QUESTION_STEM = "title_question"  # discrete − continuous, every comparison
+SHOWN_ALPHA = 0.05  # Holm p below it: the report's "shown"
+SHOWN_COLOUR = "tab:red"
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -395,6 +406,112 @@ def plot_improvement(
     return _save(figure, out, stem)
 
 
+@dataclass(frozen=True)
+class TitleRow:
+    """One discrete − continuous comparison of the title question's figure."""
+
+    label: str
+    """Scenario, protocol tag and channel, with the seeds (discrete/continuous)."""
+    difference: float | None
+    """discrete − continuous of the mean training return [% of continuous]."""
+    low: float | None
+    """Its 95 % CI's lower end [%]."""
+    high: float | None
+    """Its 95 % CI's upper end [%]."""
+    mde: float | None
+    """Minimum detectable effect at 80 % power [%]."""
+    paper: float | None
+    """The paper's discrete − continuous from its Table 2 [%], or None."""
+    shown: bool
+    """Holm p < ``SHOWN_ALPHA`` within the scenario."""
+
+
+def title_rows(document: dict[str, Any]) -> list[TitleRow]:
+    """The rows of the title question's figure from a leaderboard document's ``encodings``,
+    in its order."""
+    comparisons = document.get("encodings") or []
+    tags = protocol_tags(settings_from_entries(document["entries"]))
+    rows = []
+    for c, p in zip(comparisons, leaderboard.encoding_holm(comparisons), strict=True):
+        tag = tags.get((c["scenario"], c["protocol_id"]), "")
+        track: Track = "pendulum" if c["scenario"] == leaderboard.PENDULUM_SCENARIO else "driving"
+        rows.append(
+            TitleRow(
+                label=_plain(f"{c['scenario']} {tag}".rstrip())
+                + f": {c['channel']} ({c['n_discrete']}/{c['n_continuous']})",
+                difference=c["difference_pct"],
+                low=c["difference_ci_low"],
+                high=c["difference_ci_high"],
+                mde=c["mde_pct"],
+                paper=paper_encoding_gap(track, c["channel"]),
+                shown=p is not None and p < SHOWN_ALPHA,
+            )
+        )
+    return rows
+
+
+def plot_title_question(document: dict[str, Any], out: Path, stem: str) -> list[Path]:
+    """The title question as a forest plot: per scenario, protocol and channel, discrete −
+    continuous of the mean training return [% of continuous] with its 95 % CI (the
+    leaderboard's ``encodings``), the band of ±MDE (80 % power) around 0, the paper's value
+    from its Table 2, and in red the differences shown (Holm p < ``SHOWN_ALPHA`` within the
+    scenario, as in the report's table).
+
+    Args:
+        document: A leaderboard document.
+        out: Folder to write to.
+        stem: File name without extension.
+
+    Returns:
+        The PNG and SVG paths; none where no channel ran with both encodings.
+    """
+    rows = title_rows(document)
+    if not rows:
+        return []
+    n = len(rows)
+    figure = _new_figure(8.0, 1.6 + 0.42 * n)
+    ax = figure.add_subplot()
+    reach = [0.0]
+    for i, row in enumerate(rows):
+        y = n - 1 - i
+        if row.mde is not None:
+            ax.fill_betweenx([y - 0.32, y + 0.32], -row.mde, row.mde, color="0.88", linewidth=0)
+            reach.append(row.mde)
+        if row.difference is not None:
+            error = None
+            if row.low is not None and row.high is not None:
+                error = [
+                    [max(row.difference - row.low, 0.0)],
+                    [max(row.high - row.difference, 0.0)],
+                ]
+                reach += [abs(row.low), abs(row.high)]
+            ax.errorbar(row.difference, y, xerr=error, fmt="o", capsize=4, markersize=5,
+                        color=SHOWN_COLOUR if row.shown else "black")  # fmt: skip
+        if row.paper is not None:
+            ax.plot(row.paper, y, marker="D", markersize=8, markerfacecolor="none",
+                    markeredgecolor="black", linestyle="none")  # fmt: skip
+            reach.append(abs(row.paper))
+    ax.set_yticks(np.arange(n), [row.label for row in rows][::-1])
+    ax.set_ylim(-0.7, n - 0.3)
+    ax.axvline(0.0, color="black", linewidth=0.8)
+    limit = 1.08 * max(reach)
+    ax.set_xlim(-limit, limit)
+    ax.set_xlabel("discrete − continuous, mean training return [% of continuous]")
+    ax.set_title("discrete against continuous feedback (seeds: discrete/continuous)")
+    ax.grid(axis="x", alpha=0.3)
+    handles: list[Artist | Container] = [
+        ax.errorbar([], [], xerr=[], fmt="o", color="black", capsize=4,
+                    label="this study, 95 % CI (Welch below 10 seeds, else bootstrap)"),
+        ax.fill_between([], [], color="0.88", label="± MDE at 80 % power"),
+        ax.plot([], [], marker="D", markerfacecolor="none", markeredgecolor="black",
+                linestyle="none", label="paper, from its Table 2")[0],
+        ax.errorbar([], [], xerr=[], fmt="o", color=SHOWN_COLOUR, capsize=4,
+                    label=f"shown: Holm p < {SHOWN_ALPHA:g} within the scenario"),
+    ]  # fmt: skip
+    figure.legend(handles=handles, loc="outside lower center", ncols=2, fontsize="small")
+    return _save(figure, out, stem)
+
+
 def plot_trajectories(
     run: RunRecord,
     out: Path,
@@ -543,6 +660,7 @@ def plot_folder(
         for (scenario, protocol), entries in improvements.items():
             stem = _stem("improvement", scenario, tags[(scenario, protocol)])
             written += plot_improvement(scenario, entries, out, stem)
+    written += plot_title_question(document, out, TITLE_QUESTION_STEM)
     summary = document.get("aggregates")
     if summary is not None:
         written += plot_aggregates(summary, out, AGGREGATES_STEM)

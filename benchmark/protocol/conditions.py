@@ -209,3 +209,16 @@ def paper_improvement(name: str) -> float | None:
     """The paper's Table 2 value [%] of a condition, or None where the paper has none."""
     condition = _BY_NAME.get(name)
     return condition.paper_improvement_pct if condition is not None else None
+
+
+def paper_encoding_gap(track: Track, channel: str) -> float | None:
+    """The paper's discrete − continuous on a channel in this report's unit, ``100 ·
+    (discrete − continuous) / continuous`` of the mean return, from its Table 2 improvements
+    over SAC: ``100 · ((1 + d/100) / (1 + c/100) − 1)`` [%]; None where it has no pair."""
+    discrete, continuous = find(track, channel, "discrete"), find(track, channel, "continuous")
+    if discrete is None or continuous is None:
+        return None
+    d, c = discrete.paper_improvement_pct, continuous.paper_improvement_pct
+    if d is None or c is None:
+        return None
+    return 100.0 * ((1.0 + d / 100.0) / (1.0 + c / 100.0) - 1.0)

@@ -11,11 +11,18 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from hfbench.analysis import leaderboard, plots, statistics
+from hfbench.analysis import leaderboard, plots
 from hfbench.analysis.markdown_text import code_block, md_text
 from hfbench.analysis.plots import PLOTS_FOLDER, load_sweep
 from hfbench.analysis.protocol_labels import protocol_tags, settings_of_groups
-from hfbench.protocol.conditions import Track, channels_of, condition_order, find, get_condition
+from hfbench.protocol.conditions import (
+    Track,
+    channels_of,
+    condition_order,
+    find,
+    get_condition,
+    paper_encoding_gap,
+)
 from hfbench.protocol.config import LATER_FIELDS, RunConfig, default_of
 from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
 from hfbench.records.run_record import RunRecord
@@ -177,19 +184,6 @@ def against_the_paper(document: dict[str, Any]) -> str:
     return "\n".join(lines + (order if len(order) > 3 else [])) + "\n"
 
 
-def paper_encoding_gap(track: Track, channel: str) -> float | None:
-    """The paper's discrete − continuous on a channel in this report's unit, ``100 ·
-    (discrete − continuous) / continuous`` of the mean return, from its Table 2 improvements
-    over SAC: ``100 · ((1 + d/100) / (1 + c/100) − 1)`` [%]; None where it has no pair."""
-    discrete, continuous = find(track, channel, "discrete"), find(track, channel, "continuous")
-    if discrete is None or continuous is None:
-        return None
-    d, c = discrete.paper_improvement_pct, continuous.paper_improvement_pct
-    if d is None or c is None:
-        return None
-    return 100.0 * ((1.0 + d / 100.0) / (1.0 + c / 100.0) - 1.0)
-
-
 ANSWER_ALPHA = 0.05
 
 
@@ -203,11 +197,7 @@ def title_answer(document: dict[str, Any]) -> str:
     if not comparisons:
         return "_No channel here ran with both encodings._\n"
     labels = _labels(_by_protocol(document))
-    holm: dict[int, float | None] = {}
-    for scenario in sorted({c["scenario"] for c in comparisons}):
-        family = [k for k, c in enumerate(comparisons) if c["scenario"] == scenario]
-        adjusted = statistics.holm_adjusted([comparisons[k]["welch_p"] for k in family])
-        holm.update(zip(family, adjusted, strict=True))
+    holm = leaderboard.encoding_holm(comparisons)
     lines = _table_head(
         "scenario",
         "channel",
@@ -663,6 +653,19 @@ FIGURE_SECTIONS = (
 )
 
 
+def _title_figure(folder: Path, pngs: list[Path]) -> list[str]:
+    """The title question's forest plot (``plots.plot_title_question``), where it was drawn."""
+    for png in pngs:
+        if png.stem == plots.TITLE_QUESTION_STEM:
+            link = Path(os.path.relpath(png, folder)).as_posix()
+            svg = png.with_suffix(".svg")
+            extra = (
+                f" ([SVG]({Path(os.path.relpath(svg, folder)).as_posix()}))" if svg.exists() else ""
+            )
+            return [f"![{png.stem}]({link}){extra}", ""]
+    return []
+
+
 def _figures(folder: Path, pngs: list[Path]) -> list[str]:
     lines: list[str] = []
     for prefix, title in FIGURE_SECTIONS:
@@ -834,6 +837,7 @@ def write_report(folder: Path, skip_invalid: bool = False, html: bool = False) -
         "the paper's value is its discrete − continuous in the same unit, from its Table 2.",
         "",
         title_answer(document),
+        *_title_figure(folder, pngs),
         "## Table 2: improvement over SAC",
         "",
         "Ours (95 % CI: Welch below 10 seeds, else bootstrap) beside the paper's value for "

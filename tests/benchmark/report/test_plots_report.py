@@ -15,12 +15,14 @@ import pytest
 from matplotlib import image
 
 from hfbench.analysis.curves import aggregate_by_steps, returns_by_episode, window_end_episode
-from hfbench.analysis.plots import load_sweep, plot_trajectories
+from hfbench.analysis.plots import load_sweep, plot_title_question, plot_trajectories, title_rows
 from hfbench.cli.cmd_run import build_configs
 from hfbench.cli.entry import build_parser, main
+from hfbench.protocol import conditions
 from hfbench.records.run_record import RunRecord, load_records
 from hfbench.report import markdown
 
+RESULTS = Path(__file__).resolve().parents[3] / "results"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PAPER_NUMBERS = ("37.9", "91.1", "10.3", "62.9", "43.6", "74.9")
 IMAGE_LINK = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
@@ -240,6 +242,7 @@ def test_discrete_is_set_against_continuous_per_channel_where_both_ran(sweep_cop
     (row,) = [line for line in answer.splitlines() if line.startswith("| curvy_loop |")]
     assert "| steer | 4 / 4 |" in row and "| +38.6 % |" in row  # the paper's 1.911 / 1.379
     assert row.endswith("| discrete trains better (shown) |")
+    assert "![title_question](plots/title_question.png)" in answer
 
 
 def test_the_title_answer_adjusts_within_a_scenario_and_says_what_was_not_shown():
@@ -272,7 +275,21 @@ def test_the_title_answer_adjusts_within_a_scenario_and_says_what_was_not_shown(
     assert "| 0.500 | 0.500 |" in rows[1] and "not shown" in rows[1]
     assert "| 0.030 |" in rows[2] and "| +21.8 % | inside it |" in rows[2]
     assert rows[2].endswith("| discrete trains better (shown) |")
-    assert markdown.paper_encoding_gap("driving", "head") == pytest.approx(47.688, abs=1e-3)
+    assert conditions.paper_encoding_gap("driving", "head") == pytest.approx(47.688, abs=1e-3)
+    # The figure draws the same answer: the pendulum's shown in red, the Holm-adjusted not.
+    figure_rows = title_rows(document)
+    assert [r.shown for r in figure_rows] == [False, False, True]
+    assert figure_rows[0].label == "curvy_loop: steer (10/10)"
+    assert figure_rows[0].paper == pytest.approx(38.6, abs=0.05)
+    assert (figure_rows[2].difference, figure_rows[2].low, figure_rows[2].mde) == (21.0, 16.0, 12.5)
+
+
+def test_the_title_question_figure_is_drawn_and_shown_beside_its_table(tmp_path):
+    document = json.loads((RESULTS / "leaderboard.json").read_text())
+    paths = plot_title_question(document, tmp_path, "title_question")
+    assert [p.name for p in paths] == ["title_question.png", "title_question.svg"]
+    assert_valid_png(paths[0])
+    assert plot_title_question({**document, "encodings": []}, tmp_path / "none", "t") == []
 
 
 def test_a_scenario_with_several_protocols_is_labelled_by_its_observation_where_that_differs():
