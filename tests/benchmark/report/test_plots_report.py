@@ -85,6 +85,8 @@ def test_plot_writes_png_and_svg(sweep_copy, tmp_path, capsys):
         "curves_pendulum.svg",
         "improvement_pendulum.png",
         "improvement_pendulum.svg",
+        "title_question.png",
+        "title_question.svg",
     ]  # no trajectories for the pendulum
     assert sorted(Path(p).name for p in printed) == names
     for name in names:
@@ -114,7 +116,7 @@ def test_report_has_paper_numbers_conditions_command_and_live_links(sweep_copy):
     )
     assert command in text
     images = IMAGE_LINK.findall(text)
-    assert len(images) == 2
+    assert len(images) == 3  # the title question's, the curves, the improvement
     for link in LINK.findall(text):
         assert not Path(link).is_absolute()
         assert (sweep_copy / link).is_file(), link

@@ -21,7 +21,7 @@ from matplotlib import image
 
 from hfbench.cli.entry import main
 
-WINDOW = (1280, 4000)  # [px] headless window: the tables and the first figures
+WINDOW = (1280, 6000)  # [px] headless window: the tables and the first figures
 CHROMIUM_SECONDS = 180  # [s] start-up under load included
 
 
@@ -47,7 +47,7 @@ def test_html_report_is_self_contained(html_sweep, capsys):
     assert printed == [str(html_sweep / "report.md"), str(page)]
     text = page.read_text()
     assert text.count("<table>") >= 3
-    assert len(re.findall(r"<img src=\"data:image/png;base64,", text)) == 2
+    assert len(re.findall(r"<img src=\"data:image/png;base64,", text)) == 3
     assert "<video controls" in text and "data:video/mp4;base64," in text
     # No reference to another file: every src and href is inline data or an anchor.
     for target in re.findall(r"(?:src|href)=\"([^\"]*)\"", text):
@@ -82,7 +82,7 @@ def test_chromium_renders_tables_and_figures(html_sweep, tmp_path):
     dom = _run_chromium(browser, "--dump-dom", url)
     assert dom.returncode == 0, dom.stderr[-2000:]
     assert "<table>" in dom.stdout and "<td>oracle-discrete</td>" in dom.stdout
-    assert dom.stdout.count('src="data:image/png;base64,') == 2
+    assert dom.stdout.count('src="data:image/png;base64,') == 3
     shot = tmp_path / "shot.png"
     result = _run_chromium(
         browser, f"--screenshot={shot}", f"--window-size={WINDOW[0]},{WINDOW[1]}", url
