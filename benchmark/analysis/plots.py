@@ -497,7 +497,7 @@ def plot_title_question(document: dict[str, Any], out: Path, stem: str) -> list[
     limit = 1.08 * max(reach)
     ax.set_xlim(-limit, limit)
     ax.set_xlabel("discrete − continuous, mean training return [% of continuous]")
-    ax.set_title("discrete against continuous feedback (seeds: discrete/continuous)")
+    figure.suptitle("discrete against continuous feedback (seeds: discrete/continuous)")
     ax.grid(axis="x", alpha=0.3)
     handles: list[Artist | Container] = [
         ax.errorbar([], [], xerr=[], fmt="o", color="black", capsize=4,
