@@ -4,8 +4,11 @@ channels together, and the simulated human's quality.
 ``python -m hfbench.studies.open_questions`` trains, for every question, one ``hfbench run`` sweep
 per arm (an arm is a condition with its flags, e.g. ``steer-discrete --bins 5``) into
 ``--out`` (default ``results/open-questions``; resumable: rerun the command to finish), on
-one protocol: ``curvy_loop``, truth observation, ``--steps`` (default 8000) per run, 5 seeds,
-the paper's window (5000 steps, alternate steps) unless the arm changes it. Arms with the
+one protocol: ``curvy_loop``, ``--obs`` (default ``truth_scaled``), ``--vehicle`` (default the
+friction-limited ``dynamic`` car), ``--precision`` (default ``fp32``, pinned so the sweep runs
+alike on every CPU), ``--steps`` (default 8000) per run, 5 seeds, the paper's window (5000
+steps, alternate steps) unless the arm changes it. Only an arm's runs of that protocol are
+summarised, so a folder that also holds another protocol's runs does not mix them. Arms with the
 same flags share their runs (``steer-discrete`` at the defaults is an arm of every
 question), and plain SAC, trained once, is every question's reference.
 
@@ -51,9 +54,35 @@ JSON_FILE = "open_questions.json"
 PLOT_PREFIX = "open_question_"
 SEEDS = 5
 STEPS = 8000
-SCENARIO_ARGUMENTS = ("--scenario", "curvy_loop", "--obs", "truth")
+SCENARIO = "curvy_loop"
+OBSERVATIONS = ("truth", "truth_scaled")
+VEHICLES = ("dynamic", "kinematic")
+PRECISIONS = ("fp32", "bf16")
 BOOTSTRAP_SEED = 0
 MAX_P = 0.05
+
+
+@dataclass(frozen=True)
+class Setting:
+    """The protocol settings every arm shares (the run config's fields of the same names)."""
+
+    obs: str = "truth_scaled"
+    vehicle: str = "dynamic"
+    precision: str = "fp32"
+
+    def arguments(self) -> list[str]:
+        """The ``hfbench run`` flags of the setting."""
+        return ["--scenario", SCENARIO, "--obs", self.obs, "--vehicle", self.vehicle,
+                "--precision", self.precision]  # fmt: skip
+
+    def holds(self, record: RunRecord) -> bool:
+        """Whether a run was trained at this setting."""
+        config = record.config
+        return (config.obs, config.vehicle, config.precision) == (
+            self.obs,
+            self.vehicle,
+            self.precision,
+        )
 
 
 @dataclass(frozen=True)
@@ -203,14 +232,16 @@ def profile_text(profile: tuple[str, dict[str, float]]) -> str:
     return "\n".join(lines)
 
 
-def arm_command(arm: Arm, out: Path, steps: int, seeds: int) -> list[str]:
+def arm_command(
+    arm: Arm, out: Path, steps: int, seeds: int, setting: Setting | None = None
+) -> list[str]:
     """The ``hfbench run`` command of one arm (its profile file under ``out/profiles``)."""
     command = [
         sys.executable,
         "-m",
         "hfbench.cli",
         "run",
-        *SCENARIO_ARGUMENTS,
+        *(setting or Setting()).arguments(),
         "--steps",
         str(steps),
         "--seeds",
@@ -233,7 +264,13 @@ def every_arm(questions: tuple[Question, ...]) -> list[Arm]:
     return list(arms.values())
 
 
-def run_arms(questions: tuple[Question, ...], out: Path, steps: int, seeds: int) -> int:
+def run_arms(
+    questions: tuple[Question, ...],
+    out: Path,
+    steps: int,
+    seeds: int,
+    setting: Setting | None = None,
+) -> int:
     """Train every arm that has not finished (each a resumable ``hfbench run``).
 
     Returns:
@@ -245,7 +282,7 @@ def run_arms(questions: tuple[Question, ...], out: Path, steps: int, seeds: int)
             path = out / "profiles" / f"{arm.folder}.toml"
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(profile_text(arm.profile))
-        command = arm_command(arm, out, steps, seeds)
+        command = arm_command(arm, out, steps, seeds, setting)
         print(f"[{index}/{len(arms)}] " + " ".join(command[2:]), flush=True)
         code = subprocess.run(command, check=False).returncode
         if code != 0:
@@ -254,14 +291,17 @@ def run_arms(questions: tuple[Question, ...], out: Path, steps: int, seeds: int)
     return 0
 
 
-def arm_records(out: Path, arm: Arm, steps: int, seeds: int) -> list[RunRecord]:
-    """An arm's finished runs at ``steps`` and seeds 0..seeds-1, seeds in order (invalid
-    files are named on stderr, then ``InvalidRunFiles`` is raised)."""
+def arm_records(
+    out: Path, arm: Arm, steps: int, seeds: int, setting: Setting | None = None
+) -> list[RunRecord]:
+    """An arm's finished runs at ``setting``, ``steps`` and seeds 0..seeds-1, seeds in order
+    (invalid files are named on stderr, then ``InvalidRunFiles`` is raised)."""
+    setting = setting or Setting()
     folder = out / arm.folder
     if not folder.is_dir():
         return []
     records = load_records([folder], skip_invalid=False, warn=sys.stderr)
-    chosen = [r for r in records if r.config.steps == steps and r.seed < seeds]
+    chosen = [r for r in records if r.config.steps == steps and r.seed < seeds and setting.holds(r)]
     return sorted(chosen, key=lambda r: r.seed)
 
 
@@ -288,15 +328,16 @@ def _arm_entry(scores: list[float], baseline: list[float]) -> dict[str, Any]:
     return entry
 
 
-def summarise(out: Path, steps: int, seeds: int) -> dict[str, Any]:
-    """The JSON document of every question from the run files under ``out``.
+def summarise(out: Path, steps: int, seeds: int, setting: Setting | None = None) -> dict[str, Any]:
+    """The JSON document of every question from the run files under ``out`` at ``setting``.
 
     An arm appears once it has runs; ``complete`` says whether every arm has ``seeds``."""
+    setting = setting or Setting()
     loaded: dict[str, list[RunRecord]] = {}  # per folder: arms share folders, load once
 
     def records_of(arm: Arm) -> list[RunRecord]:
         if arm.folder not in loaded:
-            loaded[arm.folder] = arm_records(out, arm, steps, seeds)
+            loaded[arm.folder] = arm_records(out, arm, steps, seeds, setting)
         return loaded[arm.folder]
 
     baseline = train_scores(records_of(BASELINE_ARM))
@@ -349,21 +390,34 @@ def summarise(out: Path, steps: int, seeds: int) -> dict[str, Any]:
             "plain SAC and the two-sided Mann-Whitney p against SAC"
         ),
         "protocol": {
-            "scenario": "curvy_loop",
-            "obs": "truth",
+            "scenario": SCENARIO,
+            "obs": setting.obs,
+            "vehicle": setting.vehicle,
+            "precision": setting.precision,
             "steps": steps,
             "seeds": seeds,
             "feedback_steps": 5000,
             "period": 2,
             "bins": 50,
         },
-        "command": f"python -m hfbench.studies.open_questions --steps {steps} --seeds {seeds}",
+        "command": (
+            f"python -m hfbench.studies.open_questions --obs {setting.obs} --vehicle "
+            f"{setting.vehicle} --precision {setting.precision} --steps {steps} --seeds {seeds}"
+        ),
         "baseline": _arm_entry(baseline, []),
         "questions": questions,
         "complete": complete,
         "machine": machine(),
         "git_commit": git_commit(),
     }
+
+
+def _car(vehicle: str | None) -> str:
+    """The car of a protocol in words (no ``vehicle``: a document from before the friction car,
+    whose runs drove the kinematic bicycle)."""
+    if vehicle == "dynamic":
+        return "the friction-limited car"
+    return "the kinematic bicycle (no grip limit)"
 
 
 def _cell(entry: dict[str, Any]) -> str:
@@ -381,7 +435,9 @@ def section(document: dict[str, Any]) -> str:
     """The report's Markdown section for an ``open_questions.json`` document."""
     protocol = document["protocol"]
     lines = [
-        f"`{protocol['scenario']}`, {protocol['obs']} observation, {protocol['steps']} steps "
+        f"`{protocol['scenario']}`, {protocol['obs']} observation, "
+        f"{_car(protocol.get('vehicle'))}, {protocol.get('precision', 'bf16')}, "
+        f"{protocol['steps']} steps "
         f"per run, {protocol['seeds']} seeds per arm, the paper's window "
         f"({protocol['feedback_steps']} steps, alternate steps, 50 bins) unless the arm "
         "changes it. Per arm the mean training return per seed (95 % bootstrap CI), the "
@@ -498,6 +554,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--plots", type=Path, default=Path("results/plots"))
     parser.add_argument("--steps", type=int, default=STEPS)
     parser.add_argument("--seeds", type=int, default=SEEDS)
+    parser.add_argument("--obs", choices=OBSERVATIONS, default=Setting.obs)
+    parser.add_argument("--vehicle", choices=VEHICLES, default=Setting.vehicle)
+    parser.add_argument("--precision", choices=PRECISIONS, default=Setting.precision)
     parser.add_argument("--only", choices=[q.name for q in QUESTIONS], action="append")
     parser.add_argument(
         "--summarise-only", action="store_true", help="train nothing; summarise the runs there"
@@ -506,11 +565,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.steps < 1 or args.seeds < 1:
         parser.error("--steps and --seeds must be >= 1")
     chosen = tuple(q for q in QUESTIONS if not args.only or q.name in args.only)
+    setting = Setting(args.obs, args.vehicle, args.precision)
     if not args.summarise_only:
-        code = run_arms(chosen, args.out, args.steps, args.seeds)
+        code = run_arms(chosen, args.out, args.steps, args.seeds, setting)
         if code != 0:
             return code
-    document = summarise(args.out, args.steps, args.seeds)
+    document = summarise(args.out, args.steps, args.seeds, setting)
     write_json_atomic(args.json, document)
     plot(document, args.plots)
     print(section(document))

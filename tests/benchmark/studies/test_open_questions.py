@@ -8,7 +8,14 @@ from pathlib import Path
 from hfbench.human.calibrate import load_channel_profile
 from hfbench.protocol.conditions import HEAD_STEER_DISCRETE, STEER_DISCRETE, get_condition
 from hfbench.studies import open_questions
-from hfbench.studies.open_questions import QUESTIONS, Arm, Question, every_arm
+from hfbench.studies.open_questions import (
+    BASELINE_ARM,
+    QUESTIONS,
+    Arm,
+    Question,
+    Setting,
+    every_arm,
+)
 
 
 def test_arms_with_equal_flags_share_a_folder_and_others_do_not() -> None:
@@ -73,3 +80,17 @@ def test_a_quality_arm_runs_with_its_channel_profile(tmp_path: Path) -> None:
     (run,) = (tmp_path / arm.folder / "runs").glob("*.json")
     config = json.loads(run.read_text())["config"]
     assert dict(config["channel_params"]) == {"noise_std": 0.3}
+
+
+def test_an_arm_summarises_only_its_protocols_runs() -> None:
+    """The published sweep (truth, kinematic bicycle, bf16) is not read as the default
+    protocol's (truth_scaled, friction car, fp32), and its own flags find all its seeds."""
+    published = Path(__file__).resolve().parents[3] / "results" / "open-questions"
+    assert open_questions.arm_records(published, BASELINE_ARM, 8000, 5) == []
+    legacy = Setting("truth", "kinematic", "bf16")
+    records = open_questions.arm_records(published, BASELINE_ARM, 8000, 5, legacy)
+    assert [r.seed for r in records] == [0, 1, 2, 3, 4]
+    command = open_questions.arm_command(BASELINE_ARM, published, 8000, 5)
+    assert command[command.index("--obs") + 1] == "truth_scaled"
+    assert command[command.index("--vehicle") + 1] == "dynamic"
+    assert command[command.index("--precision") + 1] == "fp32"
