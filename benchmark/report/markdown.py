@@ -653,16 +653,19 @@ FIGURE_SECTIONS = (
 )
 
 
+def _figure_lines(folder: Path, png: Path) -> list[str]:
+    """A figure's image line (relative to ``folder``), with its SVG linked where it exists."""
+    link = Path(os.path.relpath(png, folder)).as_posix()
+    svg = png.with_suffix(".svg")
+    extra = f" ([SVG]({Path(os.path.relpath(svg, folder)).as_posix()}))" if svg.exists() else ""
+    return [f"![{png.stem}]({link}){extra}", ""]
+
+
 def _title_figure(folder: Path, pngs: list[Path]) -> list[str]:
     """The title question's forest plot (``plots.plot_title_question``), where it was drawn."""
     for png in pngs:
         if png.stem == plots.TITLE_QUESTION_STEM:
-            link = Path(os.path.relpath(png, folder)).as_posix()
-            svg = png.with_suffix(".svg")
-            extra = (
-                f" ([SVG]({Path(os.path.relpath(svg, folder)).as_posix()}))" if svg.exists() else ""
-            )
-            return [f"![{png.stem}]({link}){extra}", ""]
+            return _figure_lines(folder, png)
     return []
 
 
@@ -674,12 +677,7 @@ def _figures(folder: Path, pngs: list[Path]) -> list[str]:
             continue
         lines += [f"### {title}", ""]
         for png in chosen:
-            link = Path(os.path.relpath(png, folder)).as_posix()
-            svg = png.with_suffix(".svg")
-            extra = ""
-            if svg.exists():
-                extra = f" ([SVG]({Path(os.path.relpath(svg, folder)).as_posix()}))"
-            lines += [f"![{png.stem}]({link}){extra}", ""]
+            lines += _figure_lines(folder, png)
     return lines
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from hfbench.records.run_files import parse_json, schema
 from hfbench.records.run_record import EpisodeLog
-from hfbench.records.untrusted_files import UntrustedFileError, checked_file, read_text
+from hfbench.records.untrusted_files import checked_file, read_text
 from hfbench.scenarios.common.errors import UserError
 
 MODEL_FILE = "model.zip"
@@ -175,8 +175,6 @@ def restore(folder: Path, model: Any) -> EpisodeLog:
         )
         model.set_parameters(params, exact_match=True, device=model.device)
         log = EpisodeLog.from_dict(state["episodes"])
-    except UntrustedFileError:
-        raise
     except (OSError, ValueError, KeyError, TypeError, RuntimeError) as error:
         reason = " ".join(str(error).split())[:200] or type(error).__name__
         raise UserError(f"cannot resume from {folder}: {reason}") from None
