@@ -358,9 +358,11 @@ class RoadRenderer:
 
     def _build_scene(self, road: Road) -> None:
         lo, hi = road.points.min(axis=0), road.points.max(axis=0)
-        size = (*(hi - lo + 2 * GROUND_MARGIN), 1.0)
+        extent_x, extent_y = (float(x) for x in hi - lo + 2 * GROUND_MARGIN)
+        size = (extent_x, extent_y, 1.0)
         middle = 0.5 * (lo + hi)
-        self._ground = self._box(size, GROUND_RGBA, (*middle, -GROUND_DROP - 0.5))
+        centre = (float(middle[0]), float(middle[1]), -GROUND_DROP - 0.5)
+        self._ground = self._box(size, GROUND_RGBA, centre)
         # The ground fills every ray that ends within the far plane while the lens stays
         # this far inside its top face; there it looks the same from every pose.
         half = 0.5 * np.asarray(size[:2]) - self._reach - CULL_MARGIN
