@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 
 from hfbench.scenarios.common.atomic_file import atomic_path
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.common.strict_json import parse_json
 
 SESSION_FORMAT = 1
 SESSION_SUFFIX = ".session.parquet"
@@ -84,10 +85,6 @@ def write_session(path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) 
         pq.write_table(table, temp)
 
 
-def _no_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a JSON number")
-
-
 def read_session(path: Path) -> tuple[pa.Table, dict[str, Any]]:
     """A session's table and metadata.
 
@@ -105,8 +102,8 @@ def read_session(path: Path) -> tuple[pa.Table, dict[str, Any]]:
     if raw_meta is None:
         raise UserError(f"{path} is not an hfbench session (no 'hfbench' metadata)")
     try:  # a session may come from someone else: strict JSON, no NaN, bounded nesting
-        meta = json.loads(raw_meta, parse_constant=_no_constant)
-    except (ValueError, RecursionError):
+        meta = parse_json(raw_meta)
+    except ValueError:
         raise UserError(f"{path} is not an hfbench session (its metadata is not JSON)") from None
     if not isinstance(meta, dict):
         raise UserError(f"{path} is not an hfbench session (its metadata is no JSON object)")

@@ -39,11 +39,12 @@ from hfbench.protocol.conditions import (
     paper_encoding_gap,
     paper_improvement,
 )
-from hfbench.records.run_files import ensure_writable, parse_json, runs_dir, validate
+from hfbench.records.run_files import ensure_writable, runs_dir, validate
 from hfbench.records.run_record import RunRecord, load_records
 from hfbench.records.untrusted_files import read_text
 from hfbench.scenarios.common.atomic_file import atomic_path
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.common.strict_json import parse_json
 
 PLOTS_FOLDER = "plots"
 FORMATS = ("png", "svg")

@@ -33,6 +33,7 @@ from hfbench.records.pickle_scan import unknown_globals
 from hfbench.records.untrusted_files import MAX_POLICY_BYTES, read_bytes
 from hfbench.scenarios.common.atomic_file import atomic_open
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.common.strict_json import parse_json
 
 if TYPE_CHECKING:
     import gymnasium
@@ -235,10 +236,6 @@ def _read_member(archive: zipfile.ZipFile, name: str, limit: int) -> bytes:
     return data
 
 
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"non-finite number {name}")
-
-
 def check_sb3_data(archive: zipfile.ZipFile) -> None:
     """Refuse a zip whose SB3 ``data`` member pickles more than SB3's own objects (read
     with ``pickle_scan``, never unpickled): ``SAC.load`` would run that code.
@@ -272,10 +269,7 @@ def _rebuild(archive: zipfile.ZipFile) -> BasePolicy:
     from stable_baselines3 import SAC
 
     check_sb3_data(archive)
-    settings = json.loads(
-        _read_member(archive, SETTINGS_MEMBER, MAX_SETTINGS_BYTES),
-        parse_constant=_reject_constant,
-    )
+    settings = parse_json(_read_member(archive, SETTINGS_MEMBER, MAX_SETTINGS_BYTES))
     if not isinstance(settings, dict) or settings.get("version") != SETTINGS_VERSION:
         raise ValueError(f"its {SETTINGS_MEMBER} is not version {SETTINGS_VERSION}")
     if settings.get("algorithm") != "SAC" or settings.get("policy") not in POLICY_ALIASES:

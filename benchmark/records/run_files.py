@@ -1,17 +1,15 @@
 """Run files on disk: atomic writes, loading, schema validation.
 
 Run files come from shared results folders and are not trusted (``SECURITY.md``): a file
-is valid only where it parses as strict JSON (``parse_json``: finite numbers, integers
-within 64 bits, at most ``MAX_JSON_DEPTH`` levels of nesting, so that a file of 200,000
-brackets is one invalid file rather than a ``RecursionError``), matches the run schema and
-names conditions of the condition table.
+is valid only where it parses as strict JSON (``scenarios.common.strict_json``: finite
+numbers, integers within 64 bits, bounded nesting), matches the run schema and names
+conditions of the condition table.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
-import math
 import tempfile
 from functools import cache
 from importlib import resources
@@ -24,58 +22,9 @@ from hfbench.protocol.conditions import CONDITIONS
 from hfbench.records.untrusted_files import UntrustedFileError, read_text
 from hfbench.scenarios.common.atomic_file import TEMP_SUFFIX, atomic_open
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.common.strict_json import parse_json
 
 RUNS_FOLDER = "runs"
-MAX_JSON_DEPTH = 64  # levels of nesting; a run file has 5
-MAX_JSON_INTEGER = 2**63  # [1] larger integers are no count, step or seed of a run
-
-
-def _finite_float(text: str) -> float:
-    value = float(text)
-    if not math.isfinite(value):  # 1e400
-        raise ValueError(f"number {text[:20]} is not finite")
-    return value
-
-
-def _bounded_int(text: str) -> int:
-    value = int(text)
-    if abs(value) >= MAX_JSON_INTEGER:
-        raise ValueError(f"integer {text[:20]}... is out of range")
-    return value
-
-
-def _no_constant(name: str) -> float:
-    raise ValueError(f"{name} is not a finite number")
-
-
-def nesting_depth(document: Any) -> int:
-    """Levels of nesting of parsed JSON (a scalar: 0), counted without recursion."""
-    depth, level = 0, [(document, 1)]
-    while level:
-        value, d = level.pop()
-        if isinstance(value, dict | list):
-            depth = max(depth, d)
-            items = value.values() if isinstance(value, dict) else value
-            level.extend((item, d + 1) for item in items if isinstance(item, dict | list))
-    return depth
-
-
-def parse_json(text: str, max_depth: int = MAX_JSON_DEPTH) -> Any:
-    """JSON from a results folder, strictly: no NaN, Infinity or numbers that overflow to
-    them (``1e400``), no integer beyond 64 bits, at most ``max_depth`` levels of nesting.
-
-    Raises:
-        ValueError: Not such JSON (``json.JSONDecodeError`` included), one line.
-    """
-    try:
-        document = json.loads(
-            text, parse_float=_finite_float, parse_int=_bounded_int, parse_constant=_no_constant
-        )
-    except RecursionError:  # the C decoder's own limit, below max_depth of Python frames
-        raise ValueError(f"nested deeper than {max_depth} levels") from None
-    if nesting_depth(document) > max_depth:
-        raise ValueError(f"nested deeper than {max_depth} levels")
-    return document
 
 
 @cache

@@ -24,13 +24,14 @@ from hfbench.protocol.conditions import (
     paper_encoding_gap,
 )
 from hfbench.protocol.config import LATER_FIELDS, RunConfig, default_of
-from hfbench.records.run_files import ensure_writable, parse_json, runs_dir
+from hfbench.records.run_files import ensure_writable, runs_dir
 from hfbench.records.run_record import RunRecord
 from hfbench.records.untrusted_files import read_text
 from hfbench.report.cross_check import cross_check_section
 from hfbench.report.html_page import write_html
 from hfbench.scenarios.common.atomic_file import atomic_open
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.common.strict_json import parse_json
 from hfbench.studies import open_questions, trainer_equivalence
 
 REPORT_FILE = "report.md"

@@ -31,10 +31,11 @@ from typing import Any
 import jsonschema
 import numpy as np
 
-from hfbench.records.run_files import parse_json, schema
+from hfbench.records.run_files import schema
 from hfbench.records.run_record import EpisodeLog
 from hfbench.records.untrusted_files import checked_file, read_text
 from hfbench.scenarios.common.errors import UserError
+from hfbench.scenarios.common.strict_json import parse_json
 
 MODEL_FILE = "model.zip"
 BUFFER_FILE = "replay_buffer.npz"

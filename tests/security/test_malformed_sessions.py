@@ -1,6 +1,7 @@
 """A session recording may come from someone else: one whose metadata is not strict JSON
-(or nests 200,000 levels deep), is no JSON object, or whose columns are not a session's is
-refused in one line, exit 2, by ``hfbench human replay`` and ``hfbench human calibrate``."""
+(a number that overflows, an integer beyond 64 bits, more than 64 levels of nesting), is no
+JSON object, or whose columns are not a session's is refused in one line, exit 2, by
+``hfbench human replay`` and ``hfbench human calibrate``."""
 
 from __future__ import annotations
 
@@ -30,6 +31,9 @@ def test_a_well_formed_empty_session_reads(tmp_path):
         (b"{not json", SCHEMA, "metadata is not JSON"),
         (b'{"format": NaN}', SCHEMA, "metadata is not JSON"),
         (b"[" * 200_000 + b"]" * 200_000, SCHEMA, "metadata is not JSON"),
+        (b'{"format": 1, "rate": 1e400}', SCHEMA, "metadata is not JSON"),
+        (b'{"format": 1, "rows": ' + b"9" * 40 + b"}", SCHEMA, "metadata is not JSON"),
+        (b"[" * 100 + b"]" * 100, SCHEMA, "metadata is not JSON"),
         (b"[1, 2]", SCHEMA, "no JSON object"),
         (b'{"format": 1}', pa.schema([("step", pa.int64())]), "columns differ"),
         (
@@ -38,7 +42,17 @@ def test_a_well_formed_empty_session_reads(tmp_path):
             "columns differ",
         ),
     ],
-    ids=["broken", "nan", "deep", "array", "one-column", "wrong-type"],
+    ids=[
+        "broken",
+        "nan",
+        "deep",
+        "overflow",
+        "huge-int",
+        "nested-100",
+        "array",
+        "one-column",
+        "wrong-type",
+    ],
 )
 @pytest.mark.parametrize("command", ["replay", "calibrate"])
 def test_a_crafted_session_is_one_line_and_exit_2(tmp_path, capsys, meta, schema, needle, command):
