@@ -333,6 +333,7 @@ def test_the_headline_figure_is_the_leaderboards():
         e["improvement_pct"]
         for e in board["entries"]
         if (e["scenario"], e["obs"], e["episodes"]) == ("curvy_loop", "latent", 90)
+        and e["vehicle"] == "kinematic"  # the headline's sweep, until its republish is whole
         and e["improvement_pct"] is not None
     ]
     assert len(gains) == 4
