@@ -16,12 +16,16 @@ and from those the cost of each design the rule allows and which one runs:
    contrast (steer, ``typical``) at the pilot's seeds;
 4. where ``sac``'s mean lies within 10 % of the lap cap the budget is halved first.
 
-Machine time: each run file's ``wall_seconds`` is its batch's training time, and a chunk's
-batches run side by side, one per core, so the pilot took ``sum(wall_seconds) /
-(runs_per_batch · cores)`` seconds of the machine (both stated in the output).
+Machine time: the pilot runs in chunks of ``chunk_seeds`` seeds (one ``hfbench run`` each,
+seeds 0..k-1, then k..2k-1, ...), each chunk's batches side by side, one per core. A run
+file's ``wall_seconds`` is that run's own training time, up to its last episode; its batch
+trains on until its slowest run ends, so a chunk holds the machine for its slowest run's
+time, and the pilot took the sum over chunks of each chunk's longest ``wall_seconds``
+(stated in the output). Start-up and the final evaluation are not in ``wall_seconds``: the
+cost is low by those (about a minute a chunk on the pilot's first).
 
-Run: ``python -m hfbench.studies.factorial_plan PILOT_DIR [OUT.json] [--runs-per-batch 5]
-[--cores 2] [--budget-hours 8]``.
+Run: ``python -m hfbench.studies.factorial_plan PILOT_DIR [OUT.json] [--chunk-seeds 2]
+[--protocol ID] [--budget-hours 8]``.
 """
 
 from __future__ import annotations
@@ -69,31 +73,63 @@ def pooled_cv(discrete: list[float], continuous: list[float]) -> float:
     return spread / abs(mean)
 
 
-def _one_protocol(runs: list[RunRecord]) -> list[RunRecord]:
+def pilot_runs(runs: list[RunRecord], protocol: str | None = None) -> list[RunRecord]:
+    """The runs of one (scenario, protocol): those of ``protocol`` (a protocol id, as the
+    leaderboard prints it) or, without one, all of them where they are one group.
+
+    Raises:
+        UserError: No run has ``protocol``, or there are several groups and none is named.
+    """
+    if protocol is not None:
+        runs = [r for r in runs if r.protocol_id == protocol]
+        if not runs:
+            raise UserError(f"no run of protocol {protocol!r} in the pilot folder")
     protocols = {(r.scenario, r.protocol_id) for r in runs}
     if len(protocols) != 1:
         raise UserError(
-            f"the pilot folder holds {len(protocols)} (scenario, protocol) groups; give it one"
+            f"the pilot folder holds {len(protocols)} (scenario, protocol) groups; give it one "
+            "or name one with --protocol"
         )
     return runs
 
 
+def chunk_seconds(runs: list[RunRecord], chunk_seeds: int) -> dict[int, float]:
+    """Machine time of each chunk of the pilot [s]: its longest run's ``wall_seconds``.
+
+    Args:
+        runs: The pilot's run records.
+        chunk_seeds: Seeds per chunk, >= 1: chunk ``j`` holds seeds ``j·chunk_seeds`` to
+            ``(j + 1)·chunk_seeds - 1``.
+
+    Returns:
+        Chunk index -> seconds, for the chunks that hold runs.
+    """
+    if chunk_seeds < 1:
+        raise UserError(f"--chunk-seeds must be at least 1, not {chunk_seeds}")
+    longest: dict[int, float] = {}
+    for run in runs:
+        chunk = run.seed // chunk_seeds
+        longest[chunk] = max(longest.get(chunk, 0.0), run.wall_seconds)
+    return dict(sorted(longest.items()))
+
+
 def plan(
-    runs: list[RunRecord], runs_per_batch: int, cores: int, budget_hours: float = BUDGET_HOURS
+    runs: list[RunRecord], chunk_seeds: int, budget_hours: float = BUDGET_HOURS
 ) -> dict[str, Any]:
     """The factorial's sizes, costs and chosen design from the pilot's runs.
 
     Args:
         runs: The pilot's run records: one (scenario, protocol), ``sac`` and the four
             expert-level feedback conditions, >= 2 seeds each.
-        runs_per_batch: Runs trained together in one batch, >= 1.
-        cores: Batches run side by side, >= 1.
+        chunk_seeds: Seeds per chunk of the pilot (one ``hfbench run``, its batches side
+            by side), >= 1.
         budget_hours: The study's budget [h of the machine], > 0.
 
     Raises:
-        UserError: Not one protocol, or a condition without two seeds.
+        UserError: Not one protocol, a condition without two seeds, or ``chunk_seeds``
+            below 1.
     """
-    runs = _one_protocol(runs)
+    runs = pilot_runs(runs)
     by_condition: dict[str, list[RunRecord]] = {}
     for run in runs:
         by_condition.setdefault(run.condition, []).append(run)
@@ -119,7 +155,8 @@ def plan(
         channels[channel] = {"pooled_cv": cv, "seeds_for_target": wanted[-1]}
     n = MAX_SEEDS if None in wanted else max([MIN_SEEDS, *(w for w in wanted if w is not None)])
     pilot_seeds = {name: len(scores[name]) for name in needed}
-    machine_seconds = sum(r.wall_seconds for r in runs) / (runs_per_batch * cores)
+    chunks = chunk_seconds(runs, chunk_seeds)
+    machine_seconds = sum(chunks.values())
     total_steps = sum(sum(r.episodes.lengths) for r in runs)
     steps_per_second = total_steps / machine_seconds
     ranges = leaderboard.protocol_ranges(runs)
@@ -161,7 +198,8 @@ def plan(
         "channels": channels,
         "seeds": n,
         "min_seeds": MIN_SEEDS,
-        "layout": {"runs_per_batch": runs_per_batch, "cores": cores},
+        "chunk_seeds": chunk_seeds,
+        "chunk_seconds": {str(k): v for k, v in chunks.items()},
         "machine_seconds": machine_seconds,
         "env_steps_per_second": steps_per_second,
         "lap_cap": ranges.lap_cap,
@@ -180,15 +218,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hfbench.studies.factorial_plan")
     parser.add_argument("pilot", type=Path)
     parser.add_argument("out", nargs="?")
-    parser.add_argument("--runs-per-batch", type=int, default=5)
-    parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--chunk-seeds", type=int, default=2, help="seeds per chunk")
+    parser.add_argument("--protocol", help="the pilot's protocol id, where the folder has others")
     parser.add_argument("--budget-hours", type=float, default=BUDGET_HOURS)
     args = parser.parse_args(argv)
     try:
         result = plan(
-            load_records([args.pilot], skip_invalid=False),
-            args.runs_per_batch,
-            args.cores,
+            pilot_runs(load_records([args.pilot], skip_invalid=False), args.protocol),
+            args.chunk_seeds,
             args.budget_hours,
         )
     except UserError as error:
