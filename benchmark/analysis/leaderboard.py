@@ -203,9 +203,10 @@ def human_level(config: RunConfig) -> str | None:
     channel = conditions.get_condition(config.condition).channel
     if channel is None:
         return None
-    if channel not in LEVEL_CHANNELS:  # the combined channel keeps the published expert
+    table = PENDULUM_CHANNEL if channel == "oracle" else channel
+    if table not in LEVEL_CHANNELS:  # the combined channel keeps the published expert
         return "expert" if not config.channel_params else "custom"
-    level = level_of(PENDULUM_CHANNEL if channel == "oracle" else channel, config.channel_params)
+    level = level_of(table, config.channel_params)
     return level or "custom"
 
 

@@ -3,6 +3,8 @@ all but the channel's constants with, and named by their level."""
 
 from __future__ import annotations
 
+import dataclasses
+
 from hfbench.analysis import leaderboard
 from hfbench.oracles.human_model.levels import load_level
 from hfbench.records.run_files import validate
@@ -46,3 +48,15 @@ def test_a_profile_that_is_no_shipped_level_is_custom() -> None:
 def test_without_sac_there_is_no_baseline() -> None:
     entry = leaderboard.build([_run("steer-discrete", 0, 20.0)])["entries"][0]
     assert entry["baseline_protocol_id"] is None and entry["improvement_pct"] is None
+
+
+def test_a_pendulum_oracle_at_a_shipped_level_is_named_by_it() -> None:
+    # The pendulum's oracle conditions take their constants from the levels' "pendulum" table.
+    config = _run("sac", 0, 10.0).config
+    typical = load_level("typical").params("pendulum")
+    for condition in ("oracle-discrete", "oracle-continuous"):
+        run = dataclasses.replace(
+            config, scenario="pendulum", condition=condition, channel_params=typical
+        )
+        assert leaderboard.human_level(run) == "typical"
+        assert leaderboard.human_level(dataclasses.replace(run, channel_params=())) == "expert"
